@@ -1,0 +1,75 @@
+"""The ``imdob`` command line: a thin shell over the library.
+
+Each subcommand lives in its own module of this package and provides ``register(subparsers,
+parents)`` (adds its parser) and ``run(args) -> CommandOutput``. Every subcommand takes
+``--scenario FILE`` and ``--json``. Bad input (:class:`~imdob.errors.InputError`, also from
+argparse) prints one line on stderr and exits with code 2; a failed simulation
+(:class:`~imdob.errors.SimulationError`) exits with code 1.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+from collections.abc import Sequence
+
+from imdob.cli.common import CommandOutput, to_jsonable
+from imdob.errors import InputError, SimulationError
+
+#: Subcommand modules, in the order ``imdob --help`` lists them.
+COMMANDS: tuple[str, ...] = ("poles", "scenario")
+
+__all__ = ["COMMANDS", "CommandOutput", "build_parser", "main"]
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser whose errors are one line (no usage block) and exit code 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise InputError(f"{message} (see `{self.prog} --help`)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The full ``imdob`` parser with every subcommand registered."""
+    from imdob import __version__
+
+    parser = _Parser(prog="imdob", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"imdob {__version__}")
+    common = _Parser(add_help=False)
+    common.add_argument(
+        "--scenario",
+        metavar="FILE",
+        default=None,
+        help="scenario TOML file (default: the embedded paper scenario, see `imdob scenario`)",
+    )
+    common.add_argument(
+        "--json", action="store_true", help="print one JSON object on stdout and nothing else"
+    )
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    subparsers.required = True
+    for name in COMMANDS:
+        importlib.import_module(f"imdob.cli.{name}").register(subparsers, [common])
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; return the exit code (0 ok, 1 simulation failure, 2 bad input)."""
+    try:
+        args = build_parser().parse_args(argv)
+        output: CommandOutput = importlib.import_module(f"imdob.cli.{args.command}").run(args)
+    except InputError as exc:
+        print(f"imdob: error: {exc}", file=sys.stderr)
+        return 2
+    except SimulationError as exc:
+        print(f"imdob: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("imdob: interrupted", file=sys.stderr)
+        return 130
+    if args.json:
+        sys.stdout.write(json.dumps(to_jsonable(output.data), allow_nan=False) + "\n")
+    elif output.text:
+        sys.stdout.write(output.text.rstrip("\n") + "\n")
+    return 0

@@ -1,0 +1,85 @@
+"""Errors that imdob reports to its users.
+
+Two kinds: :class:`InputError` for bad input (the command line turns it into one line on
+stderr and exit code 2), and :class:`SimulationError` for a solver that fails or a closed
+loop that diverges (always with the time it happened).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+
+
+class InputError(ValueError):
+    """Bad user input. The message is one line naming the parameter, the value and the rule.
+
+    Examples
+    --------
+    >>> raise InputError.rule("sigma", "be in (0, 1)", 1.5)
+    Traceback (most recent call last):
+    ...
+    imdob.errors.InputError: sigma must be in (0, 1), got 1.5
+    """
+
+    @classmethod
+    def rule(cls, name: str, rule: str, value: object) -> InputError:
+        """Build the standard message ``"<name> must <rule>, got <value>"``."""
+        return cls(f"{name} must {rule}, got {format_value(value)}")
+
+
+class SimulationError(RuntimeError):
+    """The integrator failed or the closed loop diverged at time ``t``.
+
+    Parameters
+    ----------
+    t : float
+        Simulation time [s] at which the failure was detected.
+    reason : str
+        What happened (solver message, or which quantity became non-finite or too large).
+    """
+
+    def __init__(self, t: float, reason: str) -> None:
+        self.t = float(t)
+        self.reason = reason
+        super().__init__(f"simulation failed at t = {self.t:.6g} s: {reason}")
+
+
+def format_value(value: object) -> str:
+    """Short, unambiguous rendering of a value for an error message."""
+    if isinstance(value, str):
+        return repr(value)
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, complex):
+        return f"{value.real:g}{value.imag:+g}j"
+    if isinstance(value, Iterable):
+        return "[" + ", ".join(format_value(v) for v in value) + "]"
+    return str(value)
+
+
+def require_open_interval(name: str, value: float, low: float, high: float) -> float:
+    """Return ``value`` as float if ``low < value < high``, else raise :class:`InputError`."""
+    v = require_finite(name, value)
+    if not low < v < high:
+        raise InputError.rule(name, f"be in ({low:g}, {high:g})", value)
+    return v
+
+
+def require_positive(name: str, value: float) -> float:
+    """Return ``value`` as float if it is finite and ``> 0``, else raise :class:`InputError`."""
+    v = require_finite(name, value)
+    if not v > 0:
+        raise InputError.rule(name, "be > 0", value)
+    return v
+
+
+def require_finite(name: str, value: object) -> float:
+    """Return ``value`` as a finite float, else raise :class:`InputError`."""
+    try:
+        v = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InputError.rule(name, "be a finite real number", value) from None
+    if not math.isfinite(v):
+        raise InputError.rule(name, "be a finite real number", value)
+    return v
