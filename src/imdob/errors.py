@@ -1,8 +1,9 @@
 """Errors that imdob reports to its users.
 
-Two kinds: :class:`InputError` for bad input (the command line turns it into one line on
-stderr and exit code 2), and :class:`SimulationError` for a solver that fails or a closed
-loop that diverges (always with the time it happened).
+:class:`InputError` is bad input (the command line turns it into one line on stderr and
+exit code 2); :class:`SimulationError` is a solver that failed or a closed loop that
+diverged (always with the time it happened); :class:`ReportError` is a report stage that
+failed (named). The last two exit with code 1.
 """
 
 from __future__ import annotations
@@ -43,6 +44,14 @@ class SimulationError(RuntimeError):
         self.t = float(t)
         self.reason = reason
         super().__init__(f"simulation failed at t = {self.t:.6g} s: {reason}")
+
+
+class ReportError(RuntimeError):
+    """A report stage failed; the previous report (if any) is left untouched."""
+
+    def __init__(self, stage: str, reason: str) -> None:
+        self.stage = stage
+        super().__init__(f"report stage {stage!r} failed: {reason}")
 
 
 def format_value(value: object) -> str:

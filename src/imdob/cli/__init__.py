@@ -4,7 +4,8 @@ Each subcommand lives in its own module of this package and provides ``register(
 parents)`` (adds its parser) and ``run(args) -> CommandOutput``. Every subcommand takes
 ``--scenario FILE`` and ``--json``. Bad input (:class:`~imdob.errors.InputError`, also from
 argparse) prints one line on stderr and exits with code 2; a failed simulation
-(:class:`~imdob.errors.SimulationError`) exits with code 1.
+(:class:`~imdob.errors.SimulationError`) or report stage
+(:class:`~imdob.errors.ReportError`) exits with code 1.
 """
 
 from __future__ import annotations
@@ -12,14 +13,15 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import shlex
 import sys
 from collections.abc import Sequence
 
 from imdob.cli.common import CommandOutput, to_jsonable
-from imdob.errors import InputError, SimulationError
+from imdob.errors import InputError, ReportError, SimulationError
 
 #: Subcommand modules, in the order ``imdob --help`` lists them.
-COMMANDS: tuple[str, ...] = ("poles", "scenario")
+COMMANDS: tuple[str, ...] = ("poles", "scenario", "report")
 
 __all__ = ["COMMANDS", "CommandOutput", "build_parser", "main"]
 
@@ -57,12 +59,14 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit code (0 ok, 1 simulation failure, 2 bad input)."""
     try:
-        args = build_parser().parse_args(argv)
+        arguments = list(sys.argv[1:] if argv is None else argv)
+        args = build_parser().parse_args(arguments)
+        args.command_line = "imdob " + shlex.join(arguments)
         output: CommandOutput = importlib.import_module(f"imdob.cli.{args.command}").run(args)
     except InputError as exc:
         print(f"imdob: error: {exc}", file=sys.stderr)
         return 2
-    except SimulationError as exc:
+    except (SimulationError, ReportError) as exc:
         print(f"imdob: error: {exc}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
