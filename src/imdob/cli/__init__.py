@@ -13,21 +13,31 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import re
 import shlex
 import sys
 from collections.abc import Sequence
+from typing import Any
 
 from imdob.cli.common import CommandOutput, to_jsonable
 from imdob.errors import InputError, ReportError, SimulationError
 
 #: Subcommand modules, in the order ``imdob --help`` lists them.
-COMMANDS: tuple[str, ...] = ("poles", "scenario", "report")
+COMMANDS: tuple[str, ...] = ("poles", "scenario", "report", "loop")
 
 __all__ = ["COMMANDS", "CommandOutput", "build_parser", "main"]
 
 
 class _Parser(argparse.ArgumentParser):
-    """ArgumentParser whose errors are one line (no usage block) and exit code 2."""
+    """ArgumentParser whose errors are one line (no usage block) and exit code 2.
+
+    Values that start with a minus sign and a digit (``--alpha-poles -1,-2+1j,-2-1j``) are
+    taken as values, not options: no imdob option looks like a negative number.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(r"^-\.?\d")
 
     def error(self, message: str) -> None:  # type: ignore[override]
         raise InputError(f"{message} (see `{self.prog} --help`)")

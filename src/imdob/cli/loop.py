@@ -1,0 +1,195 @@
+"""``imdob loop``: margins, notches and the admissible inertia ratio of the linearised loop.
+
+Without ``--m-bar`` the arm is linearised at ``q*`` (``--configuration``, default the
+reference offsets) and analysed per joint (diagonal SISO loops) and coupled (loop-at-a-time).
+With ``--m-bar X`` one joint is analysed alone (SISO) with model inertia ``X``; its actual
+inertia is ``--m`` or, by default, ``X`` times that joint's actual/nominal ratio
+``M_jj(q*) / M-bar_jj(q*)`` (``--joint``, default 1), so the relative inertia error of the
+scenario is kept. ``--out DIR`` writes ``loop.json`` and the figures as PNG.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from imdob.cli.common import CommandOutput, parse_complex_list, parse_list, to_jsonable
+from imdob.errors import InputError, require_open_interval, require_positive
+from imdob.expressions import parse_expression
+
+
+def register(
+    subparsers: argparse._SubParsersAction, parents: list[argparse.ArgumentParser]
+) -> None:
+    """Add the ``loop`` subcommand."""
+    parser = subparsers.add_parser(
+        "loop",
+        parents=parents,
+        help="linearised loop: margins, notch depths, admissible inertia ratio",
+        description=__doc__.split("\n\n", 1)[1].replace("``", ""),
+    )
+    parser.add_argument(
+        "--configuration", metavar="Q1,Q2", help="q* [rad] (default: the reference offsets)"
+    )
+    parser.add_argument(
+        "--m-bar", metavar="X", help="analyse one joint (SISO) with model inertia X [kg m^2]"
+    )
+    parser.add_argument(
+        "--m",
+        metavar="Y",
+        help="actual inertia with --m-bar (default: X times the joint's actual/nominal ratio)",
+    )
+    parser.add_argument(
+        "--joint",
+        metavar="J",
+        default="1",
+        help="joint for --m-bar (its disturbance and default ratio; default 1)",
+    )
+    parser.add_argument("--sigma", metavar="S", help="override controller.sigma, 0 < S < 1")
+    parser.add_argument("--frequencies", metavar="LIST", help="override the frequency set")
+    parser.add_argument(
+        "--alpha-poles", metavar="LIST", help="roots of p_alpha (write --alpha-poles=-1,-2,...)"
+    )
+    parser.add_argument(
+        "--omega",
+        metavar="LIST",
+        help="frequency grid [rad/s] for the responses (positive, strictly increasing)",
+    )
+    parser.add_argument(
+        "--time-domain",
+        action="store_true",
+        help="also simulate the linearised loop over the horizon (rms, steady-state error)",
+    )
+    parser.add_argument("--out", metavar="DIR", help="write loop.json and figures/*.png here")
+
+
+def run(args: argparse.Namespace) -> CommandOutput:
+    """Analyse the loop; JSON keys per DESIGN.md plus details."""
+    from imdob.loop import validate_configuration, validate_omega
+    from imdob.loop_analysis import loop_analysis
+    from imdob.scenario import load_scenario
+
+    scenario = load_scenario(args.scenario)
+    changes: dict[str, object] = {}
+    if args.sigma is not None:
+        changes["sigma"] = require_open_interval(
+            "--sigma", parse_expression("--sigma", args.sigma), 0.0, 1.0
+        )
+    if args.frequencies is not None:
+        freqs = tuple(parse_list("--frequencies", args.frequencies))
+        changes["frequencies"] = freqs
+        if args.alpha_poles is None:
+            changes["alpha_poles"] = (-1.0 + 0j,) * sum(1 if w == 0 else 2 for w in freqs)
+    if args.alpha_poles is not None:
+        changes["alpha_poles"] = tuple(parse_complex_list("--alpha-poles", args.alpha_poles))
+    if changes:
+        scenario = scenario.replace(**changes)
+    configuration = None
+    if args.configuration is not None:
+        configuration = validate_configuration(
+            parse_list("--configuration", args.configuration), scenario.n, "--configuration"
+        )
+    m_bar = None
+    if args.m_bar is not None:
+        m_bar = require_positive("--m-bar", parse_expression("--m-bar", args.m_bar))
+    m = None if args.m is None else require_positive("--m", parse_expression("--m", args.m))
+    if m is not None and m_bar is None:
+        raise InputError.rule("--m", "be given only together with --m-bar", args.m)
+    if args.joint not in [str(j) for j in range(1, scenario.n + 1)]:
+        raise InputError.rule("--joint", f"be an integer in 1..{scenario.n}", args.joint)
+    joint = int(args.joint)
+    omega = None
+    if args.omega is not None:
+        omega = validate_omega(parse_list("--omega", args.omega), "--omega")
+    result = loop_analysis(
+        scenario,
+        configuration,
+        m_bar=m_bar,
+        m=m,
+        joint=joint,
+        omega=omega,
+        time_domain=args.time_domain,
+    )
+    data = result.to_dict()
+    files: list[str] = []
+    if args.out is not None:
+        files = _write(Path(args.out), result, data)
+    return CommandOutput(data=data, text=_text(data, files), files=tuple(files))
+
+
+def _write(out: Path, result: object, data: dict) -> list[str]:
+    try:
+        (out / "figures").mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError.rule("--out", "be a writable folder", f"{out} ({exc.strerror})") from None
+    files = [str(out / "loop.json")]
+    (out / "loop.json").write_text(json.dumps(to_jsonable(data), indent=1, allow_nan=False))
+    for stem, fig in result.plot().items():  # type: ignore[attr-defined]
+        path = out / "figures" / f"{stem}.png"
+        fig.savefig(path, dpi=120)
+        files.append(str(path))
+    return files
+
+
+def _text(d: dict, files: list[str]) -> str:
+    lines = [
+        f"{d['label']} (scenario {d['scenario']}, sigma = {d['sigma']:g}, mu = {d['mu']:g})",
+        f"gain margin {_f(d['gain_margin'], '.4g')} ({_f(d['gain_margin_db'], '.2f')} dB; "
+        "python-control convention, < 1 = gain-reduction margin), "
+        f"phase margin {_f(d['phase_margin'], '.2f')} deg",
+        "",
+        "loop (proposed, L = C m-bar F / m)                  GM        PM [deg]  wc [rad/s]",
+    ]
+    for m in d["margins"]["proposed L"]:
+        where = m["label"].split(": ", 1)[-1][:48]
+        lines.append(
+            f"  {where:<48} {_f(m['gain_margin'], '<9.4g')} {_f(m['phase_margin'], '<9.2f')} "
+            f"{_f(m['gain_crossover'], '.4g')}  {'stable' if m['stable'] else 'UNSTABLE'}"
+        )
+    lines += ["", "notch depth |e/tau_d(j w)| [rad/(N m)]   proposed      Chen"]
+    notches = d["notch_depths"]
+    prop = [n for n in notches if n["observer"] == "proposed"]
+    chen = [n for n in notches if n["observer"] == "chen"]
+    for p, c in zip(prop, chen, strict=True):
+        lines.append(
+            f"  w = {p['frequency']:<6g}                         "
+            f"{'exact 0' if p['exact_zero'] else format(p['magnitude'], '.3e'):<13} "
+            f"{'exact 0' if c['exact_zero'] else format(c['magnitude'], '.3e')}"
+        )
+    lines += ["", "predicted steady-state error peak [rad], window " + _window(d)]
+    for key, p in d["predicted_steady_state_error"].items():
+        peaks = ", ".join(f"{x:.3g}" for x in p["peak"])
+        both = ", ".join(f"{x:.3g}" for x in p["peak_with_reference"])
+        lines.append(f"  {key:<22} disturbance: {peaks:<22} with reference: {both}")
+    lines += ["", "inertia ratio m/m-bar (fast loop, sigma -> 0)"]
+    for j in d["inertia_ratio"]:
+        lines.append(
+            f"  joint {j['joint']}: actual {j['ratio']:.4f}, limit {_f(j['limit_nyquist'], '.6f')} "
+            f"(Nyquist) / {_f(j['limit_eig_A_psi'], '.6f')} (eig A_psi), rel. diff "
+            f"{_f(j['relative_agreement'], '.1e')}, mu/m-bar = {j['mu_over_m_bar']:.4g}"
+        )
+    lines.append(
+        f"  max Re eig(A_psi) at (M, M-bar) = {d['a_psi_max_real_eig']:.4g}; "
+        f"|sigma lambda_fast - eig(A_psi)| = {d['fast_pole_error']:.3g}"
+    )
+    if d["linear_time_response"] is not None:
+        lines += ["", "linear time response at q* (coupled)   rms(q - q-bar)          ss max |e|"]
+        for key, r in d["linear_time_response"].items():
+            rms = ", ".join(f"{x:.3g}" for x in r["rms_diff_nominal"])
+            ss = ", ".join(f"{x:.3g}" for x in r["ss_max_error"])
+            lines.append(f"  {key:<36} {rms:<23} {ss}")
+    lines += [f"note: {n}" for n in d["notes"]]
+    if files:
+        lines.append(f"wrote {len(files)} files to {Path(files[0]).parent}/")
+    return "\n".join(lines)
+
+
+def _f(x: float | None, spec: str) -> str:
+    """Format a number; ``None`` (an infinite margin or limit in JSON) prints as ``inf``."""
+    return format(float("inf") if x is None else x, spec)
+
+
+def _window(d: dict) -> str:
+    w = next(iter(d["predicted_steady_state_error"].values()))["window"]
+    return f"[{w[0]:g}, {w[1]:g}] s"

@@ -1,0 +1,360 @@
+"""The fast loop (``sigma -> 0`` in ``p = sigma s``), eq. (14), and the admissible inertia ratio.
+
+In the stretched frequency ``p = sigma s`` the loop at the plant input tends, as ``sigma -> 0``,
+to
+
+    L_fast(p) = p_alpha(p) / p^nu * M-bar (I + (p / mu) M-bar)^-1 M^-1
+
+(SISO: ``(m-bar / m) p_alpha(p) / (p^nu (1 + (m-bar / mu) p))``): the computed-torque terms
+vanish (they are ``O(sigma)``) and ``sigma^nu D(p / sigma) -> p^nu``. The closed fast loop has
+exactly the eigenvalues of ``A_psi`` (eq. 14); for ``n = 1`` its characteristic polynomial is
+``p^nu (1 + (m-bar / mu) p) + (m-bar / m) p_alpha(p)``. So the only parameters are ``alpha``,
+``mu / m-bar`` and ``m-bar / m``: the loop gain is ``m-bar / m``, it is stable for large gain
+(roots -> those of ``p_alpha``) and the lower gain margin is the admissible inertia ratio,
+
+    m / m-bar < inertia_ratio_limit(alpha, mu / m-bar) = 1 / (largest critical gain).
+
+:func:`inertia_ratio_limit` computes it from the Nyquist gain margins of ``L_fast`` and,
+independently, by bracketing the first root of ``max Re eig(A_psi)`` in ``m / m-bar``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import control
+import numpy as np
+from matplotlib.figure import Figure
+from scipy.optimize import brentq
+
+from imdob.errors import InputError, require_positive
+from imdob.internal_model import output_row, shift_matrix, validate_alpha
+from imdob.loop import LinearLoop
+from imdob.loop_margins import Margins, finite_or_none, margins
+
+
+def _a_psi(M: np.ndarray, M_bar: np.ndarray, mu: float, alpha: Sequence[float]) -> np.ndarray:
+    """``A_psi`` of eq. (14) for ``n x n`` inertias ``M`` (actual) and ``M_bar`` (model).
+
+    ``[[I_n (x) A_nu, mu (I_n (x) alpha^fl)], [-(M^-1 (x) C_nu), -mu (M^-1 + M_bar^-1)]]``.
+    (Private stand-in until :mod:`imdob.robust` provides ``A_psi``; same formula.)
+
+    Examples
+    --------
+    >>> _a_psi([[1.0]], [[1.0]], 1.0, [1.0]).tolist()       # nu = 1: [[0, 1], [-1, -2]]
+    [[0.0, 1.0], [-1.0, -2.0]]
+    """
+    M = np.atleast_2d(np.asarray(M, dtype=float))
+    Mb = np.atleast_2d(np.asarray(M_bar, dtype=float))
+    a = np.asarray(alpha, dtype=float)
+    n, nu = M.shape[0], a.size
+    Mi = np.linalg.inv(M)
+    eye = np.eye(n)
+    return np.block(
+        [
+            [np.kron(eye, shift_matrix(nu)), mu * np.kron(eye, a[::-1].reshape(nu, 1))],
+            [-np.kron(Mi, output_row(nu)), -mu * (Mi + np.linalg.inv(Mb))],
+        ]
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class FastLoop:
+    """The ``sigma -> 0`` loop in ``p = sigma s`` (see module docstring).
+
+    Parameters
+    ----------
+    M, M_bar : array_like, shape (n, n)
+    mu : float
+    alpha : tuple of float
+        ``(alpha_1, ..., alpha_nu)``.
+    """
+
+    M: np.ndarray
+    M_bar: np.ndarray
+    mu: float
+    alpha: tuple[float, ...]
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "M", np.atleast_2d(np.asarray(self.M, dtype=float)))
+        object.__setattr__(self, "M_bar", np.atleast_2d(np.asarray(self.M_bar, dtype=float)))
+        object.__setattr__(self, "alpha", tuple(float(a) for a in validate_alpha(self.alpha)))
+        object.__setattr__(self, "mu", require_positive("mu", self.mu))
+
+    @classmethod
+    def from_loop(cls, loop: LinearLoop) -> FastLoop:
+        """The fast part of a linearised loop."""
+        return cls(loop.M, loop.M_bar, loop.mu, loop.internal_model.alpha)
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return int(self.M.shape[0])
+
+    @property
+    def nu(self) -> int:
+        """Order of the internal model."""
+        return len(self.alpha)
+
+    def a_psi(self) -> np.ndarray:
+        """``A_psi`` of eq. (14)."""
+        return _a_psi(self.M, self.M_bar, self.mu, self.alpha)
+
+    def blocks(self, broken: Sequence[int] = ()) -> list[control.StateSpace]:
+        """Named blocks: inertia ``acc = M^-1 tau``, acceleration filter, ``Q_0``, law."""
+        n, nu = self.n, self.nu
+        plant_in = [f"u[{i}]" if i in broken else f"tau[{i}]" for i in range(n)]
+        Mb_inv = np.linalg.inv(self.M_bar)
+        a_fl = np.array(self.alpha[::-1]).reshape(nu, 1)
+        F = shift_matrix(nu) - a_fl @ output_row(nu)
+        return [
+            control.ss(
+                [],
+                [],
+                [],
+                np.linalg.inv(self.M),
+                inputs=plant_in,
+                outputs=_names("acc", n),
+                name="inertia",
+            ),
+            control.ss(  # p w = mu M-bar^-1 (acc - w), tau_p_hat = M-bar w
+                -self.mu * Mb_inv,
+                self.mu * Mb_inv,
+                self.M_bar,
+                0.0,
+                inputs=_names("acc", n),
+                outputs=_names("tau_p_hat", n),
+                states=_names("w", n),
+                name="acceleration_filter",
+            ),
+            control.ss(  # p eta = (A_nu - alpha^fl C_nu) eta + alpha^fl tau (sigma = 0)
+                np.kron(np.eye(n), F),
+                np.kron(np.eye(n), a_fl),
+                np.kron(np.eye(n), output_row(nu)),
+                0.0,
+                inputs=_names("tau", n),
+                outputs=_names("Qtau", n),
+                states=[f"eta[{i}][{j}]" for i in range(n) for j in range(nu)],
+                name="q0_filter",
+            ),
+            control.summing_junction(
+                inputs=["tau_r", "-tau_p_hat", "Qtau"], output="tau", dimension=n, name="law"
+            ),
+        ]
+
+    def closed_loop(self) -> control.LinearICSystem:
+        """The closed fast loop, input ``tau_r`` (frozen slow input), output ``tau``."""
+        n = self.n
+        return control.interconnect(
+            self.blocks(), inputs=_names("tau_r", n), outputs=_names("tau", n), name="fast_loop"
+        )
+
+    def transfer_function(self) -> control.TransferFunction:
+        """SISO ``L_fast(p) = (m-bar / m) p_alpha(p) / (p^nu (1 + (m-bar / mu) p))`` (n = 1)."""
+        if self.n != 1:
+            raise InputError.rule("fast loop size", "be 1 for transfer_function", self.n)
+        b = self.M_bar[0, 0] / self.mu
+        num = np.concatenate(([1.0], self.alpha[::-1])) * (self.M_bar[0, 0] / self.M[0, 0])
+        den = np.polymul(np.concatenate(([1.0], np.zeros(self.nu))), [b, 1.0])
+        return control.tf(num / b, den / b, inputs="u", outputs="y", name="L_fast")
+
+
+def _names(prefix: str, n: int) -> list[str]:
+    return [f"{prefix}[{i}]" for i in range(n)]
+
+
+def _a_psi_siso(ratios: np.ndarray, mu_over_m_bar: float, alpha: Sequence[float]) -> np.ndarray:
+    """``A_psi`` for ``n = 1``, ``m-bar = 1`` and ``m = ratio``, stacked over ``ratios``.
+
+    The same matrix as :func:`a_psi` (a test checks it), built without Kronecker products.
+    """
+    r = np.atleast_1d(np.asarray(ratios, dtype=float))
+    base = _a_psi([[1.0]], [[1.0]], mu_over_m_bar, alpha)
+    out = np.broadcast_to(base, (r.size, *base.shape)).copy()
+    out[:, -1, 0] = -1.0 / r
+    out[:, -1, -1] = -mu_over_m_bar * (1.0 / r + 1.0)
+    return out
+
+
+def _max_real_eig(ratio: float | np.ndarray, mu_over_m_bar: float, alpha: Sequence[float]):
+    """``max Re eig(A_psi)`` at ``m / m-bar = ratio`` (scalar or array)."""
+    values = np.linalg.eigvals(_a_psi_siso(ratio, mu_over_m_bar, alpha)).real.max(axis=-1)
+    return float(values[0]) if np.ndim(ratio) == 0 else values
+
+
+@dataclass(frozen=True)
+class InertiaRatioLimit:
+    """The admissible ``m / m-bar`` of the fast loop, computed two independent ways.
+
+    Attributes
+    ----------
+    limit : float
+        From the Nyquist gain margins of ``L_fast`` (``m = m-bar``): ``1 / max(critical gain)``.
+    limit_eig : float
+        First root of ``max Re eig(A_psi)`` as ``m / m-bar`` grows from 0 (bracketing + Brent).
+    relative_agreement : float
+        ``|limit - limit_eig| / limit_eig``.
+    crossover : float
+        Stretched frequency ``p`` where the fast loop becomes unstable at the limit.
+    margins : Margins or None
+        Of ``L_fast`` at ``m = m-bar`` (frequencies in ``p``); ``None`` if not requested.
+    """
+
+    mu_over_m_bar: float
+    alpha: tuple[float, ...]
+    limit: float
+    limit_eig: float
+    relative_agreement: float
+    crossover: float
+    critical_gains: tuple[float, ...]
+    margins: Margins | None = field(repr=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary."""
+        return {
+            "mu_over_m_bar": self.mu_over_m_bar,
+            "limit_nyquist": finite_or_none(self.limit),
+            "limit_eig_A_psi": finite_or_none(self.limit_eig),
+            "relative_agreement": finite_or_none(self.relative_agreement),
+            "crossover_p": finite_or_none(self.crossover),
+            "critical_gains": list(self.critical_gains),
+        }
+
+
+def inertia_ratio_limit(
+    mu_over_m_bar: float, alpha: Sequence[float], *, xtol: float = 1e-14, nyquist: bool = True
+) -> InertiaRatioLimit:
+    """Largest ``m / m-bar`` up to which the fast loop (n = 1) stays stable.
+
+    Parameters
+    ----------
+    mu_over_m_bar : float
+        ``mu / m-bar`` [1/s] (``sigma`` is a pure number), ``> 0``.
+    alpha : sequence of float
+        ``(alpha_1, ..., alpha_nu)``.
+    xtol : float
+        Relative tolerance of the eigenvalue root bracketing.
+    nyquist : bool
+        Also compute the Nyquist response and full margins of ``L_fast`` (``margins``);
+        ``False`` keeps only the gain margins (faster, for curves).
+
+    Examples
+    --------
+    >>> r = inertia_ratio_limit(50 / 3.85, [1, 7, 21, 35, 35, 21, 7])
+    >>> round(r.limit, 4), r.relative_agreement < 1e-9
+    (1.8907, True)
+    """
+    mu_over_m_bar = require_positive("mu_over_m_bar", mu_over_m_bar)
+    alpha = tuple(float(a) for a in validate_alpha(alpha))
+    fast = FastLoop([[1.0]], [[1.0]], mu_over_m_bar, alpha)
+    L = fast.transfer_function()
+    m = margins(L, label=f"L_fast, mu/m-bar = {mu_over_m_bar:.4g}") if nyquist else None
+    gms, _, _, wpcs, _, _ = control.stability_margins(L, returnall=True, method="poly")
+    gms, wpcs = np.asarray(gms, float), np.asarray(wpcs, float)
+    ok = np.isfinite(gms) & (gms > 0)
+    gms, wpcs = gms[ok], wpcs[ok]
+    if gms.size == 0:
+        limit, crossover = np.inf, np.nan
+    else:
+        k = int(np.argmax(gms))
+        limit, crossover = float(1.0 / gms[k]), float(wpcs[k])
+    limit_eig = _first_instability(mu_over_m_bar, alpha, xtol)
+    agreement = abs(limit - limit_eig) / limit_eig if np.isfinite(limit_eig) else np.nan
+    return InertiaRatioLimit(
+        mu_over_m_bar,
+        alpha,
+        limit,
+        limit_eig,
+        float(agreement),
+        crossover,
+        tuple(float(g) for g in np.sort(gms)),
+        m,
+    )
+
+
+def _first_instability(mu_over_m_bar: float, alpha: Sequence[float], xtol: float) -> float:
+    """Smallest ``m / m-bar`` with ``max Re eig(A_psi) = 0``, scanning up from ``1e-3``."""
+    grid = np.geomspace(1e-3, 1e4, 281)
+    values = _max_real_eig(grid, mu_over_m_bar, alpha)
+    if values[0] >= 0:
+        raise InputError.rule("the fast loop", "be stable for m << m-bar", values[0])
+    crossings = np.flatnonzero(values >= 0)
+    if crossings.size == 0:
+        return np.inf
+    k = int(crossings[0])
+    return float(
+        brentq(
+            _max_real_eig,
+            grid[k - 1],
+            grid[k],
+            args=(mu_over_m_bar, alpha),
+            xtol=xtol * grid[k],
+            rtol=4 * np.finfo(float).eps,
+            maxiter=200,
+        )
+    )
+
+
+@dataclass(frozen=True)
+class InertiaRatioCurve:
+    """``inertia_ratio_limit`` against ``mu / m-bar`` (a designer's trade-off chart)."""
+
+    mu_over_m_bar: np.ndarray
+    limit: np.ndarray
+    limit_eig: np.ndarray
+    alpha: tuple[float, ...]
+    marks: tuple[tuple[str, float, float], ...] = ()  # (label, mu/m-bar, actual m/m-bar)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready data."""
+        return {
+            "mu_over_m_bar": self.mu_over_m_bar.tolist(),
+            "limit": [finite_or_none(x) for x in self.limit],
+            "limit_eig_A_psi": [finite_or_none(x) for x in self.limit_eig],
+            "marks": [{"label": a, "mu_over_m_bar": b, "ratio": c} for a, b, c in self.marks],
+        }
+
+    def plot(self) -> Figure:
+        """The limit against ``mu / m-bar`` (log x), with the loops' operating points."""
+        fig = Figure(figsize=(6.4, 4.2), layout="constrained")
+        ax = fig.add_subplot()
+        ax.semilogx(self.mu_over_m_bar, self.limit, "-", label="limit (Nyquist gain margin)")
+        ax.semilogx(self.mu_over_m_bar, self.limit_eig, ":", label="limit (eig A_psi)")
+        for label, x, y in self.marks:
+            ax.plot([x], [y], "o")
+            ax.annotate(label, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=8)
+        ax.axhline(1.0, color="0.6", lw=0.8)
+        ax.set_xlabel("mu / m-bar [1/s]")
+        ax.set_ylabel("admissible m / m-bar")
+        ax.set_title("Fast-loop inertia tolerance (stable below the curve)")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+        return fig
+
+
+def inertia_ratio_curve(
+    mu_over_m_bar: Sequence[float],
+    alpha: Sequence[float],
+    marks: Sequence[tuple[str, float, float]] = (),
+) -> InertiaRatioCurve:
+    """:func:`inertia_ratio_limit` over a grid of ``mu / m-bar``."""
+    grid = np.asarray(mu_over_m_bar, dtype=float)
+    results = [inertia_ratio_limit(x, alpha, xtol=1e-10, nyquist=False) for x in grid]
+    return InertiaRatioCurve(
+        grid,
+        np.array([r.limit for r in results]),
+        np.array([r.limit_eig for r in results]),
+        tuple(float(a) for a in alpha),
+        tuple((str(a), float(b), float(c)) for a, b, c in marks),
+    )
+
+
+__all__ = [
+    "FastLoop",
+    "InertiaRatioCurve",
+    "InertiaRatioLimit",
+    "inertia_ratio_curve",
+    "inertia_ratio_limit",
+]

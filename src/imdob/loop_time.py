@@ -1,0 +1,156 @@
+"""The linearised loop simulated over the scenario's horizon: a linear prediction of Figs. 6-7.
+
+The interconnection of :meth:`imdob.loop.LinearLoop.closed_loop` (fixed ``M(q*)``, ``M-bar(q*)``)
+is driven by the reference and by the *lumped* disturbance the linear model leaves out of the
+plant, evaluated along the reference:
+
+* proposed observer: ``tau_d - N(qd, qd')`` (``N-bar`` cancels inside the law);
+* Chen's observer: ``tau_d - N(qd, qd') + N-bar(qd, qd')`` (its law feeds ``N-bar`` forward);
+
+from the scenario's initial state (``zeta(0) = q'(0)``, ``eta(0) = 0``, Chen's ``d-hat(0) = 0``).
+The nominal response ``q-bar`` is computed torque on the nominal linear plant,
+``e'' + kd e' + kp e = 0``. Metrics follow ``imdob simulate`` (DESIGN.md): rms over the whole
+grid, max over the second half. What the linear model cannot show: the variation of ``M(q)``
+along the path and ``N(q) - N(qd)``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import control
+import numpy as np
+from matplotlib.figure import Figure
+from scipy.linalg import expm
+
+from imdob.loop import OBSERVERS, LinearLoop, Observer
+
+if TYPE_CHECKING:  # pragma: no cover
+    from imdob.scenario import Scenario
+
+
+@dataclass(frozen=True, eq=False)
+class LinearTimeResponse:
+    """Tracking error of the linear loop on the scenario's sample grid.
+
+    ``e`` and ``e_nominal`` have shape ``(n, samples)``; ``q - q-bar = e_nominal - e``.
+    """
+
+    observer: str
+    sigma: float
+    t: np.ndarray
+    e: np.ndarray
+    e_nominal: np.ndarray
+    wall_seconds: float
+
+    @property
+    def rms_error(self) -> np.ndarray:
+        """Per joint, rms of ``qd - q`` over the whole horizon [rad]."""
+        return np.sqrt(np.mean(self.e**2, axis=1))
+
+    @property
+    def ss_max_error(self) -> np.ndarray:
+        """Per joint, ``max |qd - q|`` over the second half of the horizon [rad]."""
+        late = self.t >= self.t[-1] / 2
+        return np.max(np.abs(self.e[:, late]), axis=1)
+
+    @property
+    def rms_diff_nominal(self) -> np.ndarray:
+        """Per joint, rms of ``q - q-bar`` over the whole horizon [rad] (Fig. 6)."""
+        return np.sqrt(np.mean((self.e_nominal - self.e) ** 2, axis=1))
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready metrics (no trajectories)."""
+        return {
+            "observer": self.observer,
+            "sigma": self.sigma,
+            "samples": int(self.t.size),
+            "t_final": float(self.t[-1]),
+            "rms_error": self.rms_error.tolist(),
+            "ss_max_error": self.ss_max_error.tolist(),
+            "rms_diff_nominal": self.rms_diff_nominal.tolist(),
+            "wall_seconds": self.wall_seconds,
+        }
+
+    def plot(self, other: LinearTimeResponse | None = None) -> Figure:
+        """``e(t)`` per joint (with ``other``, e.g. Chen's, on the same axes: a linear Fig. 7)."""
+        fig = Figure(figsize=(7.0, 4.2), layout="constrained")
+        ax = fig.add_subplot()
+        for r, ls in ((self, "-"), (other, "--")):
+            if r is None:
+                continue
+            for i in range(r.e.shape[0]):
+                ax.plot(r.t, r.e[i], ls, lw=1.0, label=f"e{i + 1}, {r.observer}")
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel("tracking error qd - q [rad]")
+        ax.set_title(f"Linearised loop at q*, sigma = {self.sigma:g}")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+        return fig
+
+
+def linear_time_response(
+    scenario: Scenario, observer: Observer = "proposed", *, loop: LinearLoop | None = None
+) -> LinearTimeResponse:
+    """Simulate the linearised closed loop over the scenario's grid (see module docstring).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Reference, disturbance, initial state, grid and the arm models.
+    observer : {"proposed", "chen"}
+    loop : LinearLoop, optional
+        The coupled loop (default :meth:`LinearLoop.from_scenario` at the default ``q*``).
+
+    Examples
+    --------
+    >>> from imdob.scenario import load_scenario
+    >>> r = linear_time_response(load_scenario(), "chen")
+    >>> bool(4e-4 < r.ss_max_error.max() < 7e-4)     # Fig. 7: about 5e-4 rad for Chen
+    True
+    """
+    from imdob.manipulator import TwoLinkArm
+
+    if observer not in OBSERVERS:
+        raise ValueError(f"observer must be one of {OBSERVERS}, got {observer!r}")
+    start = time.perf_counter()
+    loop = LinearLoop.from_scenario(scenario) if loop is None else loop
+    t = scenario.time_grid
+    ref = scenario.reference
+    qd, dqd, ddqd = (np.array([r.derivative(t, k) for r in ref]) for k in (0, 1, 2))
+    lumped = np.array([d.derivative(t) for d in scenario.disturbance])
+    actual = TwoLinkArm.from_scenario(scenario, "actual")
+    nominal = TwoLinkArm.from_scenario(scenario, "nominal")
+    for k in range(t.size):
+        lumped[:, k] -= actual.bias(qd[:, k], dqd[:, k])
+        if observer == "chen":
+            lumped[:, k] += nominal.bias(qd[:, k], dqd[:, k])
+    sys = loop.closed_loop(observer)
+    x0 = np.zeros(sys.nstates)
+    for i in range(loop.n):
+        x0[sys.state_labels.index(f"plant_q[{i}]")] = scenario.q0[i]
+        x0[sys.state_labels.index(f"plant_dq[{i}]")] = scenario.dq0[i]
+        if observer == "proposed":  # zeta(0) = q'(0): the filter starts at rest
+            x0[sys.state_labels.index(f"zeta_filter_zeta[{i}]")] = scenario.dq0[i]
+    if observer == "chen":  # d-hat(0) = z(0) + X q'(0) = 0
+        z0 = -loop.chen_X @ np.asarray(scenario.dq0, dtype=float)
+        for i in range(loop.n):
+            x0[sys.state_labels.index(f"chen_observer_z[{i}]")] = z0[i]
+    u = np.vstack([qd, dqd, ddqd, lumped])
+    e = control.forced_response(sys, t, u, X0=x0).outputs[: loop.n]
+    A = np.array([[0.0, 1.0], [-scenario.kp, -scenario.kd]])
+    e0 = np.stack([qd[:, 0] - np.asarray(scenario.q0), dqd[:, 0] - np.asarray(scenario.dq0)])
+    dt = t[1] - t[0]
+    step = expm(A * dt)
+    states = np.empty((t.size, 2, loop.n))
+    states[0] = e0
+    for k in range(1, t.size):  # uniform grid: powers of one step
+        states[k] = step @ states[k - 1]
+    return LinearTimeResponse(
+        observer, loop.sigma, t, e, states[:, 0, :].T, time.perf_counter() - start
+    )
+
+
+__all__ = ["LinearTimeResponse", "linear_time_response"]

@@ -1,0 +1,88 @@
+"""``imdob loop``: the contract of DESIGN.md (keys, --json, one-line errors with exit 2)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from imdob.cli import main
+
+
+def run(capsys, *argv: str) -> tuple[int, str, str]:
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_json_keys(capsys):
+    code, out, err = run(capsys, "loop", "--json")
+    assert code == 0 and err == ""
+    data = json.loads(out)
+    for key in (
+        "gain_margin",
+        "phase_margin",
+        "notch_depths",
+        "inertia_ratio_limit",
+        "inertia_ratio_agreement",
+        "inertia_ratio",
+        "predicted_steady_state_error",
+        "margins",
+    ):
+        assert key in data
+    assert data["inertia_ratio_agreement"] < 1e-6
+    for joint in data["inertia_ratio"]:
+        assert (
+            abs(joint["limit_nyquist"] - joint["limit_eig_A_psi"])
+            <= 1e-6 * joint["limit_eig_A_psi"]
+        )
+    depths = {(d["observer"], d["frequency"]): d for d in data["notch_depths"]}
+    assert depths[("proposed", 2.0)]["exact_zero"] and not depths[("chen", 2.0)]["exact_zero"]
+
+
+def test_text_output_and_files(capsys, tmp_path):
+    argv = ["--configuration", "0.17,0.61", "--omega", "0.1,1,10,100,1e3,1e4", "--time-domain"]
+    code, out, _ = run(capsys, "loop", *argv, "--out", str(tmp_path))
+    assert code == 0
+    assert "q* = (0.17, 0.61)" in out and "inertia ratio" in out and "exact 0" in out
+    saved = json.loads((tmp_path / "loop.json").read_text())
+    assert saved["configuration"] == [0.17, 0.61] and saved["frequency_grid"]["points"] == 6
+    assert saved["linear_time_response"]["chen"]["ss_max_error"][0] > 1e-4
+    for stem in ("loop_nyquist", "loop_bode_error", "loop_time_error"):
+        assert (tmp_path / "figures" / f"{stem}.png").stat().st_size > 0
+
+
+def test_siso_with_m_bar(capsys):
+    code, out, _ = run(capsys, "loop", "--m-bar", "2", "--m", "2.5", "--json")
+    data = json.loads(out)
+    assert code == 0 and data["mode"] == "siso"
+    assert data["M"] == [[2.5]] and data["M_bar"] == [[2.0]]
+    assert data["inertia_ratio"][0]["ratio"] == pytest.approx(1.25)
+    code, out, _ = run(capsys, "loop", "--m-bar", "2", "--sigma", "0.01", "--json")
+    assert code == 0 and json.loads(out)["sigma"] == 0.01
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--configuration", "0.1"], "--configuration must have length 2"),
+        (["--configuration", "0.1,0.2,0.3"], "--configuration must have length 2"),
+        (["--configuration", "a,b"], "--configuration must be a number"),
+        (["--omega", ""], "--omega must be a comma-separated list"),
+        (["--omega", "3,2,1"], "--omega must be strictly increasing"),
+        (["--omega", "0,1,2"], "--omega must contain only frequencies > 0"),
+        (["--m-bar", "-1"], "--m-bar must be > 0"),
+        (["--m-bar", "1", "--m", "0"], "--m must be > 0"),
+        (["--m", "2"], "--m must be given only together with --m-bar"),
+        (["--m-bar", "1", "--joint", "3"], "--joint must be an integer in 1..2"),
+        (["--sigma", "1.5"], "--sigma must be in (0, 1)"),
+        (["--alpha-poles=-1,-1"], "alpha_poles must have nu = 7 entries"),
+        (["--alpha-poles=1,-1,-1,-1,-1,-1,-1"], "alpha_poles must lie in the open left"),
+        (["--frequencies", "0,-2"], "frequencies must be >= 0"),
+        (["--scenario", "/nonexistent.toml"], "--scenario must be an existing file"),
+    ],
+)
+def test_bad_input_is_one_line_exit_2(capsys, argv, message):
+    code, out, err = run(capsys, "loop", *argv, "--json")
+    assert code == 2 and out == ""
+    assert err.count("\n") == 1 and message in err
