@@ -13,7 +13,7 @@ from typing import Any
 
 from matplotlib.figure import Figure
 
-from imdob.document import Block, BulletList, Paragraph, Table
+from imdob.document import Block, BulletList, Image, Paragraph, Table
 from imdob.scenario import Scenario, Signal
 
 
@@ -94,6 +94,119 @@ def _complex_text(p: complex) -> str:
     return fmt(p.real) if p.imag == 0 else f"{fmt(p.real)}{p.imag:+.4g}j"
 
 
+def frequency_section(scenario: Scenario, context: dict[str, Any]) -> SectionOutput:
+    """3. Frequency domain: Bode, Nyquist with margins, notch depths, inertia-ratio limit."""
+    from imdob.loop_analysis import loop_analysis
+
+    analysis = loop_analysis(scenario)
+    context["loop"] = analysis
+    d = analysis.to_dict()
+    margin_rows = tuple(
+        (
+            m["label"],
+            _opt(m["gain_margin"]),
+            _opt(m["gain_margin_db"]),
+            _opt(m["phase_margin"]),
+            _opt(m["gain_crossover"]),
+            "yes" if m["stable"] else "**no**",
+        )
+        for key in ("proposed L", "chen L_full")
+        for m in d["margins"][key]
+    )
+    notch_rows = tuple(
+        (
+            n["observer"],
+            fmt(n["frequency"]),
+            "exactly 0" if n["exact_zero"] else fmt(n["magnitude"]),
+            fmt(n["computed_torque_magnitude"]),
+            _opt(n["attenuation_db_vs_computed_torque"]),
+        )
+        for n in d["notch_depths"]
+    )
+    prediction_rows = tuple(
+        (
+            observer,
+            fmt(c["frequency"]),
+            ", ".join(fmt(a) for a in c["amplitude"]),
+        )
+        for observer in ("proposed", "chen")
+        for c in d["predicted_steady_state_error"][observer]["components"]
+    )
+    peaks = {
+        observer: d["predicted_steady_state_error"][observer]["peak_with_reference"]
+        for observer in ("proposed", "chen")
+    }
+    ratio_rows = tuple(
+        (
+            str(r["joint"]),
+            fmt(r["m"]),
+            fmt(r["m_bar"]),
+            fmt(r["ratio"]),
+            fmt(r["mu_over_m_bar"]),
+            fmt(r["limit_nyquist"], 7),
+            fmt(r["limit_eig_A_psi"], 7),
+            fmt(r["relative_agreement"], 2),
+        )
+        for r in d["inertia_ratio"]
+    )
+    blocks: tuple[Block, ...] = (
+        Paragraph(
+            f"Linear loop of the {d['label']}, sigma = {fmt(d['sigma'])}. "
+            + " ".join(d["notes"])
+            + "."
+        ),
+        Table(
+            ("loop", "gain margin", "GM [dB]", "phase margin [deg]", "crossover [rad/s]", "stable"),
+            margin_rows,
+            caption="Margins (python-control convention: a gain margin below 1 means the loop "
+            "tolerates that factor of gain reduction, i.e. a larger actual inertia)",
+        ),
+        Image("figures/loop_nyquist.png", "Nyquist plot of the loop at the plant input"),
+        Table(
+            (
+                "observer",
+                "omega [rad/s]",
+                "|e/tau_d(j omega)|",
+                "computed torque alone",
+                "dB vs CT",
+            ),
+            notch_rows,
+            caption="Notch depths of the error map (largest singular value)",
+        ),
+        Image("figures/loop_bode_q.png", "Bode magnitude of Q_chi and 1 - Q_chi"),
+        Image("figures/loop_bode_error.png", "Bode magnitude of e/tau_d for both observers"),
+        Image("figures/loop_singular_values.png", "MIMO singular values"),
+        Table(
+            ("observer", "omega [rad/s]", "predicted steady-state amplitude per joint [rad]"),
+            prediction_rows,
+            caption="Linear prediction of the steady-state error per disturbance sinusoid "
+            f"(peak incl. reference: proposed {', '.join(fmt(v) for v in peaks['proposed'])}; "
+            f"Chen {', '.join(fmt(v) for v in peaks['chen'])} rad)",
+        ),
+        Table(
+            (
+                "joint",
+                "m",
+                "m-bar",
+                "m/m-bar",
+                "mu/m-bar",
+                "limit (Nyquist)",
+                "limit (eig A_psi)",
+                "rel. agreement",
+            ),
+            ratio_rows,
+            caption="Admissible inertia ratio m/m-bar of the fast loop (sigma -> 0), two "
+            "independent computations",
+        ),
+        Image("figures/loop_inertia_ratio.png", "Inertia-ratio limit against mu/m-bar"),
+    )
+    return SectionOutput(blocks, d, analysis.plot())
+
+
+def _opt(x: float | None, digits: int = 4) -> str:
+    return "n/a" if x is None else fmt(x, digits)
+
+
 def choices_section(scenario: Scenario, context: dict[str, Any]) -> SectionOutput:
     """6. Choices and ambiguities: each point of NOTES' list and the choice made here."""
     default_alpha = all(p == -1 for p in scenario.alpha_poles)
@@ -135,5 +248,6 @@ SectionBuilder = Callable[[Scenario, dict[str, Any]], SectionOutput]
 #: ``(results.json key, heading, builder)`` in report order.
 SECTIONS: tuple[tuple[str, str, SectionBuilder], ...] = (
     ("scenario", "1. Scenario", scenario_section),
+    ("frequency_domain", "3. Frequency domain", frequency_section),
     ("choices", "6. Choices and ambiguities", choices_section),
 )

@@ -1,0 +1,77 @@
+"""The document model renders the same content to Markdown and to self-contained HTML."""
+
+from __future__ import annotations
+
+import base64
+from html.parser import HTMLParser
+from pathlib import Path
+
+import pytest
+
+from imdob.document import (
+    BulletList,
+    Code,
+    Heading,
+    Image,
+    Math,
+    Paragraph,
+    Table,
+    to_html,
+    to_markdown,
+)
+
+# A 1x1 PNG, so the test needs no plotting library.
+_PNG = base64.b64decode(
+    "iVBORw0KGgoAAAANSUhEUgAAAAEAAAABCAYAAAAfFcSJAAAADUlEQVR42mNk+M9QDwADhgGAWjR9awAAAABJRU5ErkJggg=="
+)
+
+
+class _Collector(HTMLParser):
+    """Records tags and every attribute that could load something from outside."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.tags: list[str] = []
+        self.references: list[str] = []
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        self.tags.append(tag)
+        for name, value in attrs:
+            if name in ("src", "href") and value is not None and not value.startswith("data:"):
+                self.references.append(value)
+
+
+@pytest.fixture
+def blocks(tmp_path: Path) -> list:
+    (tmp_path / "figures").mkdir()
+    (tmp_path / "figures" / "dot.png").write_bytes(_PNG)
+    return [
+        Heading("Title <&>", 1),
+        Paragraph("Some **bold** and `code` with a | pipe"),
+        BulletList(("one", "two")),
+        Table(("a", "b"), (("1", "x|y"),), caption="cap"),
+        Image("figures/dot.png", "a dot"),
+        Math(r"\frac{1}{1 - Q_\chi(s)}"),
+        Code("imdob report"),
+    ]
+
+
+def test_markdown_has_relative_image_links_and_escaped_pipes(blocks: list) -> None:
+    md = to_markdown(blocks)
+    assert "![a dot](figures/dot.png)" in md
+    assert "| 1 | x\\|y |" in md
+    assert "$$\n\\frac{1}{1 - Q_\\chi(s)}\n$$" in md
+    assert md.startswith("# Title <&>\n")
+
+
+def test_html_is_self_contained_and_escaped(blocks: list, tmp_path: Path) -> None:
+    page = to_html(blocks, tmp_path, "t")
+    parser = _Collector()
+    parser.feed(page)
+    parser.close()
+    assert parser.references == []
+    assert "img" in parser.tags and "table" in parser.tags
+    assert base64.b64encode(_PNG).decode() in page
+    assert "Title &lt;&amp;&gt;" in page
+    assert "<strong>bold</strong>" in page and "<code>code</code>" in page
+    assert "http" not in page.lower()
