@@ -58,8 +58,8 @@ def format_value(value: object) -> str:
     """Short, unambiguous rendering of a value for an error message."""
     if isinstance(value, str):
         return repr(value)
-    if isinstance(value, float):
-        return repr(value)
+    if isinstance(value, float):  # also NumPy floats, whose repr is "np.float64(...)"
+        return repr(float(value))
     if isinstance(value, complex):
         return f"{value.real:g}{value.imag:+g}j"
     if isinstance(value, Iterable):

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from fractions import Fraction
 from functools import cached_property
 
 import control
@@ -169,7 +170,7 @@ def alpha_from_poles(poles: Sequence[complex], nu: int | None = None) -> np.ndar
         if r.real >= 0:
             raise InputError(
                 "alpha_poles must lie in the open left half-plane (p_alpha Hurwitz), "
-                f"got root {format_value(r if r.imag else r.real)}"
+                f"got root {format_value(r if r.imag else float(r.real))}"
             )
     unmatched = list(roots[np.abs(roots.imag) > 0])
     while unmatched:
@@ -196,14 +197,34 @@ def validate_alpha(alpha: Sequence[float], nu: int | None = None) -> np.ndarray:
         raise InputError.rule("alpha", f"have nu = {nu} entries", list(alpha))
     if not np.all(np.isfinite(a)):
         raise InputError.rule("alpha", "be finite", list(alpha))
-    roots = np.roots(np.concatenate(([1.0], a[::-1])))
+    coefficients = np.concatenate(([1.0], a[::-1]))
+    roots = np.roots(coefficients)
     worst = roots[np.argmax(roots.real)]
-    if worst.real >= 0:
+    # np.roots rounds: roots on the imaginary axis come out with real parts of either sign,
+    # so the decision is the exact Routh test; the computed root only names the culprit.
+    if worst.real >= 0 or not _routh_hurwitz(coefficients):
         raise InputError(
             "alpha must make p_alpha Hurwitz (all roots in the open left half-plane), "
-            f"got root {format_value(worst if worst.imag else worst.real)}"
+            f"got root {format_value(worst if worst.imag else float(worst.real))}"
         )
     return a
+
+
+def _routh_hurwitz(coefficients: Sequence[float]) -> bool:
+    """Whether the polynomial (highest power first, leading coefficient > 0) is Hurwitz.
+
+    Routh's test in exact rational arithmetic on the given doubles: every entry of the first
+    column must be positive (a zero means a root on the imaginary axis or to its right).
+    """
+    above = [Fraction(c) for c in coefficients[0::2]]
+    below = [Fraction(c) for c in coefficients[1::2]]
+    for _ in range(len(coefficients) - 1):
+        if not below or below[0] <= 0:
+            return False
+        below = below + [Fraction(0)] * (len(above) - len(below))
+        ratio = above[0] / below[0]
+        above, below = below, [x - ratio * y for x, y in zip(above[1:], below[1:], strict=True)]
+    return True
 
 
 @dataclass(frozen=True)

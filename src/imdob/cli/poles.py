@@ -1,0 +1,138 @@
+"""``imdob poles``: exact certificate of the poles of ``1/(1 - Q_chi)`` (filter of eq. 11).
+
+Numbers are parsed exactly: decimal and fraction text (``1.5``, ``1e-3``, ``1/3``) become the
+rationals they spell; other expressions (``pi/5``) are evaluated in double precision and then
+rationalised from their shortest repr; complex ``--alpha-poles`` entries are parsed as Python
+complex numbers and each part rationalised the same way (exact for up to 15 significant
+digits). See :func:`imdob.symbolic.exact_number`.
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+import sympy as sp
+
+from imdob.cli.common import CommandOutput, parse_complex_list
+from imdob.errors import InputError
+from imdob.symbolic import PAPER_FREQUENCIES, PAPER_SIGMA, SymbolicCertificate, certify_poles
+
+
+def register(subparsers: Any, parents: list[argparse.ArgumentParser]) -> None:
+    """Add the ``poles`` subcommand."""
+    parser = subparsers.add_parser(
+        "poles",
+        parents=parents,
+        help="exact (SymPy) pole certificate of 1/(1 - Q_chi) for the filter of eq. (11)",
+        description=__doc__.splitlines()[0].replace("``", ""),
+    )
+    parser.add_argument(
+        "--frequencies",
+        metavar="LIST",
+        help="disturbance frequencies [rad/s], comma-separated, 0 for a constant "
+        "(default: the scenario's, else the paper's 0,2,3,5)",
+    )
+    alpha = parser.add_mutually_exclusive_group()
+    alpha.add_argument(
+        "--alpha-poles",
+        metavar="LIST",
+        help="roots of p_alpha, e.g. -1,-2+1j,-2-1j (default: all at -1)",
+    )
+    alpha.add_argument(
+        "--alpha", metavar="LIST", help="coefficients alpha_1,...,alpha_nu of p_alpha"
+    )
+    parser.add_argument("--sigma", metavar="S", help="0 < sigma < 1 (default: 0.001)")
+    parser.add_argument(
+        "--symbolic",
+        action="store_true",
+        help="keep alpha_1..alpha_nu and sigma as symbols",
+    )
+    parser.add_argument(
+        "--symbolic-frequencies",
+        action="store_true",
+        help="replace the positive frequencies by symbols w_1 < ... < w_k (0 stays)",
+    )
+
+
+def run(args: argparse.Namespace) -> CommandOutput:
+    """Build the certificate from the options (and ``--scenario`` defaults)."""
+    frequencies: list[Any] = list(PAPER_FREQUENCIES)
+    sigma: Any = PAPER_SIGMA
+    alpha_poles: list[Any] | None = None
+    if args.scenario is not None:
+        from imdob.scenario import load_scenario
+
+        scenario = load_scenario(args.scenario)
+        frequencies, sigma = list(scenario.frequencies), scenario.sigma
+        alpha_poles = list(scenario.alpha_poles) or None
+    if args.frequencies is not None:
+        frequencies = _items("frequencies", args.frequencies)
+    if args.symbolic:
+        given = {"--sigma": args.sigma, "--alpha": args.alpha, "--alpha-poles": args.alpha_poles}
+        for option, value in given.items():
+            if value is not None:
+                raise InputError.rule(option, "not be given with --symbolic", value)
+        certificate = certify_poles(
+            frequencies, symbolic=True, symbolic_frequencies=args.symbolic_frequencies
+        )
+    else:
+        if args.sigma is not None:
+            sigma = args.sigma
+        alpha = None if args.alpha is None else _items("alpha", args.alpha)
+        if args.alpha_poles is not None:
+            alpha_poles = parse_complex_list("alpha_poles", args.alpha_poles)
+        certificate = certify_poles(
+            frequencies,
+            sigma=sigma,
+            alpha=alpha,
+            alpha_poles=None if alpha is not None else alpha_poles,
+            symbolic_frequencies=args.symbolic_frequencies,
+        )
+    return CommandOutput(certificate.to_dict(), format_certificate(certificate))
+
+
+def _items(name: str, text: str) -> list[str]:
+    """Split ``"0, 1.5,7"`` into its entries, kept as text (exact parsing happens later)."""
+    if not text.strip():
+        return []
+    items = [item.strip() for item in text.split(",")]
+    if not all(items):
+        raise InputError.rule(name, "be a comma-separated list of numbers", text)
+    return items
+
+
+def format_certificate(cert: SymbolicCertificate) -> str:
+    """Human-readable certificate: inputs, ``1 - Q`` factored, pole table, checks, verdict."""
+    join = ", ".join
+    lines = [
+        "Pole certificate of 1/(1 - Q_chi(s)), observer filter of eq. (11)",
+        f"  frequencies  {join(str(w) for w in cert.frequencies)} rad/s   (nu = {cert.nu})",
+        f"  alpha        {join(str(a) for a in cert.alpha)}",
+        f"  sigma        {cert.sigma}",
+        f"  1 - Q(s)   = {cert.one_minus_q_factored}",
+        "",
+        f"  {'pole of 1/(1 - Q)':<24}{'multiplicity':<14}expected",
+    ]
+    expected = cert.expected_poles
+    for root, mult in cert.poles:
+        match = any(m == mult and sp.expand(root - r) == 0 for r, m in expected)
+        lines.append(f"  {sp.sstr(root):<24}{mult:<14}{'yes' if match else 'NO'}")
+    for root, mult in expected:
+        if not any(m == mult and sp.expand(root - r) == 0 for r, m in cert.poles):
+            lines.append(f"  {sp.sstr(root):<24}{mult:<14}MISSING")
+    lines.append("")
+    names = {True: "yes", False: "NO", None: "undecided (see conditions)"}
+    lines.extend(f"  {name:<40}{names[value]}" for name, value in cert.checks.items())
+    lines.extend(f"  condition: {sp.sstr(c)} != 0" for c in cert.check.conditions)
+    lines.extend(f"  assumption: {a}" for a in cert.assumptions)
+    if cert.max_abs_one_minus_q_at_frequencies is not None:
+        lines.append(
+            "  max |1 - Q(j w_k)| in double precision (scaled realization): "
+            f"{cert.max_abs_one_minus_q_at_frequencies:.3g}"
+        )
+    verdict = "yes" if cert.verified else "NO"
+    if cert.verified and cert.assumptions:
+        verdict += ", under the assumptions above"
+    lines.append(f"verified: {verdict}   ({cert.seconds:.3f} s)")
+    return "\n".join(lines)

@@ -1,0 +1,730 @@
+"""Exact (SymPy) derivation of the observer filter ``Q_chi`` of eq. (11) and a pole certificate.
+
+The question this module answers exactly: for a frequency set, ``alpha`` and ``sigma``, are the
+poles of ``1/(1 - Q_chi(s))`` exactly the disturbance's ``0`` (if present) and ``+-j w_k``, each
+simple? :func:`certify_poles` derives ``Q_chi``, ``1 - Q_chi`` and ``1/(1 - Q_chi)`` in exact
+arithmetic and returns a :class:`SymbolicCertificate`.
+
+Derivation (no ``simplify``). Realization (11) has ``A = A_nu - a C_nu`` with ``a = Delta_sigma^-1
+alpha^fl``: observable canonical form. With ``r(s) = [s^(nu-1), ..., s, 1]`` one has ``r(s) (sI -
+A_nu) = [s^nu, 0, ..., 0]`` and ``r(s) a C_nu = (sum_i a_i s^(nu-i)) C_nu``, hence
+
+    r(s) (sI - A) = det(sI - A) C_nu,   det(sI - A) = s^nu + sum_i a_i s^(nu-i),
+
+so ``C_nu (sI - A)^-1 = r(s) / det(sI - A)`` and ``Q_chi = (sum_i B_i s^(nu-i)) / det(sI - A)``:
+numerator and denominator are read off ``B`` and the first column of ``A`` (polynomial
+arithmetic only, milliseconds even for symbolic ``alpha`` and ``sigma`` at ``nu = 7``). Both are
+multiplied by ``sigma^nu`` so the denominator is ``p_alpha(sigma s)``. The certificate then
+*checks*, exactly: that denominator equals ``p_alpha(sigma s)`` built independently from
+``alpha``; ``Q_chi`` is strictly proper; the numerator of ``1 - Q_chi`` is ``sigma^nu D(s)``; no
+root of it is cancelled by ``p_alpha(sigma s)``; and its roots, found by exact factorization,
+are the expected poles with multiplicities.
+
+Exactness of inputs: integers stay integers; decimal text becomes the exact rational it spells
+(``"1.5"`` -> ``3/2``, ``"1e-3"`` -> ``1/1000``, also ``"1/3"``); a Python ``float`` ``x`` becomes
+``sympy.Rational(repr(x))``, the rational its shortest repr spells (``0.1`` -> ``1/10``, not the
+binary double); other expressions (``"pi/5"``) are evaluated by :mod:`imdob.expressions` to a
+double and then rationalised the same way. Exact SymPy numbers (``sympy.pi / 5``) are kept.
+
+Symbols. ``alpha_1..alpha_nu``, ``sigma`` and the frequencies may be SymPy symbols. Then:
+
+* poles ``+-j w_k`` stay symbolic. Verification stays decidable: it is structural, the numerator
+  of ``1 - Q_chi`` factors exactly as ``sigma^nu s^[0] prod_k (s^2 + w_k^2)``; simple poles need
+  the stated assumption ``w_k > 0`` pairwise distinct.
+* with symbolic ``alpha`` (or symbolic frequencies) coprimality of ``D(s)`` and ``p_alpha(sigma
+  s)`` is not decidable in general: it holds iff ``p_alpha(sigma r) != 0`` for every root ``r``
+  of ``D``. Those expressions are reported as conditions, and ``verified`` means "the poles
+  match, given these conditions". They always hold when ``p_alpha`` is Hurwitz: ``sigma r`` is
+  on the imaginary axis (``sigma`` real) and a Hurwitz polynomial has no root there.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+import sympy as sp
+
+from imdob.errors import InputError, require_open_interval
+from imdob.expressions import parse_expression
+from imdob.internal_model import (
+    DisturbanceModel,
+    InternalModel,
+    alpha_from_poles,
+    validate_alpha,
+    validate_frequencies,
+)
+
+#: The Laplace variable.
+s = sp.Symbol("s")
+#: The symbol used for ``sigma`` when it is kept symbolic.
+SIGMA = sp.Symbol("sigma", positive=True)
+#: The paper's frequency set (Section V) and ``sigma``.
+PAPER_FREQUENCIES: tuple[int, ...] = (0, 2, 3, 5)
+PAPER_SIGMA = sp.Rational(1, 1000)
+
+_DECIMAL = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
+
+Pole = tuple[sp.Expr, int]
+
+
+# --------------------------------------------------------------------------- exact inputs
+def exact_number(name: str, value: Any) -> sp.Expr:
+    """Convert a user-given real number to an exact SymPy number.
+
+    Parameters
+    ----------
+    name : str
+        Parameter name for the error message.
+    value : int, float, str or sympy number
+        ``int`` -> ``Integer``; ``float`` -> ``Rational(repr(value))``; decimal or fraction text
+        -> the rational it spells; other text -> :func:`~imdob.expressions.parse_expression`,
+        then rationalised like a float; exact SymPy real numbers are kept.
+
+    Raises
+    ------
+    InputError
+        Garbage, a non-finite value, or text whose value a double cannot represent.
+
+    Examples
+    --------
+    >>> exact_number("w", "1.5"), exact_number("w", 0.1), exact_number("w", "1/3")
+    (3/2, 1/10, 1/3)
+    """
+    if isinstance(value, bool):
+        raise InputError.rule(name, "be a real number", value)
+    if isinstance(value, sp.Basic):
+        if value.is_number and value.is_real and not value.has(sp.Float):
+            return value
+        if isinstance(value, sp.Float):
+            return _from_float(name, float(value), value)
+        raise InputError.rule(name, "be an exact real number", value)
+    if isinstance(value, int | np.integer):
+        return sp.Integer(int(value))
+    if isinstance(value, float | np.floating):
+        return _from_float(name, float(value), value)
+    if isinstance(value, str):
+        return _from_text(name, value)
+    raise InputError.rule(name, "be a real number", value)
+
+
+def exact_complex(name: str, value: Any) -> sp.Expr:
+    """Like :func:`exact_number`, also for complex numbers (real and imaginary part each).
+
+    Examples
+    --------
+    >>> exact_complex("alpha_poles", -0.5 + 0.25j)
+    -1/2 + I/4
+    """
+    if isinstance(value, complex | np.complexfloating):
+        return exact_number(name, float(value.real)) + sp.I * exact_number(name, float(value.imag))
+    return exact_number(name, value)
+
+
+def _from_float(name: str, x: float, shown: object) -> sp.Expr:
+    if not math.isfinite(x):
+        raise InputError.rule(name, "be a finite real number", shown)
+    return sp.Rational(repr(x))
+
+
+def _from_text(name: str, text: str) -> sp.Expr:
+    parts = [part.strip() for part in text.split("/")]
+    if len(parts) <= 2 and all(_DECIMAL.fullmatch(part) for part in parts):
+        values = [_representable(name, part, text) for part in parts]
+        if len(values) == 2:
+            if values[1] == 0:
+                raise InputError.rule(name, "not divide by zero", text)
+            return _representable(name, values[0] / values[1], text)
+        return values[0]
+    try:  # "nan", "inf", "1_000": Python float syntax that is not plain decimal text
+        value = float(text)
+    except ValueError:
+        value = parse_expression(name, text)
+    return _from_float(name, value, text)
+
+
+def _representable(name: str, value: str | sp.Rational, text: str) -> sp.Rational:
+    """``value`` as a Rational, refusing what overflows or underflows a double."""
+    x = float(value)
+    if isinstance(value, str):
+        is_zero = not re.search(r"[1-9]", value.lower().split("e")[0])
+    else:
+        is_zero = value == 0
+    if not math.isfinite(x) or (x == 0.0 and not is_zero):
+        raise InputError.rule(name, "be representable as a double-precision number", text)
+    return sp.Rational(value)
+
+
+# --------------------------------------------------------------------------- symbols
+def alpha_symbols(nu: int) -> tuple[sp.Symbol, ...]:
+    """``(alpha_1, ..., alpha_nu)`` as real SymPy symbols.
+
+    Examples
+    --------
+    >>> alpha_symbols(2)
+    (alpha_1, alpha_2)
+    """
+    return tuple(sp.Symbol(f"alpha_{i}", real=True) for i in range(1, nu + 1))
+
+
+def frequency_symbols(count: int) -> tuple[sp.Symbol, ...]:
+    """``(w_1, ..., w_count)`` as positive SymPy symbols.
+
+    Examples
+    --------
+    >>> frequency_symbols(3)
+    (w_1, w_2, w_3)
+    """
+    return tuple(sp.Symbol(f"w_{k}", positive=True) for k in range(1, count + 1))
+
+
+# --------------------------------------------------------------------------- polynomials
+def disturbance_polynomial(frequencies: Sequence[sp.Expr]) -> sp.Poly:
+    """``D(s) = s^[0 in set] prod_{w != 0} (s^2 + w^2)`` as a :class:`sympy.Poly` in ``s``.
+
+    Examples
+    --------
+    >>> disturbance_polynomial([0, 2]).as_expr()
+    s**3 + 4*s
+    """
+    poly = sp.Poly(1, s)
+    for w in frequencies:
+        poly *= sp.Poly(s, s) if w == 0 else sp.Poly(s**2 + w**2, s)
+    return poly
+
+
+def p_alpha_at_sigma_s(alpha: Sequence[sp.Expr], sigma: sp.Expr) -> sp.Poly:
+    """``p_alpha(sigma s) = (sigma s)^nu + alpha_nu (sigma s)^(nu-1) + ... + alpha_1`` in ``s``.
+
+    Examples
+    --------
+    >>> p_alpha_at_sigma_s([1, 2], sp.Rational(1, 10)).as_expr()
+    s**2/100 + s/5 + 1
+    """
+    nu = len(alpha)
+    terms = [(sigma * s) ** nu] + [alpha[k] * (sigma * s) ** k for k in range(nu)]
+    return sp.Poly(sp.expand(sp.Add(*terms)), s)
+
+
+def realization_matrices(
+    delta: Sequence[sp.Expr], alpha: Sequence[sp.Expr], sigma: sp.Expr
+) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix]:
+    """Exact ``(A, B, C)`` of realization (11) for one joint.
+
+    ``A = A_nu - Delta_sigma^-1 alpha^fl C_nu``, ``B = Delta_sigma^-1 alpha^fl - delta^fl``,
+    ``C = C_nu``; ``delta`` and ``alpha`` are given as ``(x_1, ..., x_nu)``.
+
+    Examples
+    --------
+    >>> A, B, C = realization_matrices([0], [1], sp.Rational(1, 2))
+    >>> A, B, C
+    (Matrix([[-2]]), Matrix([[2]]), Matrix([[1]]))
+    """
+    nu = len(alpha)
+    if len(delta) != nu:
+        raise ValueError("delta and alpha must have the same length nu")
+    column = sp.Matrix([alpha[nu - i] / sigma**i for i in range(1, nu + 1)])
+    A = sp.Matrix(nu, nu, lambda i, j: 1 if j == i + 1 else 0)
+    A[:, 0] -= column
+    B = column - sp.Matrix(list(delta)[::-1])
+    C = sp.Matrix(1, nu, lambda _, j: 1 if j == 0 else 0)
+    return A, B, C
+
+
+def transfer_polynomials(
+    A: sp.Matrix, B: sp.Matrix, C: sp.Matrix, scale: sp.Expr = 1
+) -> tuple[sp.Poly, sp.Poly]:
+    """``scale`` times numerator and denominator of ``C (sI - A)^-1 B``, from the structure.
+
+    Requires the observable canonical form ``A = A_nu - a C_nu``, ``C = C_nu`` (checked), for
+    which ``C (sI - A)^-1 = [s^(nu-1), ..., 1] / det(sI - A)`` and ``det(sI - A) = s^nu +
+    sum_i a_i s^(nu-i)`` (proof in the module docstring). No matrix inverse, no ``simplify``.
+
+    Examples
+    --------
+    >>> A, B, C = realization_matrices([0], [1], sp.Rational(1, 2))
+    >>> num, den = transfer_polynomials(A, B, C)
+    >>> num.as_expr(), den.as_expr()
+    (2, s + 2)
+    """
+    nu = A.rows
+    shift = sp.Matrix(nu, nu, lambda i, j: 1 if j == i + 1 else 0)
+    if A.shape != (nu, nu) or A[:, 1:] != shift[:, 1:] or list(C) != [1] + [0] * (nu - 1):
+        raise ValueError("(A, C) is not in observable canonical form A = A_nu - a C_nu, C = C_nu")
+    powers = [s ** (nu - i) for i in range(1, nu + 1)]
+    det = s**nu - sum(A[i, 0] * powers[i] for i in range(nu))
+    num = sum(B[i, 0] * powers[i] for i in range(nu))
+    return sp.Poly(sp.expand(scale * num), s), sp.Poly(sp.expand(scale * det), s)
+
+
+# --------------------------------------------------------------------------- pole check
+@dataclass(frozen=True)
+class PoleCheck:
+    """Exact comparison of the poles of ``1/(1 - Q) = denominator / numerator`` with ``expected``.
+
+    Attributes
+    ----------
+    poles : tuple of (sympy.Expr, int)
+        Roots of ``numerator / gcd(numerator, denominator)`` with multiplicities.
+    expected : tuple of (sympy.Expr, int)
+        The poles that should appear.
+    resolved : bool
+        Every root was found exactly (``sum of multiplicities == degree``).
+    coprime : bool or None
+        ``gcd(numerator, denominator) = 1``; ``None`` if that depends on free symbols.
+    cancelled : tuple of sympy.Expr
+        Roots of the numerator that the denominator cancels (then they are not poles).
+    conditions : tuple of sympy.Expr
+        Expressions ``denominator(r)`` that must be non-zero for an undecided coprimality.
+    matches : bool
+        ``poles`` equals ``expected`` as a multiset, exactly.
+    """
+
+    poles: tuple[Pole, ...]
+    expected: tuple[Pole, ...]
+    resolved: bool
+    coprime: bool | None
+    cancelled: tuple[sp.Expr, ...]
+    conditions: tuple[sp.Expr, ...]
+    matches: bool
+
+    @property
+    def verified(self) -> bool:
+        """All roots found, none cancelled, and the multiset equals ``expected``."""
+        return self.resolved and self.coprime is not False and self.matches
+
+
+def check_poles(numerator: sp.Poly, denominator: sp.Poly, expected: Sequence[Pole]) -> PoleCheck:
+    """Poles of ``denominator / numerator`` (polynomials in ``s``), compared with ``expected``.
+
+    The numerator is factored exactly into irreducible factors ``f_i^k_i``; ``gcd(numerator,
+    denominator) = prod f_i^j_i`` where ``j_i`` is how often ``f_i`` divides the denominator
+    (pseudo-division, exact). The poles are the roots of the ``f_i^(k_i - j_i)``. This is the
+    exact gcd for numeric coefficients; it avoids SymPy's multivariate ``gcd``, which needs
+    about two minutes for symbolic ``alpha`` and ``sigma`` at ``nu = 7``. When coefficients
+    hold free symbols, ``denominator(r)`` is also evaluated at each pole ``r``: an expression
+    SymPy cannot decide to be non-zero becomes a condition (coprimality then is ``None``).
+
+    Parameters
+    ----------
+    numerator : sympy.Poly
+        Numerator of ``1 - Q`` (for the filter of eq. (11): ``sigma^nu D(s)``).
+    denominator : sympy.Poly
+        Denominator of ``1 - Q`` (``p_alpha(sigma s)``).
+    expected : sequence of (sympy.Expr, int)
+        Expected poles of ``1/(1 - Q)`` with multiplicities.
+
+    Examples
+    --------
+    >>> expected = [(2 * sp.I, 1), (-2 * sp.I, 1)]
+    >>> check = check_poles(sp.Poly(s**2 + 4, s), sp.Poly(s + 1, s), expected)
+    >>> check.verified
+    True
+    >>> check_poles(sp.Poly(s**2 + 4, s), sp.Poly(s**2 + 4, s), check.expected).verified
+    False
+    """
+    content, factors = numerator.factor_list()
+    constants = [content, *(f.as_expr() ** k for f, k in factors if f.degree() == 0)]
+    conditions = [c for c in constants if c.is_zero is None]
+    poles: list[Pole] = []
+    cancelled: list[sp.Expr] = []
+    resolved = not numerator.is_zero
+    for factor, power in factors:
+        if factor.degree() == 0:
+            continue
+        roots, found_all = _roots(factor)
+        resolved = resolved and found_all
+        shared = _divisions(factor, denominator, power)
+        cancelled.extend(r for r, _ in roots if shared)
+        poles.extend((r, (power - shared) * m) for r, m in roots if power > shared)
+    expected = tuple((sp.sympify(r), int(m)) for r, m in expected)
+    poles = list(_ordered_like(poles, expected))
+    if (numerator.free_symbols | denominator.free_symbols) - {s}:
+        for r, _ in poles:
+            value = sp.expand(denominator.as_expr().subs(s, r))
+            if value.is_zero:
+                cancelled.append(r)
+            elif value.is_zero is None:
+                conditions.append(value)
+    coprime = False if cancelled else (None if conditions else True)
+    return PoleCheck(
+        poles=tuple(poles),
+        expected=expected,
+        resolved=resolved,
+        coprime=coprime,
+        cancelled=tuple(cancelled),
+        conditions=tuple(conditions),
+        matches=_same_multiset(poles, expected),
+    )
+
+
+def _divisions(factor: sp.Poly, poly: sp.Poly, limit: int) -> int:
+    """How often (up to ``limit``) the irreducible ``factor`` divides ``poly`` exactly."""
+    count = 0
+    while count < limit and not poly.is_zero:
+        quotient, remainder = sp.pdiv(poly, factor)
+        if not remainder.is_zero:
+            break
+        poly, count = quotient, count + 1
+    return count
+
+
+def _roots(factor: sp.Poly) -> tuple[list[Pole], bool]:
+    """Exact roots of ``factor`` with multiplicities; ``False`` if some were not found."""
+    found = sp.roots(factor)
+    if sum(found.values()) < factor.degree():
+        if factor.free_symbols - {s}:
+            return list(found.items()), False
+        every = factor.all_roots()  # CRootOf: exact, for any numeric polynomial
+        found = {r: every.count(r) for r in dict.fromkeys(every)}
+    return list(found.items()), True
+
+
+def _equal(a: sp.Expr, b: sp.Expr) -> bool:
+    return sp.expand(a - b) == 0
+
+
+def _same_multiset(found: Sequence[Pole], expected: Sequence[Pole]) -> bool:
+    remaining = list(expected)
+    for r, m in found:
+        index = next((i for i, (q, n) in enumerate(remaining) if n == m and _equal(r, q)), None)
+        if index is None:
+            return False
+        remaining.pop(index)
+    return not remaining
+
+
+def _ordered_like(found: Sequence[Pole], expected: Sequence[Pole]) -> tuple[Pole, ...]:
+    """``found`` in the order of ``expected`` (unmatched ones last, in SymPy's sort order)."""
+
+    def rank(pole: Pole) -> tuple[int, Any]:
+        index = next((i for i, (q, _) in enumerate(expected) if _equal(pole[0], q)), len(expected))
+        return index, sp.default_sort_key(pole[0])
+
+    return tuple(sorted(found, key=rank))
+
+
+# --------------------------------------------------------------------------- certificate
+@dataclass(frozen=True)
+class SymbolicCertificate:
+    """Exact ``Q_chi``, ``1 - Q_chi``, ``1/(1 - Q_chi)`` of eq. (11) and the pole certificate.
+
+    Built by :func:`certify_poles`. ``verified`` is true only if every check in ``checks``
+    holds, and the poles match exactly; ``assumptions`` lists what that relies on when symbols
+    are involved (empty for fully numeric input: then the certificate is unconditional).
+
+    Attributes
+    ----------
+    frequencies, alpha : tuple of sympy.Expr
+        Exact inputs; ``alpha = (alpha_1, ..., alpha_nu)``.
+    sigma : sympy.Expr
+    delta : tuple of sympy.Expr
+        ``(delta_1, ..., delta_nu)`` of ``D(s)``.
+    q, one_minus_q, inverse : sympy.Expr
+        ``Q_chi(s)``, ``1 - Q_chi(s)`` and ``1/(1 - Q_chi(s))`` as ratios of expanded polynomials.
+    one_minus_q_factored : sympy.Expr
+        ``1 - Q_chi`` with its numerator (and, for numeric ``alpha``, denominator) factored.
+    check : PoleCheck
+        Poles, expected poles, coprimality.
+    checks : dict of str to bool or None
+        Each exact check by name.
+    assumptions : tuple of str
+    max_abs_one_minus_q_at_frequencies : float or None
+        ``max_k |1 - Q_chi(j w_k)|`` evaluated in double precision from the scaled
+        realization (:meth:`InternalModel.q`), an independent floating-point cross-check;
+        ``None`` if any input is symbolic.
+    seconds : float
+        Wall time of the derivation and certificate.
+    """
+
+    frequencies: tuple[sp.Expr, ...]
+    alpha: tuple[sp.Expr, ...]
+    sigma: sp.Expr
+    delta: tuple[sp.Expr, ...]
+    q: sp.Expr
+    one_minus_q: sp.Expr
+    inverse: sp.Expr
+    one_minus_q_factored: sp.Expr
+    check: PoleCheck
+    checks: dict[str, bool | None]
+    assumptions: tuple[str, ...]
+    max_abs_one_minus_q_at_frequencies: float | None
+    seconds: float
+
+    @property
+    def nu(self) -> int:
+        """Order of the internal model, ``deg D``."""
+        return len(self.delta)
+
+    @property
+    def poles(self) -> tuple[Pole, ...]:
+        """Poles of ``1/(1 - Q_chi)`` with multiplicities (exact)."""
+        return self.check.poles
+
+    @property
+    def expected_poles(self) -> tuple[Pole, ...]:
+        """``0`` if in the set, then ``+j w`` and ``-j w`` for each ``w > 0``; each simple."""
+        return self.check.expected
+
+    @property
+    def verified(self) -> bool:
+        """All checks hold (under ``assumptions``) and the poles match exactly."""
+        return all(value is not False for value in self.checks.values()) and self.check.verified
+
+    @cached_property
+    def latex(self) -> dict[str, str]:
+        """LaTeX of ``Q``, ``1 - Q`` (factored), ``1/(1 - Q)`` and the pole set, for reports."""
+        poles = ", ".join(sp.latex(r) + (f"^{{({m})}}" if m > 1 else "") for r, m in self.poles)
+        return {
+            "Q": sp.latex(self.q),
+            "one_minus_Q": sp.latex(self.one_minus_q_factored),
+            "inverse_one_minus_Q": sp.latex(1 / self.one_minus_q_factored),
+            "poles": r"\{" + poles + r"\}",
+        }
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``imdob poles --json`` object (DESIGN.md keys plus exact strings and LaTeX).
+
+        Examples
+        --------
+        >>> certify_poles([0, 2]).to_dict()["verified"]
+        True
+        """
+        return {
+            "frequencies": [_plain(w) for w in self.frequencies],
+            "nu": self.nu,
+            "delta": [_plain(d) for d in self.delta],
+            "alpha": [_plain(a) for a in self.alpha],
+            "sigma": _plain(self.sigma),
+            "exact": {
+                "frequencies": [str(w) for w in self.frequencies],
+                "delta": [str(d) for d in self.delta],
+                "alpha": [str(a) for a in self.alpha],
+                "sigma": str(self.sigma),
+            },
+            "Q": str(self.q),
+            "one_minus_Q": str(self.one_minus_q_factored),
+            "inverse_one_minus_Q": str(self.inverse),
+            "poles": [_pole_dict(p) for p in self.poles],
+            "expected_poles": [_pole_dict(p) for p in self.expected_poles],
+            "checks": dict(self.checks),
+            "conditions": [f"{sp.sstr(c)} != 0" for c in self.check.conditions],
+            "assumptions": list(self.assumptions),
+            "verified": self.verified,
+            "max_abs_one_minus_Q_at_frequencies": self.max_abs_one_minus_q_at_frequencies,
+            "seconds": self.seconds,
+            "latex": self.latex,
+        }
+
+
+def certify_poles(
+    frequencies: Sequence[Any] = PAPER_FREQUENCIES,
+    *,
+    sigma: Any = None,
+    alpha: Sequence[Any] | None = None,
+    alpha_poles: Sequence[Any] | None = None,
+    symbolic: bool = False,
+    symbolic_frequencies: bool = False,
+) -> SymbolicCertificate:
+    """Derive ``Q_chi`` of eq. (11) exactly and certify the poles of ``1/(1 - Q_chi)``.
+
+    Parameters
+    ----------
+    frequencies : sequence
+        Disturbance frequencies [rad/s] (``0`` for a constant): numbers, text or SymPy
+        symbols (declared positive). Converted exactly, see :func:`exact_number`.
+    sigma : number, text or sympy.Symbol, optional
+        ``0 < sigma < 1``; default ``1/1000`` (the paper's value).
+    alpha : sequence, optional
+        ``(alpha_1, ..., alpha_nu)``: numbers, text or SymPy symbols.
+    alpha_poles : sequence, optional
+        Roots of ``p_alpha`` instead (complex roots with their exact conjugates). Default, if
+        neither is given: all roots at ``-1``.
+    symbolic : bool
+        Use the symbols ``alpha_1..alpha_nu`` and ``sigma`` (then ``alpha``, ``alpha_poles`` and
+        ``sigma`` must be left at their defaults).
+    symbolic_frequencies : bool
+        Replace the positive frequencies by ``w_1 < ... < w_k`` (``0`` stays).
+
+    Returns
+    -------
+    SymbolicCertificate
+
+    Raises
+    ------
+    InputError
+        Bad frequencies, ``alpha``, ``alpha_poles`` or ``sigma`` (one line naming them).
+
+    Examples
+    --------
+    >>> cert = certify_poles([0, 2, 3, 5])
+    >>> cert.nu, cert.verified
+    (7, True)
+    >>> [r for r, _ in cert.poles]
+    [0, 2*I, -2*I, 3*I, -3*I, 5*I, -5*I]
+    >>> cert.one_minus_q_factored
+    s*(s**2 + 4)*(s**2 + 9)*(s**2 + 25)/(s + 1000)**7
+    >>> certify_poles(["1.5"], symbolic=True).one_minus_q_factored
+    sigma**2*(4*s**2 + 9)/(4*(alpha_1 + alpha_2*s*sigma + s**2*sigma**2))
+    """
+    start = time.perf_counter()
+    freqs = _exact_frequencies(frequencies, symbolic_frequencies)
+    D = disturbance_polynomial(freqs)
+    nu = D.degree()
+    if symbolic:
+        if alpha is not None or alpha_poles is not None or sigma is not None:
+            raise InputError.rule(
+                "symbolic", "not be combined with alpha, alpha_poles or sigma values", True
+            )
+        alpha_x, sigma_x = alpha_symbols(nu), SIGMA
+    else:
+        alpha_x = _exact_alpha(alpha, alpha_poles, nu)
+        sigma_x = _exact_sigma(PAPER_SIGMA if sigma is None else sigma)
+    delta = tuple(D.all_coeffs()[1:][::-1])
+    num, den = transfer_polynomials(*realization_matrices(delta, alpha_x, sigma_x), sigma_x**nu)
+    one_minus = den - num
+    expected = _expected_poles(freqs)
+    check = check_poles(one_minus, den, expected)
+    checks = {
+        "denominator_is_p_alpha_sigma_s": (den - p_alpha_at_sigma_s(alpha_x, sigma_x)).is_zero,
+        "Q_strictly_proper": num.degree() < nu and den.degree() == nu,
+        "one_minus_Q_numerator_is_sigma_nu_D": (one_minus - D * sigma_x**nu).is_zero,
+        "poles_resolved": check.resolved,
+        "no_pole_cancelled": check.coprime,
+        "poles_match_expected": check.matches,
+    }
+    numeric_alpha = all(a.is_number for a in alpha_x)
+    den_expr = sp.factor(den.as_expr()) if numeric_alpha else den.as_expr()
+    certificate = SymbolicCertificate(
+        frequencies=freqs,
+        alpha=alpha_x,
+        sigma=sigma_x,
+        delta=delta,
+        q=num.as_expr() / den.as_expr(),
+        one_minus_q=one_minus.as_expr() / den.as_expr(),
+        inverse=den.as_expr() / one_minus.as_expr(),
+        one_minus_q_factored=sp.factor(one_minus.as_expr()) / den_expr,
+        check=check,
+        checks=checks,
+        assumptions=_assumptions(freqs, alpha_x, sigma_x, check),
+        max_abs_one_minus_q_at_frequencies=_float_notch_depth(freqs, alpha_x, sigma_x),
+        seconds=0.0,
+    )
+    return replace(certificate, seconds=time.perf_counter() - start)
+
+
+def _exact_frequencies(frequencies: Sequence[Any], symbolic: bool) -> tuple[sp.Expr, ...]:
+    values = list(frequencies)
+    symbols = [w for w in values if isinstance(w, sp.Symbol)]
+    for w in symbols:
+        if not w.is_positive:
+            raise InputError.rule("frequencies", "be declared positive when symbolic", str(w))
+    if len(set(symbols)) != len(symbols):
+        raise InputError.rule("frequencies", "not repeat a frequency", [str(w) for w in symbols])
+    numbers = [exact_number("frequencies", w) for w in values if not isinstance(w, sp.Symbol)]
+    if numbers or not symbols:
+        validate_frequencies([float(w) for w in numbers])
+    numbers.sort(key=float)
+    if symbolic:
+        positive = [w for w in numbers if w != 0] + symbols
+        return tuple(numbers[:1] if numbers and numbers[0] == 0 else []) + frequency_symbols(
+            len(positive)
+        )
+    return tuple(numbers) + tuple(symbols)
+
+
+def _exact_alpha(
+    alpha: Sequence[Any] | None, alpha_poles: Sequence[Any] | None, nu: int
+) -> tuple[sp.Expr, ...]:
+    if alpha is not None and alpha_poles is not None:
+        raise InputError.rule("alpha", "not be given together with alpha_poles", list(alpha))
+    if alpha is None:
+        return _alpha_from_exact_poles([-1] * nu if alpha_poles is None else alpha_poles, nu)
+    values = [a if isinstance(a, sp.Symbol) else exact_number("alpha", a) for a in alpha]
+    if all(v.is_number for v in values):
+        validate_alpha([float(v) for v in values], nu)
+    elif len(values) != nu:
+        raise InputError.rule("alpha", f"have nu = {nu} entries", [str(v) for v in values])
+    return tuple(values)
+
+
+def _alpha_from_exact_poles(poles: Sequence[Any], nu: int) -> tuple[sp.Expr, ...]:
+    roots = [exact_complex("alpha_poles", r) for r in poles]
+    alpha_from_poles([complex(r) for r in roots], nu)  # count, half-plane and conjugate rules
+    p = sp.Dummy("p")
+    coefficients = sp.Poly(sp.Mul(*[p - r for r in roots]), p).all_coeffs()
+    if any(sp.im(c) != 0 for c in coefficients):
+        raise InputError.rule(
+            "alpha_poles",
+            "contain each complex root with its exact conjugate",
+            [str(r) for r in roots],
+        )
+    return tuple(sp.re(c) for c in coefficients[1:][::-1])
+
+
+def _exact_sigma(sigma: Any) -> sp.Expr:
+    if isinstance(sigma, sp.Symbol):
+        if not sigma.is_positive:
+            raise InputError.rule("sigma", "be declared positive when symbolic", str(sigma))
+        return sigma
+    value = exact_number("sigma", sigma)
+    require_open_interval("sigma", float(value), 0.0, 1.0)
+    return value
+
+
+def _expected_poles(frequencies: Sequence[sp.Expr]) -> tuple[Pole, ...]:
+    poles: list[Pole] = []
+    for w in frequencies:
+        poles.extend([(sp.Integer(0), 1)] if w == 0 else [(sp.I * w, 1), (-sp.I * w, 1)])
+    return tuple(poles)
+
+
+def _assumptions(
+    frequencies: Sequence[sp.Expr], alpha: Sequence[sp.Expr], sigma: sp.Expr, check: PoleCheck
+) -> tuple[str, ...]:
+    out: list[str] = []
+    symbols = [w for w in frequencies if not w.is_number]
+    if symbols:
+        names = ", ".join(str(w) for w in symbols)
+        out.append(f"{names} > 0, pairwise distinct and distinct from the numeric frequencies")
+    if not sigma.is_number:
+        out.append(f"0 < {sigma} < 1 (only {sigma} != 0 is used)")
+    if not all(a.is_number for a in alpha):
+        out.append("p_alpha Hurwitz (alpha symbolic)")
+    if check.conditions:
+        out.append(
+            "p_alpha(sigma*r) != 0 for every root r of D: holds when p_alpha is Hurwitz, since "
+            "sigma*r is on the imaginary axis and a Hurwitz polynomial has no root there"
+        )
+    return tuple(out)
+
+
+def _float_notch_depth(
+    frequencies: Sequence[sp.Expr], alpha: Sequence[sp.Expr], sigma: sp.Expr
+) -> float | None:
+    """``max_k |1 - Q_chi(j w_k)|`` in double precision (scaled realization), or ``None``."""
+    if not all(x.is_number for x in (*frequencies, *alpha, sigma)):
+        return None
+    model = InternalModel(
+        DisturbanceModel(tuple(float(w) for w in frequencies)),
+        tuple(float(a) for a in alpha),
+        float(sigma),
+    )
+    points = 1j * np.array([float(w) for w in frequencies])
+    return float(np.max(np.abs(1.0 - model.q(points))))
+
+
+def _plain(x: sp.Expr) -> float | str:
+    """A float for JSON when ``x`` is a number, else its SymPy string."""
+    return float(x) if x.is_number else str(x)
+
+
+def _pole_dict(pole: Pole) -> dict[str, Any]:
+    r, m = pole
+    return {"re": _plain(sp.re(r)), "im": _plain(sp.im(r)), "multiplicity": m, "exact": str(r)}
