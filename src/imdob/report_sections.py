@@ -13,7 +13,7 @@ from typing import Any
 
 from matplotlib.figure import Figure
 
-from imdob.document import Block, BulletList, Image, Paragraph, Table
+from imdob.document import Block, BulletList, Image, Math, Paragraph, Table
 from imdob.scenario import Scenario, Signal
 
 
@@ -92,6 +92,76 @@ def scenario_section(scenario: Scenario, context: dict[str, Any]) -> SectionOutp
 
 def _complex_text(p: complex) -> str:
     return fmt(p.real) if p.imag == 0 else f"{fmt(p.real)}{p.imag:+.4g}j"
+
+
+def internal_model_section(scenario: Scenario, context: dict[str, Any]) -> SectionOutput:
+    """2. Internal model: delta, alpha, nu, Q_chi and 1 - Q_chi in LaTeX, the pole certificate."""
+    from imdob.symbolic import certify_poles
+
+    cert = certify_poles(
+        scenario.frequencies, sigma=scenario.sigma, alpha_poles=scenario.alpha_poles
+    )
+    general = certify_poles(scenario.frequencies, symbolic=True)
+    d = cert.to_dict()
+    d["general"] = {
+        "one_minus_Q": general.to_dict()["one_minus_Q"],
+        "verified": general.verified,
+        "assumptions": list(general.assumptions),
+        "seconds": general.seconds,
+    }
+    expected = {(p["re"], p["im"]) for p in d["expected_poles"]}
+    pole_rows = tuple(
+        (p["exact"], str(p["multiplicity"]), "yes" if (p["re"], p["im"]) in expected else "**no**")
+        for p in d["poles"]
+    )
+    verdict = "**verified**" if cert.verified else "**NOT verified**"
+    blocks: tuple[Block, ...] = (
+        Table(
+            ("nu", "delta (delta_1..delta_nu)", "alpha (alpha_1..alpha_nu)", "sigma"),
+            (
+                (
+                    str(d["nu"]),
+                    ", ".join(d["exact"]["delta"]),
+                    ", ".join(d["exact"]["alpha"]),
+                    d["exact"]["sigma"],
+                ),
+            ),
+            caption="Disturbance model D(s) = s^nu + delta_nu s^(nu-1) + ... + delta_1 and "
+            "filter parameters (exact)",
+        ),
+        Paragraph(
+            "Derived exactly (SymPy) from realization (11), with alpha and sigma kept as symbols:"
+        ),
+        Math("1 - Q_\\chi(s) = " + general.latex["one_minus_Q"]),
+        Paragraph("With this scenario's numbers:"),
+        Math("1 - Q_\\chi(s) = " + cert.latex["one_minus_Q"]),
+        Math("\\frac{1}{1 - Q_\\chi(s)} = " + cert.latex["inverse_one_minus_Q"]),
+        Table(
+            ("pole of 1/(1 - Q_chi)", "multiplicity", "expected"),
+            pole_rows,
+            caption=f"Pole certificate: {verdict} (expected: 0 if in the set, +-j w_k, each "
+            "simple)",
+        ),
+        Table(
+            ("exact check", "result"),
+            tuple((k, _yes_no(v)) for k, v in d["checks"].items()),
+        ),
+        Paragraph(
+            "max |1 - Q_chi(j w_k)| over the disturbance frequencies, evaluated in floating "
+            "point from the well-conditioned realization: "
+            f"{fmt(d['max_abs_one_minus_Q_at_frequencies'], 3)}"
+            " (round-off; the exact value is 0). General (symbolic alpha, sigma) certificate: "
+            + ("verified" if general.verified else "not verified")
+            + " under: "
+            + "; ".join(general.assumptions)
+            + "."
+        ),
+    )
+    return SectionOutput(blocks, d)
+
+
+def _yes_no(v: bool | None) -> str:
+    return "undecided (see assumptions)" if v is None else ("yes" if v else "**no**")
 
 
 def frequency_section(scenario: Scenario, context: dict[str, Any]) -> SectionOutput:
@@ -248,6 +318,7 @@ SectionBuilder = Callable[[Scenario, dict[str, Any]], SectionOutput]
 #: ``(results.json key, heading, builder)`` in report order.
 SECTIONS: tuple[tuple[str, str, SectionBuilder], ...] = (
     ("scenario", "1. Scenario", scenario_section),
+    ("internal_model", "2. Internal model", internal_model_section),
     ("frequency_domain", "3. Frequency domain", frequency_section),
     ("choices", "6. Choices and ambiguities", choices_section),
 )
