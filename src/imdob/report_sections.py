@@ -277,6 +277,61 @@ def _opt(x: float | None, digits: int = 4) -> str:
     return "n/a" if x is None else fmt(x, digits)
 
 
+def robustness_section(scenario: Scenario, context: dict[str, Any]) -> SectionOutput:
+    """4. Robustness: Hurwitz scan and P_psi certificate per uncertainty set, admissible scale."""
+    from imdob.robust import robust_analysis
+
+    results = {name: robust_analysis(scenario, name) for name in ("configuration", "box")}
+    data = {name: r.to_dict() for name, r in results.items()}
+    rows = tuple(
+        (
+            name,
+            str(d["n_samples"]),
+            "yes" if d["hurwitz"] else "**no**",
+            fmt(d["max_real_eig"]),
+            "**yes**" if d["feasible"] else f"no ({d['status']})",
+            _opt(d["margin"]),
+            _opt(d["P_cond"], 3),
+            _opt(d["admissible_scale"]),
+            _opt(d["hurwitz_scale"]),
+        )
+        for name, d in data.items()
+    )
+    blocks: list[Block] = [
+        Paragraph(
+            "Condition (15) asks for one P_psi = P_psi^T > 0 with P_psi A_psi + A_psi^T P_psi "
+            "<= -I for every admissible (M, M-bar). A_psi (eq. 14) is scanned for stability, a "
+            "common P_psi is searched on the sampled set (interior-point method, no external "
+            "solver), and the certificate is re-checked on a denser grid than the one searched. "
+            "The admissible scale s moves the actual inertia along the geodesic from M-bar "
+            "(s = 0) to M (s = 1) and beyond (each inertia ratio r becomes r^s)."
+        ),
+        Table(
+            (
+                "set",
+                "samples",
+                "Hurwitz",
+                "max Re eig(A_psi)",
+                "common P_psi",
+                "margin on dense grid",
+                "cond P",
+                "admissible scale",
+                "Hurwitz up to scale",
+            ),
+            rows,
+            caption="Robustness of the fast subsystem (margin: largest eigenvalue of "
+            "P A + A^T P + I on the dense grid; negative means (15) holds there)",
+        ),
+        BulletList(tuple(f"{d['description']}. {d['message']}." for d in data.values())),
+    ]
+    figures = {f"robust_{name}": r.plot() for name, r in results.items()}
+    for name in results:
+        blocks.append(
+            Image(f"figures/robust_{name}.png", f"{name} set: A_psi stability and LMI check")
+        )
+    return SectionOutput(tuple(blocks), data, figures)
+
+
 def choices_section(scenario: Scenario, context: dict[str, Any]) -> SectionOutput:
     """6. Choices and ambiguities: each point of NOTES' list and the choice made here."""
     default_alpha = all(p == -1 for p in scenario.alpha_poles)
@@ -320,5 +375,6 @@ SECTIONS: tuple[tuple[str, str, SectionBuilder], ...] = (
     ("scenario", "1. Scenario", scenario_section),
     ("internal_model", "2. Internal model", internal_model_section),
     ("frequency_domain", "3. Frequency domain", frequency_section),
+    ("robustness", "4. Robustness", robustness_section),
     ("choices", "6. Choices and ambiguities", choices_section),
 )

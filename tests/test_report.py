@@ -1,0 +1,159 @@
+"""The design report: complete, self-consistent, atomic, for the paper and a second scenario."""
+
+from __future__ import annotations
+
+import json
+import re
+from html.parser import HTMLParser
+from pathlib import Path
+
+import pytest
+
+from imdob.cli import main
+from imdob.errors import ReportError
+from imdob.report import build_report
+from imdob.scenario import load_scenario
+
+pytestmark = pytest.mark.slow
+
+SECOND = """
+name = "second"
+description = "A different study: other frequencies and gains"
+
+[[disturbance]]
+offset = 2.0
+sinusoids = [{ amplitude = 3.0, frequency = 1.5, phase = 0.3 }, { amplitude = 1.0, frequency = 4.0 }]
+
+[[disturbance]]
+offset = -1.0
+sinusoids = [{ amplitude = 2.0, frequency = 1.5 }, { amplitude = 2.5, frequency = 4.0, phase = "pi/4" }]
+
+[controller]
+kp = 25.0
+kd = 8.0
+mu = 30.0
+sigma = 0.01
+alpha_poles = [-1, -1.5, -2, -2.5, -3]
+
+[simulation]
+t_final = 6.0
+samples = 3001
+"""
+
+_PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+class _Links(HTMLParser):
+    def __init__(self) -> None:
+        super().__init__()
+        self.external: list[str] = []
+        self.images = 0
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        self.images += tag == "img"
+        for name, value in attrs:
+            if name in ("src", "href") and value and not value.startswith(("data:", "#")):
+                self.external.append(value)
+
+
+@pytest.fixture(scope="module")
+def paper_report(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("paper") / "report"
+    assert main(["report", "--out", str(out), "--quiet"]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def second_report(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("second")
+    scenario = folder / "second.toml"
+    scenario.write_text(SECOND, encoding="utf-8")
+    out = folder / "report"
+    assert main(["report", "--scenario", str(scenario), "--out", str(out), "--quiet"]) == 0
+    return out
+
+
+@pytest.mark.parametrize("which", ["paper_report", "second_report"])
+def test_report_files_are_complete_and_valid(which: str, request: pytest.FixtureRequest) -> None:
+    out: Path = request.getfixturevalue(which)
+    md = (out / "report.md").read_text(encoding="utf-8")
+    linked = re.findall(r"!\[[^\]]*\]\(([^)]+)\)", md)
+    assert linked, "the report has figures"
+    for rel in linked:
+        assert not rel.startswith(("/", "http")), rel
+        assert (out / rel).read_bytes()[:8] == _PNG_MAGIC, rel
+    figures = {f"figures/{p.name}" for p in (out / "figures").glob("*.png")}
+    assert figures == set(linked), "every figure written is referenced, and vice versa"
+    for heading in ("1. Scenario", "2. Internal model", "3. Frequency domain", "4. Robustness",
+                    "5. Time domain", "6. Choices and ambiguities", "7. Reproducibility"):
+        assert f"## {heading}" in md
+    page = (out / "report.html").read_text(encoding="utf-8")
+    parser = _Links()
+    parser.feed(page)
+    parser.close()
+    assert parser.external == []
+    assert parser.images == len(linked)
+
+
+@pytest.mark.parametrize("which", ["paper_report", "second_report"])
+def test_results_json_matches_report_numbers(which: str, request: pytest.FixtureRequest) -> None:
+    out: Path = request.getfixturevalue(which)
+    results = json.loads((out / "results.json").read_text(encoding="utf-8"))
+    md = (out / "report.md").read_text(encoding="utf-8")
+    certificate = results["internal_model"]
+    assert certificate["verified"] is True
+    assert f"| {certificate['nu']} |" in md
+    for pole in certificate["poles"]:
+        assert f"| {pole['exact']} | {pole['multiplicity']} | yes |" in md
+    loop = results["frequency_domain"]
+    for row in loop["inertia_ratio"]:
+        assert f"{row['limit_nyquist']:.7g}" in md
+    for name, value in _numbers(results["time_domain"]["table"]):
+        assert f"{value:.4g}" in md, name
+
+
+def _numbers(rows: list[dict]) -> list[tuple[str, float]]:
+    out = []
+    for row in rows:
+        for key, value in row.items():
+            if isinstance(value, float):
+                out.append((f"{row.get('case', '?')}.{key}", value))
+    return out
+
+
+def test_second_scenario_certificate_uses_its_frequencies(second_report: Path) -> None:
+    results = json.loads((second_report / "results.json").read_text(encoding="utf-8"))
+    assert results["internal_model"]["exact"]["frequencies"] == ["0", "3/2", "4"]
+    assert results["internal_model"]["nu"] == 5
+    assert results["scenario"]["kp"] == 25.0
+
+
+def test_failing_stage_leaves_previous_report_untouched(
+    paper_report: Path, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    import imdob.report as report
+
+    target = tmp_path / "kept"
+    target.mkdir()
+    (target / "report.md").write_text("previous", encoding="utf-8")
+
+    def broken(scenario, context):  # noqa: ANN001, ANN202 - stand-in stage
+        raise RuntimeError("boom")
+
+    monkeypatch.setattr(report, "SECTIONS", (("broken", "9. Broken", broken),))
+    with pytest.raises(ReportError, match="9. Broken.*boom"):
+        build_report(load_scenario(), target)
+    assert (target / "report.md").read_text(encoding="utf-8") == "previous"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["kept"], "no temporary folder left"
+
+
+def test_bad_scenario_gives_one_line_and_no_output(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[controller]\nmu = -3\n", encoding="utf-8")
+    out = tmp_path / "out"
+    assert main(["report", "--scenario", str(bad), "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["imdob: error: controller.mu must be > 0, got -3.0"]
+    assert not out.exists()
