@@ -29,14 +29,19 @@ from imdob.errors import InputError
 from imdob.loop import LinearLoop, validate_configuration, validate_omega
 from imdob.loop_analysis import loop_analysis
 from imdob.loop_fast import FastLoop, inertia_ratio_limit
-from imdob.loop_fast import _a_psi as a_psi  # stand-in for imdob.robust (not yet there)
 from imdob.loop_margins import loop_margins, loop_transfer_function
 from imdob.loop_predict import predict_steady_state
 from imdob.loop_time import linear_time_response
+from imdob.robust import A_psi
 from imdob.scenario import Signal, Sinusoid, load_scenario
 
 PAPER = load_scenario()
 BINOMIAL = (1.0, 7.0, 21.0, 35.0, 35.0, 21.0, 7.0)  # p_alpha = (p + 1)^7
+
+
+def a_psi(M, M_bar, mu, alpha):
+    """eq. (14) with the argument order these tests were written in."""
+    return A_psi(M, M_bar, alpha, mu)
 
 
 def arm(sigma: float = 1e-3) -> LinearLoop:
@@ -213,16 +218,6 @@ def test_a_psi_matches_the_paper_formula_and_fast_interconnection():
     stacked = imdob.loop_fast._a_psi_siso(ratios, 13.0, BINOMIAL)
     for k, r in enumerate(ratios):
         assert np.array_equal(stacked[k], a_psi([[r]], [[1.0]], 13.0, BINOMIAL))
-
-
-def test_a_psi_stand_in_equals_robust_a_psi():
-    """Two independent codings of eq. (14): imdob.loop_fast's stand-in and imdob.robust's."""
-    robust = pytest.importorskip("imdob.robust")
-    loop = arm(1e-3)
-    alpha = loop.internal_model.alpha
-    for M, Mb in ((loop.M, loop.M_bar), ([[2.0]], [[3.0]])):
-        ours = a_psi(M, Mb, 50.0, alpha)
-        assert np.allclose(robust.A_psi(M, Mb, alpha, 50.0), ours, rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.parametrize(

@@ -33,31 +33,7 @@ from imdob.errors import InputError, require_positive
 from imdob.internal_model import output_row, shift_matrix, validate_alpha
 from imdob.loop import LinearLoop
 from imdob.loop_margins import Margins, finite_or_none, margins
-
-
-def _a_psi(M: np.ndarray, M_bar: np.ndarray, mu: float, alpha: Sequence[float]) -> np.ndarray:
-    """``A_psi`` of eq. (14) for ``n x n`` inertias ``M`` (actual) and ``M_bar`` (model).
-
-    ``[[I_n (x) A_nu, mu (I_n (x) alpha^fl)], [-(M^-1 (x) C_nu), -mu (M^-1 + M_bar^-1)]]``.
-    (Private stand-in until :mod:`imdob.robust` provides ``A_psi``; same formula.)
-
-    Examples
-    --------
-    >>> _a_psi([[1.0]], [[1.0]], 1.0, [1.0]).tolist()       # nu = 1: [[0, 1], [-1, -2]]
-    [[0.0, 1.0], [-1.0, -2.0]]
-    """
-    M = np.atleast_2d(np.asarray(M, dtype=float))
-    Mb = np.atleast_2d(np.asarray(M_bar, dtype=float))
-    a = np.asarray(alpha, dtype=float)
-    n, nu = M.shape[0], a.size
-    Mi = np.linalg.inv(M)
-    eye = np.eye(n)
-    return np.block(
-        [
-            [np.kron(eye, shift_matrix(nu)), mu * np.kron(eye, a[::-1].reshape(nu, 1))],
-            [-np.kron(Mi, output_row(nu)), -mu * (Mi + np.linalg.inv(Mb))],
-        ]
-    )
+from imdob.robust import A_psi
 
 
 @dataclass(frozen=True, eq=False)
@@ -100,7 +76,7 @@ class FastLoop:
 
     def a_psi(self) -> np.ndarray:
         """``A_psi`` of eq. (14)."""
-        return _a_psi(self.M, self.M_bar, self.mu, self.alpha)
+        return A_psi(self.M, self.M_bar, self.alpha, self.mu)
 
     def blocks(self, broken: Sequence[int] = ()) -> list[control.StateSpace]:
         """Named blocks: inertia ``acc = M^-1 tau``, acceleration filter, ``Q_0``, law."""
@@ -166,16 +142,9 @@ def _names(prefix: str, n: int) -> list[str]:
 
 
 def _a_psi_siso(ratios: np.ndarray, mu_over_m_bar: float, alpha: Sequence[float]) -> np.ndarray:
-    """``A_psi`` for ``n = 1``, ``m-bar = 1`` and ``m = ratio``, stacked over ``ratios``.
-
-    The same matrix as :func:`a_psi` (a test checks it), built without Kronecker products.
-    """
-    r = np.atleast_1d(np.asarray(ratios, dtype=float))
-    base = _a_psi([[1.0]], [[1.0]], mu_over_m_bar, alpha)
-    out = np.broadcast_to(base, (r.size, *base.shape)).copy()
-    out[:, -1, 0] = -1.0 / r
-    out[:, -1, -1] = -mu_over_m_bar * (1.0 / r + 1.0)
-    return out
+    """``A_psi`` for ``n = 1``, ``m-bar = 1`` and ``m = ratio``, stacked over ``ratios``."""
+    r = np.atleast_1d(np.asarray(ratios, dtype=float)).reshape(-1, 1, 1)
+    return A_psi(r, np.ones_like(r), alpha, mu_over_m_bar)
 
 
 def _max_real_eig(ratio: float | np.ndarray, mu_over_m_bar: float, alpha: Sequence[float]):
