@@ -22,11 +22,17 @@ description = "A different study: other frequencies and gains"
 
 [[disturbance]]
 offset = 2.0
-sinusoids = [{ amplitude = 3.0, frequency = 1.5, phase = 0.3 }, { amplitude = 1.0, frequency = 4.0 }]
+sinusoids = [
+    { amplitude = 3.0, frequency = 1.5, phase = 0.3 },
+    { amplitude = 1.0, frequency = 4.0 },
+]
 
 [[disturbance]]
 offset = -1.0
-sinusoids = [{ amplitude = 2.0, frequency = 1.5 }, { amplitude = 2.5, frequency = 4.0, phase = "pi/4" }]
+sinusoids = [
+    { amplitude = 2.0, frequency = 1.5 },
+    { amplitude = 2.5, frequency = 4.0, phase = "pi/4" },
+]
 
 [controller]
 kp = 25.0
@@ -84,8 +90,15 @@ def test_report_files_are_complete_and_valid(which: str, request: pytest.Fixture
         assert (out / rel).read_bytes()[:8] == _PNG_MAGIC, rel
     figures = {f"figures/{p.name}" for p in (out / "figures").glob("*.png")}
     assert figures == set(linked), "every figure written is referenced, and vice versa"
-    for heading in ("1. Scenario", "2. Internal model", "3. Frequency domain", "4. Robustness",
-                    "5. Time domain", "6. Choices and ambiguities", "7. Reproducibility"):
+    for heading in (
+        "1. Scenario",
+        "2. Internal model",
+        "3. Frequency domain",
+        "4. Robustness",
+        "5. Time domain",
+        "6. Choices and ambiguities",
+        "7. Reproducibility",
+    ):
         assert f"## {heading}" in md
     page = (out / "report.html").read_text(encoding="utf-8")
     parser = _Links()
@@ -137,11 +150,11 @@ def test_failing_stage_leaves_previous_report_untouched(
     target.mkdir()
     (target / "report.md").write_text("previous", encoding="utf-8")
 
-    def broken(scenario, context):  # noqa: ANN001, ANN202 - stand-in stage
+    def broken(scenario: object, context: object) -> None:
         raise RuntimeError("boom")
 
     monkeypatch.setattr(report, "SECTIONS", (("broken", "9. Broken", broken),))
-    with pytest.raises(ReportError, match="9. Broken.*boom"):
+    with pytest.raises(ReportError, match=r"9\. Broken.*boom"):
         build_report(load_scenario(), target)
     assert (target / "report.md").read_text(encoding="utf-8") == "previous"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["kept"], "no temporary folder left"

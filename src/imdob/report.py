@@ -26,6 +26,7 @@ from imdob.document import Block, Code, Heading, Image, Paragraph, Table, to_htm
 from imdob.errors import ReportError
 from imdob.report_sections import SECTIONS, SectionOutput
 from imdob.scenario import Scenario
+from imdob.serialize import to_jsonable
 
 ProgressCallback = Callable[[str], None]
 
@@ -95,7 +96,7 @@ def build_report(
         (tmp / "report.md").write_text(to_markdown(blocks), encoding="utf-8")
         (tmp / "report.html").write_text(to_html(blocks, tmp, title), encoding="utf-8")
         (tmp / "results.json").write_text(
-            json.dumps(results, indent=2, allow_nan=False) + "\n", encoding="utf-8"
+            json.dumps(to_jsonable(results), indent=2, allow_nan=False) + "\n", encoding="utf-8"
         )
         seconds["write"] = time.perf_counter() - started
         files = tuple(sorted(str(p.relative_to(tmp)) for p in tmp.rglob("*") if p.is_file()))

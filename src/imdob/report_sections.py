@@ -7,6 +7,7 @@ returns a :class:`SectionOutput`: document blocks, JSON data and named figures.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -274,7 +275,7 @@ def frequency_section(scenario: Scenario, context: dict[str, Any]) -> SectionOut
 
 
 def _opt(x: float | None, digits: int = 4) -> str:
-    return "n/a" if x is None else fmt(x, digits)
+    return "-" if x is None else fmt(x, digits)
 
 
 def robustness_section(scenario: Scenario, context: dict[str, Any]) -> SectionOutput:
@@ -332,6 +333,86 @@ def robustness_section(scenario: Scenario, context: dict[str, Any]) -> SectionOu
     return SectionOutput(tuple(blocks), data, figures)
 
 
+def time_section(scenario: Scenario, context: dict[str, Any]) -> SectionOutput:
+    """5. Time domain: Figs. 2-7, the sigma table beside the paper's, Chen, alpha sensitivity."""
+    from imdob.reproduction import reproduce_paper
+
+    rep = reproduce_paper(scenario)
+    d = rep.to_dict()
+    ss = d["steady_state"]
+    raw: list[tuple[str, float | None, float | None]] = [
+        (f"rms(q1 - q-bar1), sigma = {fmt(r['sigma'])}", r["imdob"], r["paper"])
+        for r in d["rms_diff_q1"]
+    ]
+    raw.append(("log-log slope of rms against sigma", d["slope"]["imdob"], d["slope"]["paper"]))
+    raw += [
+        (f"steady-state error, proposed, sigma = {fmt(r['sigma'])}", r["value"], None)
+        for r in ss["imdob"]
+    ]
+    raw += [
+        ("steady-state error, proposed (paper: sigma not stated)", None, ss["paper"]["imdob"]),
+        (f"steady-state error, Chen (c = {fmt(scenario.chen_c)})", ss["chen"], ss["paper"]["chen"]),
+    ]
+    raw += [
+        (f"Chen / proposed, sigma = {fmt(r['sigma'])}", r["ratio"], ss["paper"]["ratio"])
+        for r in ss["imdob"]
+    ]
+    closest = min(ss["imdob"], key=lambda r: abs(math.log(r["ratio"] / ss["paper"]["ratio"])))
+    rows = tuple((case, _opt(ours), _opt(paper)) for case, ours, paper in raw)
+    alpha_rows = tuple(
+        (fmt(r["root"]), fmt(r["rms_diff_q1"]), fmt(r["steady_state"]))
+        for r in d["alpha_sensitivity"]["runs"]
+    )
+    blocks_finding = Paragraph(
+        "The paper does not say which sigma its steady-state comparison used. Here the ratio "
+        f"Chen / proposed is closest to the paper's {fmt(ss['paper']['ratio'])}x at sigma = "
+        f"{fmt(closest['sigma'])} ({fmt(closest['ratio'])}x, proposed "
+        f"{fmt(closest['value'])} rad against the paper's {fmt(ss['paper']['imdob'])} rad)."
+    )
+    loop = context.get("loop")
+    blocks: list[Block] = [
+        Paragraph(
+            "Closed loop on the full nonlinear 2-DOF arm (actual parameters, disturbance "
+            "applied), against the nominal closed loop q-bar (computed torque on the nominal "
+            f"arm, no disturbance). Windows: rms over the {d['windows']['rms']}; steady-state "
+            f"error: {d['windows']['steady_state']}."
+        ),
+        Table(("quantity [rad]", "imdob", "paper"), rows, caption="Against the paper's numbers"),
+        blocks_finding,
+        Table(
+            (
+                "roots of p_alpha (all at)",
+                f"rms(q1 - q-bar1), sigma = {fmt(rep.alpha_sigma)}",
+                "steady-state error",
+            ),
+            alpha_rows,
+            caption="Why the digits differ from the paper's: alpha is not given there, and the "
+            f"sigma = {fmt(rep.alpha_sigma)} number moves with it",
+        ),
+    ]
+    if loop is not None:
+        chen_pred = loop.to_dict()["predicted_steady_state_error"]["chen"]["peak_with_reference"]
+        blocks.append(
+            Paragraph(
+                "Linear prediction (section 3) of Chen's steady-state error peak per joint: "
+                + ", ".join(fmt(v) for v in chen_pred)
+                + f" rad, against {fmt(ss['chen'])} rad measured here (max over joints)."
+            )
+        )
+    captions = {
+        "fig2_nominal": "Fig. 2: computed torque on the nominal plant without disturbance (q-bar)",
+        "fig3_disturbance": "Fig. 3: the disturbance torques",
+        "fig4_computed_torque": "Fig. 4: computed torque alone on the actual, disturbed plant",
+        "fig5_proposed": f"Fig. 5: the proposed controller (sigma = {fmt(rep.main_sigma)})",
+        "fig6_sigma": "Fig. 6: q1 - q-bar1 for each sigma",
+        "fig7_chen": "Fig. 7: tracking error, proposed against Chen's observer",
+    }
+    figures = rep.figures()
+    blocks += [Image(f"figures/{name}.png", captions.get(name, name)) for name in figures]
+    d["table"] = [{"case": c, "imdob": ours, "paper": paper} for c, ours, paper in raw]
+    return SectionOutput(tuple(blocks), d, figures)
+
+
 def choices_section(scenario: Scenario, context: dict[str, Any]) -> SectionOutput:
     """6. Choices and ambiguities: each point of NOTES' list and the choice made here."""
     default_alpha = all(p == -1 for p in scenario.alpha_poles)
@@ -376,5 +457,6 @@ SECTIONS: tuple[tuple[str, str, SectionBuilder], ...] = (
     ("internal_model", "2. Internal model", internal_model_section),
     ("frequency_domain", "3. Frequency domain", frequency_section),
     ("robustness", "4. Robustness", robustness_section),
+    ("time_domain", "5. Time domain", time_section),
     ("choices", "6. Choices and ambiguities", choices_section),
 )

@@ -1,4 +1,4 @@
-"""Helpers shared by the subcommand modules: output container, list parsing, JSON."""
+"""Helpers shared by the subcommand modules: output container and list parsing."""
 
 from __future__ import annotations
 
@@ -6,10 +6,11 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
 from imdob.errors import InputError
 from imdob.expressions import parse_expression
+from imdob.serialize import to_jsonable
+
+__all__ = ["CommandOutput", "parse_complex_list", "parse_list", "to_jsonable"]
 
 
 @dataclass(frozen=True)
@@ -44,29 +45,3 @@ def parse_complex_list(name: str, text: str) -> list[complex]:
             raise InputError.rule(name, "contain only finite numbers", item)
         values.append(value)
     return values
-
-
-def to_jsonable(value: Any) -> Any:
-    """Convert NumPy scalars/arrays, tuples and complex numbers to plain JSON types.
-
-    Complex numbers become ``{"re": ..., "im": ...}``. Non-finite floats are an error: JSON
-    output never carries a silent NaN.
-    """
-    if isinstance(value, dict):
-        return {str(k): to_jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [to_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return to_jsonable(value.tolist())
-    if isinstance(value, np.bool_ | bool):
-        return bool(value)
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, complex | np.complexfloating):
-        return {"re": to_jsonable(float(value.real)), "im": to_jsonable(float(value.imag))}
-    if isinstance(value, float | np.floating):
-        v = float(value)
-        if not math.isfinite(v):
-            raise ValueError(f"non-finite number {v} in JSON output")
-        return v
-    return value
