@@ -11,8 +11,15 @@ import pytest
 from imdob.cli import main
 
 DESIGN_KEYS = {
-    "nu", "delta", "alpha", "one_minus_Q", "poles", "expected_poles", "verified",
-    "max_abs_one_minus_Q_at_frequencies", "seconds",
+    "nu",
+    "delta",
+    "alpha",
+    "one_minus_Q",
+    "poles",
+    "expected_poles",
+    "verified",
+    "max_abs_one_minus_Q_at_frequencies",
+    "seconds",
 }
 
 
@@ -138,13 +145,19 @@ def test_bad_input_is_one_line_exit_2(capsys, args, message) -> None:
 def test_subprocess_entry_point() -> None:
     bad = subprocess.run(
         [sys.executable, "-m", "imdob", "poles", "--frequencies", "2,2"],
-        capture_output=True, text=True, timeout=120, check=False,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
     )
     assert bad.returncode == 2 and bad.stdout == ""
     assert bad.stderr == "imdob: error: frequencies must not repeat a frequency, got 2.0\n"
     good = subprocess.run(
         [sys.executable, "-m", "imdob", "poles", "--alpha-poles", "-1,-1,-1,-1,-1,-1,-1", "--json"],
-        capture_output=True, text=True, timeout=120, check=False,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
     )
     assert good.returncode == 0 and good.stderr == ""
     assert json.loads(good.stdout)["verified"] is True

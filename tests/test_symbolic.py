@@ -272,8 +272,15 @@ def test_symbolic_rejects_numeric_alpha_or_sigma() -> None:
 def test_to_dict_has_the_design_keys_and_is_json() -> None:
     data = certify_poles().to_dict()
     for key in (
-        "nu", "delta", "alpha", "one_minus_Q", "poles", "expected_poles", "verified",
-        "max_abs_one_minus_Q_at_frequencies", "seconds",
+        "nu",
+        "delta",
+        "alpha",
+        "one_minus_Q",
+        "poles",
+        "expected_poles",
+        "verified",
+        "max_abs_one_minus_Q_at_frequencies",
+        "seconds",
     ):
         assert key in data
     assert data["one_minus_Q"] == "s*(s**2 + 4)*(s**2 + 9)*(s**2 + 25)/(s + 1000)**7"

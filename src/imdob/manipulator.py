@@ -63,8 +63,8 @@ class TwoLinkArm:
     >>> from imdob.scenario import load_scenario
     >>> arm = TwoLinkArm.from_scenario(load_scenario(), "nominal")
     >>> arm.inertia(np.zeros(2)).round(4)
-    array([[3.5625, 1.125 ],
-           [1.125 , 0.6563]])
+    array([[3.8906, 1.2188],
+           [1.2188, 0.6562]])
     """
 
     links: LinkParameters
@@ -130,14 +130,24 @@ class TwoLinkArm:
         c1, c2 = hs * dq[1], hs * dq[0]
         return np.array([[-c1, -c1 - c2], [c2, 0.0]])
 
+    @property
+    def k1(self) -> float:
+        """``(m1 lc1 + m2 l1) g``: ``g1 = k1 cos q1``."""
+        p = self.links
+        return (p.m1 * p.lc1 + p.m2 * p.l1) * self.g
+
+    @property
+    def k2(self) -> float:
+        """``m2 lc2 g``: ``g2 = k2 cos(q1 + q2)``."""
+        return self.links.m2 * self.links.lc2 * self.g
+
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """``G = [g1 + g2, g2]``.
 
         ``g1 = (m1 lc1 + m2 l1) g cos q1``, ``g2 = m2 lc2 g cos(q1 + q2)``.
         """
-        p = self.links
-        g1 = (p.m1 * p.lc1 + p.m2 * p.l1) * self.g * math.cos(q[0])
-        g2 = p.m2 * p.lc2 * self.g * math.cos(q[0] + q[1])
+        g1 = self.k1 * math.cos(q[0])
+        g2 = self.k2 * math.cos(q[0] + q[1])
         return np.array([g1 + g2, g2])
 
     def bias(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
@@ -146,10 +156,7 @@ class TwoLinkArm:
 
     def potential_energy(self, q: np.ndarray) -> float:
         """``P(q)`` with ``G = dP/dq``: ``(m1 lc1 + m2 l1) g sin q1 + m2 lc2 g sin(q1 + q2)``."""
-        p = self.links
-        return self.g * (
-            (p.m1 * p.lc1 + p.m2 * p.l1) * math.sin(q[0]) + p.m2 * p.lc2 * math.sin(q[0] + q[1])
-        )
+        return self.k1 * math.sin(q[0]) + self.k2 * math.sin(q[0] + q[1])
 
     def energy(self, q: np.ndarray, dq: np.ndarray) -> float:
         """Total energy ``q'^T M q' / 2 + P(q)``."""
@@ -159,3 +166,37 @@ class TwoLinkArm:
     def acceleration(self, q: np.ndarray, dq: np.ndarray, torque: np.ndarray) -> np.ndarray:
         """Forward dynamics ``q'' = M(q)^-1 (torque - N(q, q'))`` (torque includes ``tau_d``)."""
         return np.linalg.solve(self.inertia(q), np.asarray(torque, dtype=float) - self.bias(q, dq))
+
+    # ------------------------------------------------------------- analytic derivatives
+    def inertia_derivative(self, q: np.ndarray) -> np.ndarray:
+        """``dM/dq2 = -h sin q2 [[2, 1], [1, 0]]`` (``M`` does not depend on ``q1``).
+
+        With it ``M' = (dM/dq2) q2'``, and :meth:`coriolis` satisfies ``M' - 2 C`` skew-symmetric.
+        """
+        d = -self.h * math.sin(q[1])
+        return np.array([[2 * d, d], [d, 0.0]])
+
+    def bias_jacobian(self, q: np.ndarray, dq: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(dN/dq, dN/dq')`` of ``N = C(q, q') q' + G(q)``, each ``(2, 2)``.
+
+        ``N1 = -h sin q2 (2 q1' q2' + q2'^2) + k1 cos q1 + k2 cos(q1 + q2)`` and
+        ``N2 = h sin q2 q1'^2 + k2 cos(q1 + q2)``.
+
+        Examples
+        --------
+        >>> from imdob.scenario import load_scenario
+        >>> arm = TwoLinkArm.from_scenario(load_scenario(), "actual")
+        >>> dn_dq, dn_ddq = arm.bias_jacobian(np.array([0.1, 0.2]), np.zeros(2))
+        >>> bool(np.all(dn_ddq == 0))  # no velocity, no Coriolis sensitivity
+        True
+        """
+        w1, w2 = float(dq[0]), float(dq[1])
+        s2, c2 = math.sin(q[1]), math.cos(q[1])
+        hs, hc = self.h * s2, self.h * c2
+        g12 = -self.k2 * math.sin(q[0] + q[1])
+        g1 = -self.k1 * math.sin(q[0])
+        dn_dq = np.array(
+            [[g1 + g12, -hc * (2 * w1 * w2 + w2 * w2) + g12], [g12, hc * w1 * w1 + g12]]
+        )
+        dn_ddq = np.array([[-2 * hs * w2, -2 * hs * (w1 + w2)], [2 * hs * w1, 0.0]])
+        return dn_dq, dn_ddq

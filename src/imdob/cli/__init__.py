@@ -23,7 +23,7 @@ from imdob.cli.common import CommandOutput, to_jsonable
 from imdob.errors import InputError, ReportError, SimulationError
 
 #: Subcommand modules, in the order ``imdob --help`` lists them.
-COMMANDS: tuple[str, ...] = ("poles", "scenario", "report", "loop", "lmi")
+COMMANDS: tuple[str, ...] = ("poles", "scenario", "report", "loop", "lmi", "simulate")
 
 __all__ = ["COMMANDS", "CommandOutput", "build_parser", "main"]
 

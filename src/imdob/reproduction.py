@@ -1,0 +1,326 @@
+"""Reproduction of the paper's Section V: the runs behind Figs. 2-7 and their numbers.
+
+:func:`reproduce_paper` runs the nominal loop (``q-bar``), computed torque on the disturbed
+arm, the proposed controller for several ``sigma``, Chen's observer, and the proposed
+controller at ``sigma = 0.1`` for other roots of ``p_alpha``; :class:`PaperReproduction`
+holds them, computes the table and draws the figures without simulating again, so
+``analysis/reproduce.py`` and the design report quote the same numbers.
+
+Windows (printed with every table): ``rms`` -- over the whole horizon, every sample of the
+scenario grid (paper: 10001 samples on [0, 10] s); ``steady-state error`` -- ``max_i max_t
+|qd_i - q_i|`` over the second half ``[t_final/2, t_final]``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from imdob.scenario import Scenario, load_scenario
+from imdob.simulate import SimulationResult, simulate
+
+#: rms(q1 - q-bar1) [rad] the paper reports, by sigma (Section V).
+PAPER_RMS_DIFF: dict[float, float] = {0.1: 5.34e-4, 0.01: 4.19e-5, 0.001: 2.63e-6}
+#: Steady-state error magnitudes [rad] the paper reports (proposed, Chen with c = 1000).
+PAPER_STEADY_STATE: dict[str, float] = {"imdob": 2e-5, "chen": 5e-4}
+
+
+@dataclass(frozen=True)
+class PaperReproduction:
+    """The runs of Section V and what the paper reports about them.
+
+    Attributes
+    ----------
+    scenario : Scenario
+    nominal, ct, chen : SimulationResult
+    imdob : mapping of float to SimulationResult
+        The proposed controller by ``sigma`` (descending).
+    alpha : mapping of float to SimulationResult
+        The proposed controller at ``alpha_sigma`` with every root of ``p_alpha`` at the key.
+    alpha_sigma : float
+    wall_seconds : float
+        Time of all simulations.
+    """
+
+    scenario: Scenario
+    nominal: SimulationResult
+    ct: SimulationResult
+    imdob: Mapping[float, SimulationResult]
+    chen: SimulationResult
+    alpha: Mapping[float, SimulationResult]
+    alpha_sigma: float
+    wall_seconds: float
+
+    # ------------------------------------------------------------------ numbers
+    @property
+    def main_sigma(self) -> float:
+        """``sigma`` of Figs. 5 and 7: the scenario's (Table I) if simulated, else the smallest."""
+        return self.scenario.sigma if self.scenario.sigma in self.imdob else min(self.imdob)
+
+    def rms_diff(self, result: SimulationResult, joint: int = 0) -> float:
+        """rms of ``q_joint - q-bar_joint`` over the whole horizon."""
+        return result.metrics(self.nominal).rms_diff_nominal[joint]  # type: ignore[index]
+
+    @staticmethod
+    def steady_state(result: SimulationResult) -> float:
+        """Steady-state error magnitude: ``max_i max_{t >= t_final/2} |e_i|``."""
+        return max(result.metrics().ss_max_error)
+
+    def slope(self) -> float:
+        """Least-squares slope of ``log10 rms(q1 - q-bar1)`` against ``log10 sigma``."""
+        sig = np.log10(list(self.imdob))
+        rms = np.log10([self.rms_diff(r) for r in self.imdob.values()])
+        return float(np.polyfit(sig, rms, 1)[0])
+
+    @staticmethod
+    def paper_slope() -> float:
+        """The same slope from the paper's three numbers."""
+        sig = np.log10(list(PAPER_RMS_DIFF))
+        return float(np.polyfit(sig, np.log10(list(PAPER_RMS_DIFF.values())), 1)[0])
+
+    def windows(self) -> dict[str, str]:
+        """The windows of every number, as printed."""
+        t_final, k = float(self.nominal.t[-1]), self.nominal.t.size
+        return {
+            "rms": f"whole horizon [0, {t_final:g}] s, all {k} grid samples",
+            "steady_state": (
+                f"max over joints and t in [{t_final / 2:g}, {t_final:g}] s of |qd - q|"
+            ),
+        }
+
+    def to_dict(self) -> dict[str, Any]:
+        """Every number of the table, JSON-ready."""
+        chen = self.steady_state(self.chen)
+        return {
+            "scenario": self.scenario.name,
+            "windows": self.windows(),
+            "rms_diff_q1": [
+                {"sigma": s, "imdob": self.rms_diff(r), "paper": PAPER_RMS_DIFF.get(s)}
+                for s, r in self.imdob.items()
+            ],
+            "slope": {"imdob": self.slope(), "paper": self.paper_slope()},
+            "steady_state": {
+                "chen": chen,
+                "imdob": [
+                    {
+                        "sigma": s,
+                        "value": self.steady_state(r),
+                        "ratio": chen / self.steady_state(r),
+                    }
+                    for s, r in self.imdob.items()
+                ],
+                "paper": {
+                    **PAPER_STEADY_STATE,
+                    "ratio": PAPER_STEADY_STATE["chen"] / PAPER_STEADY_STATE["imdob"],
+                },
+            },
+            "alpha_sensitivity": {
+                "sigma": self.alpha_sigma,
+                "runs": [
+                    {
+                        "root": root,
+                        "rms_diff_q1": self.rms_diff(r),
+                        "steady_state": self.steady_state(r),
+                    }
+                    for root, r in self.alpha.items()
+                ],
+                "paper": PAPER_RMS_DIFF.get(self.alpha_sigma),
+            },
+            "runs": {
+                name: r.to_dict(None if name == "nominal" else self.nominal)
+                for name, r in self._named_runs().items()
+            },
+            "wall_seconds": self.wall_seconds,
+        }
+
+    def _named_runs(self) -> dict[str, SimulationResult]:
+        runs = {"nominal": self.nominal, "ct": self.ct, "chen": self.chen}
+        runs.update({f"imdob_sigma_{s:g}": r for s, r in self.imdob.items()})
+        runs.update({f"imdob_alpha_{a:g}": r for a, r in self.alpha.items()})
+        return runs
+
+    def table(self) -> str:
+        """The comparison with the paper as plain text (windows included)."""
+        d = self.to_dict()
+
+        def row(label: str, *cells: object) -> str:
+            text = [_three_digits(c) if isinstance(c, float) else str(c) for c in cells]
+            return f"  {label:<30}" + "".join(f"{c:<14}" for c in text).rstrip()
+
+        def head(label: str, *columns: str) -> str:
+            return f"{label:<32}" + "".join(f"{c:<14}" for c in columns).rstrip()
+
+        lines = [head("rms(q1 - q-bar1) [rad]", "imdob", "paper")]
+        for r in d["rms_diff_q1"]:
+            lines.append(row(f"sigma = {r['sigma']:g}", r["imdob"], r["paper"] or "-"))
+        lines.append(row("log-log slope vs sigma", d["slope"]["imdob"], d["slope"]["paper"]))
+        ss = d["steady_state"]
+        paper = ss["paper"]
+        lines.append(head("steady-state error [rad]", "proposed", "Chen", "Chen/proposed"))
+        for r in ss["imdob"]:
+            lines.append(row(f"sigma = {r['sigma']:g}", r["value"], ss["chen"], r["ratio"]))
+        lines.append(row("paper (sigma not stated)", paper["imdob"], paper["chen"], paper["ratio"]))
+        lines.append(f"Chen's observer: c = {self.scenario.chen_c:g}")
+        lines.append(
+            head(
+                f"alpha sensitivity, sigma = {self.alpha_sigma:g}", "rms(q1-qbar1)", "steady-state"
+            )
+        )
+        for r in d["alpha_sensitivity"]["runs"]:
+            lines.append(
+                row(f"all roots of p_alpha at {r['root']:g}", r["rms_diff_q1"], r["steady_state"])
+            )
+        lines += ["windows:"] + [f"  {k}: {v}" for k, v in d["windows"].items()]
+        return "\n".join(lines)
+
+    # ------------------------------------------------------------------ figures
+    def figures(self) -> dict[str, Figure]:
+        """Figs. 2-7 with the paper's axes and legends, by file stem."""
+        main = self.imdob[self.main_sigma]
+        fig2 = self.nominal.plot("angles")
+        fig3 = self.ct.plot("disturbance")
+        fig4 = self.ct.plot("angles")
+        fig5 = main.plot("angles")
+        _limits(fig2, (-0.6, 0.8))
+        _limits(fig3, (-4, 14))
+        _limits(fig4, (-0.6, 1.2))
+        _limits(fig5, (-0.6, 0.8))
+        return {
+            "fig2_nominal": fig2,
+            "fig3_disturbance": fig3,
+            "fig4_computed_torque": fig4,
+            "fig5_proposed": fig5,
+            "fig6_sigma": self._figure_sigma(),
+            "fig7_chen": self._figure_chen(main),
+        }
+
+    def _figure_sigma(self) -> Figure:
+        """Fig. 6: ``q1 - q-bar1`` per sigma on the paper's axis, and ``|.|`` on a log axis."""
+        fig = Figure(figsize=(6.4, 6.0), layout="constrained")
+        top, bottom = fig.subplots(2, 1, sharex=True)
+        floor = min(self.rms_diff(r) for r in self.imdob.values()) * 1e-3
+        for s, r in self.imdob.items():
+            diff = r.q[0] - self.nominal.q[0]
+            top.plot(r.t, diff, label=f"σ = {s:g}")
+            bottom.semilogy(r.t, np.maximum(np.abs(diff), floor), label=f"σ = {s:g}")
+        top.set_ylim(-5e-5, 5e-5)
+        bottom.set_ylim(bottom=floor)
+        top.set_ylabel("Difference [rad]")
+        top.set_title("q1 - q̄1 (paper's axis; larger sigma leaves it)", fontsize=9)
+        bottom.set_ylabel("|q1 - q̄1| [rad]")
+        bottom.set_xlabel("Time [s]")
+        for ax in (top, bottom):
+            ax.set_xlim(float(self.nominal.t[0]), float(self.nominal.t[-1]))
+            ax.grid(True, alpha=0.3)
+            ax.legend(loc="upper right")
+        return fig
+
+    def _figure_chen(self, main: SimulationResult) -> Figure:
+        """Fig. 7: tracking errors of the proposed controller and of Chen's."""
+        fig = Figure(figsize=(6.4, 4.0), layout="constrained")
+        ax = fig.add_subplot()
+        proposed = f"proposed controller (σ = {self.main_sigma:g})"
+        for r, name in ((main, proposed), (self.chen, "Chen's controller")):
+            for i in range(r.e.shape[0]):
+                ax.plot(r.t, r.e[i], label=f"e{i + 1} {name}")
+        ax.set_ylim(-5e-3, 5e-3)
+        ax.set_xlim(float(main.t[0]), float(main.t[-1]))
+        ax.set_xlabel("Time [s]")
+        ax.set_ylabel("Tracking Error [rad]")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper right")
+        return fig
+
+    def write_figures(self, directory: str | Path, *, dpi: int = 120) -> list[Path]:
+        """Save :meth:`figures` as ``DIR/<name>.png``; return the paths."""
+        out = Path(directory)
+        out.mkdir(parents=True, exist_ok=True)
+        paths = []
+        for name, fig in self.figures().items():
+            path = out / f"{name}.png"
+            fig.savefig(path, dpi=dpi)
+            paths.append(path)
+        return paths
+
+
+def _three_digits(x: float) -> str:
+    """Three significant digits: ``0.0123`` -> ``1.23e-02``, ``25.1`` -> ``25.1``."""
+    return f"{x:.3g}" if x == 0 or 0.01 <= abs(x) < 1e4 else f"{x:.2e}"
+
+
+def _limits(fig: Figure, ylim: tuple[float, float]) -> None:
+    """The paper's y-axis, widened (5% margin) where the data leave it."""
+    ax = fig.axes[0]
+    data = np.concatenate([line.get_ydata() for line in ax.get_lines()])
+    low, high = float(np.min(data)), float(np.max(data))
+    margin = 0.05 * (high - low)
+    ax.set_ylim(min(ylim[0], low - margin), max(ylim[1], high + margin))
+
+
+def reproduce_paper(
+    scenario: Scenario | None = None,
+    *,
+    sigmas: Sequence[float] = (0.1, 0.01, 0.001),
+    alpha_roots: Sequence[float] = (-0.5, -1.0, -2.0),
+    alpha_sigma: float = 0.1,
+    **options: Any,
+) -> PaperReproduction:
+    """Run every simulation of Section V (plus the ``alpha`` study) once.
+
+    Parameters
+    ----------
+    scenario : Scenario, optional
+        Default: the paper scenario.
+    sigmas : sequence of float
+        ``sigma`` values of Fig. 6 (the scenario's ``sigma`` is used for Figs. 5 and 7 when
+        it is among them).
+    alpha_roots : sequence of float
+        Roots (each of multiplicity ``nu``) of ``p_alpha`` for the sensitivity study.
+    alpha_sigma : float
+        ``sigma`` of the sensitivity study.
+    **options
+        Passed to :func:`imdob.simulate.simulate` (``rtol``, ``atol``, ``method``, ...).
+
+    Examples
+    --------
+    >>> rep = reproduce_paper(sigmas=(0.1, 0.01), alpha_roots=(-1.0,))
+    >>> sorted(rep.figures())[:2]
+    ['fig2_nominal', 'fig3_disturbance']
+    """
+    scenario = load_scenario() if scenario is None else scenario
+    start = time.perf_counter()
+    nu = scenario.internal_model.nu
+    nominal = simulate(scenario, "nominal", **options)
+    ct = simulate(scenario, "ct", **options)
+    imdob = {
+        float(s): simulate(scenario, "imdob", sigma=s, **options) for s in sorted(sigmas)[::-1]
+    }
+    chen = simulate(scenario, "chen", **options)
+    default_roots = all(p == -1 for p in scenario.alpha_poles)
+    alpha = {}
+    for root in alpha_roots:
+        if root == -1.0 and default_roots and float(alpha_sigma) in imdob:
+            alpha[float(root)] = imdob[float(alpha_sigma)]
+        else:
+            alpha[float(root)] = simulate(
+                scenario, "imdob", sigma=alpha_sigma, alpha_poles=[root] * nu, **options
+            )
+    return PaperReproduction(
+        scenario=scenario,
+        nominal=nominal,
+        ct=ct,
+        imdob=imdob,
+        chen=chen,
+        alpha=alpha,
+        alpha_sigma=float(alpha_sigma),
+        wall_seconds=time.perf_counter() - start,
+    )
+
+
+__all__ = ["PAPER_RMS_DIFF", "PAPER_STEADY_STATE", "PaperReproduction", "reproduce_paper"]

@@ -1,0 +1,146 @@
+"""``imdob simulate``: DESIGN.md keys per controller, trajectory files, one-line errors (exit 2)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from imdob.cli import main
+
+DESIGN_KEYS = {
+    "controller",
+    "sigma",
+    "t_final",
+    "samples",
+    "rms_error",
+    "ss_max_error",
+    "wall_seconds",
+    "solver",
+}
+
+
+def _json(capsys, *args: str) -> dict:
+    assert main(["simulate", *args, "--json"]) == 0
+    out, err = capsys.readouterr()
+    assert err == "" and out.count("\n") == 1
+    return json.loads(out)
+
+
+@pytest.mark.parametrize("controller", ["nominal", "ct", "imdob", "chen"])
+def test_json_per_controller(capsys, controller: str) -> None:
+    data = _json(capsys, "--controller", controller)
+    assert set(data) >= DESIGN_KEYS
+    assert data["controller"] == controller
+    assert data["t_final"] == 10.0 and data["samples"] == 10001
+    assert len(data["rms_error"]) == len(data["ss_max_error"]) == 2
+    assert ("rms_diff_nominal" in data) == (controller != "nominal")
+    assert data["sigma"] == (0.001 if controller == "imdob" else None)
+    assert {"method", "rtol", "atol", "nsteps", "nfev", "njev", "nlu"} <= set(data["solver"])
+    assert data["windows"]["ss_max"] == "second half [5, 10] s"
+
+
+def test_sigma_and_alpha_poles(capsys) -> None:
+    data = _json(capsys, "--sigma", "1/100", "--alpha-poles", "-2,-2,-2,-2,-2,-2,-2")
+    assert data["sigma"] == 0.01
+    assert data["alpha_poles"][0] == {"re": -2.0, "im": 0.0}
+    complex_poles = "-1,-1,-1,-1+0.5j,-1-0.5j,-2+1j,-2-1j"
+    assert _json(capsys, "--sigma", "0.1", "--alpha-poles", complex_poles)["sigma"] == 0.1
+
+
+def test_text_output(capsys) -> None:
+    assert main(["simulate", "--controller", "chen"]) == 0
+    out = capsys.readouterr().out
+    assert "controller chen" in out and "rms(q - q-bar)" in out and "LSODA" in out
+
+
+def test_out_writes_the_trajectory(capsys, tmp_path: Path) -> None:
+    out = tmp_path / "new" / "dir"
+    data = _json(capsys, "--controller", "ct", "--out", str(out))
+    path = out / "trajectory.csv"
+    assert data["trajectory"] == str(path)
+    table = np.loadtxt(path, delimiter=",", skiprows=1)
+    assert table.shape == (10001, 9)
+    assert path.read_text().splitlines()[0] == "t,q1,q2,qd1,qd2,e1,e2,tau1,tau2"
+    assert os.listdir(out) == ["trajectory.csv"]
+
+
+def test_failed_run_writes_nothing(capsys, tmp_path: Path) -> None:
+    scenario = tmp_path / "weak.toml"
+    scenario.write_text("[controller]\nmu = 0.1\nsigma = 0.1\n")
+    out = tmp_path / "out"
+    assert main(["simulate", "--scenario", str(scenario), "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("imdob: error: simulation failed at t = ") and err.count("\n") == 1
+    assert not (out / "trajectory.csv").exists()
+
+
+BAD_SCENARIOS = [
+    ("[controller]\nkp = -45\n", "Hurwitz"),
+    ("[controller]\nkd = 0\n", "Hurwitz"),
+    ("[controller]\nmu = 0\n", "controller.mu must be > 0"),
+    ("[controller]\nchen_c = 0\n", "controller.chen_c must be > 0"),
+    ("[controller]\nsigma = 1\n", "controller.sigma must be in (0, 1)"),
+    ("[initial]\nq = [0.17, 0.61, 0.0]\n", "initial.q must have length n = 2"),
+    ("[simulation]\nt_final = -1\n", "simulation.t_final must be > 0"),
+    ("[simulation]\nsamples = 1\n", "simulation.samples must be >= 2"),
+    ("[plant.actual]\nm2 = 0\n", "plant.actual.m2 must be > 0"),
+    ("[plant.nominal]\nl1 = -0.75\n", "plant.nominal.l1 must be > 0"),
+    ("[plant.actual]\nI1 = 0\n", "plant.actual.I1 must be > 0"),
+    ("[controller\nkp = 45\n", "line 1, column 12"),
+]
+
+
+def _error(capsys, *args: str) -> str:
+    assert main(["simulate", *args]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1 and err.startswith("imdob: error: ")
+    return err
+
+
+@pytest.mark.parametrize(("text", "message"), BAD_SCENARIOS, ids=[m for _, m in BAD_SCENARIOS])
+def test_bad_scenario_is_one_line_exit_2(capsys, tmp_path: Path, text: str, message: str) -> None:
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    assert message in _error(capsys, "--scenario", str(path))
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--sigma", "0"], "--sigma must be in (0, 1)"),
+        (["--sigma", "1.5"], "--sigma must be in (0, 1)"),
+        (["--sigma", "abc"], "--sigma must be a number"),
+        (["--alpha-poles", "-1,-1"], "alpha_poles must have nu = 7 entries"),
+        (["--alpha-poles", "-1,-1,-1,-1,-1,-1,1"], "open left half-plane"),
+        (["--controller", "pid"], "invalid choice"),
+        (["--rtol", "2"], "--rtol must be in (0, 1)"),
+        (["--atol", "0"], "--atol must be > 0"),
+        (["--scenario", "/nonexistent/paper.toml"], "--scenario must be an existing file"),
+    ],
+)
+def test_bad_option_is_one_line_exit_2(capsys, args: list[str], message: str) -> None:
+    assert message in _error(capsys, *args)
+
+
+def test_out_must_be_a_directory(capsys, tmp_path: Path) -> None:
+    file = tmp_path / "file"
+    file.write_text("x")
+    assert "--out must be a directory" in _error(capsys, "--out", str(file))
+
+
+def test_python_dash_m(tmp_path: Path) -> None:
+    done = subprocess.run(
+        [sys.executable, "-m", "imdob", "simulate", "--controller", "nominal", "--json"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr
+    assert json.loads(done.stdout)["controller"] == "nominal"

@@ -1,0 +1,100 @@
+"""The fused closed loop against the readable controllers, and its analytic Jacobian."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from imdob.closed_loop import DivergenceError, FusedClosedLoop, reference_rhs
+from imdob.controllers import build_controller
+from imdob.errors import InputError
+from imdob.manipulator import TwoLinkArm
+from imdob.scenario import load_scenario, signals_at
+
+PAPER = load_scenario()
+CASES = [
+    ("ct", "scaled", 0.001, "actual"),
+    ("ct", "scaled", 0.001, "nominal"),
+    ("imdob", "scaled", 0.001, "actual"),
+    ("imdob", "scaled", 0.1, "actual"),
+    ("imdob", "paper", 0.3, "actual"),
+    ("chen", "scaled", 0.001, "actual"),
+]
+
+
+def _loop(kind: str, realization: str, sigma: float, plant: str):
+    scenario = PAPER.replace(sigma=sigma)
+    law = build_controller(scenario, kind, realization=realization)  # type: ignore[arg-type]
+    arm = TwoLinkArm.from_scenario(scenario, plant)  # type: ignore[arg-type]
+    disturbance = scenario.disturbance if plant == "actual" else None
+    fused = FusedClosedLoop(arm, law, scenario.reference, disturbance)
+    plain = reference_rhs(arm, law, scenario.reference, disturbance)
+    return scenario, law, fused, plain
+
+
+def _physical_derivative_in_error_coordinates(kind, law, t, fx, reference):
+    """Map (q', q'', x_c') of the plain right-hand side to d/dt of the error coordinates."""
+    _, dqd, ddqd = (signals_at(reference, t, k) for k in range(3))
+    head = [dqd - fx[0:2], ddqd - fx[2:4]]
+    if kind == "imdob":
+        head += [ddqd - fx[4:6], fx[6:]]
+    elif kind == "chen":
+        head += [fx[4:6] + law.gain @ ddqd]
+    return np.concatenate(head)
+
+
+@pytest.mark.parametrize(("kind", "realization", "sigma", "plant"), CASES)
+def test_fused_right_hand_side_equals_the_readable_controllers(kind, realization, sigma, plant):
+    """Same torque law, same plant: f_fused(y(x)) = dy/dx f_plain(x) to rounding."""
+    scenario, law, fused, plain = _loop(kind, realization, sigma, plant)
+    rng = np.random.default_rng(3)
+    for t in (0.0, 1.3, 7.9):
+        x = rng.standard_normal(4 + law.n_states) * 0.5
+        y = fused.to_error_coordinates(t, x[:2], x[2:4], x[4:])
+        expected = _physical_derivative_in_error_coordinates(
+            kind, law, t, plain(t, x), scenario.reference
+        )
+        got = fused.rhs(t, y)
+        np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
+        # The recorded outputs use the same code on arrays.
+        out = fused.from_error_coordinates(np.array([t]), y[:, None])
+        ref = tuple(signals_at(scenario.reference, t, k) for k in range(3))
+        np.testing.assert_allclose(out["tau"][:, 0], law.torque(x[:2], x[2:4], x[4:], ref))
+        np.testing.assert_allclose(out["q"][:, 0], x[:2], atol=1e-15)
+
+
+@pytest.mark.parametrize(("kind", "realization", "sigma", "plant"), CASES)
+def test_analytic_jacobian_matches_central_differences(kind, realization, sigma, plant):
+    """Central differences with h = 1e-6 |y| have error ~h^2 f''' + eps f / h: 1e-7 relative."""
+    _, _, fused, _ = _loop(kind, realization, sigma, plant)
+    rng = np.random.default_rng(11)
+    y = rng.standard_normal(fused.n_states) * 0.3
+    J = fused.jacobian(2.1, y)
+    fd = np.empty_like(J)
+    for i in range(y.size):
+        h = 1e-6 * max(1.0, abs(y[i]))
+        step = np.zeros_like(y)
+        step[i] = h
+        fd[:, i] = (fused.rhs(2.1, y + step) - fused.rhs(2.1, y - step)) / (2 * h)
+    scale = np.abs(J).max(axis=1, keepdims=True)
+    np.testing.assert_allclose(J / scale, fd / scale, atol=1e-7)
+
+
+def test_initial_state_is_the_controllers() -> None:
+    _, _, fused, _ = _loop("imdob", "scaled", 0.001, "actual")
+    y0 = fused.initial_state(np.array(PAPER.q0), np.array(PAPER.dq0))
+    e1 = signals_at(PAPER.reference, 0.0) - PAPER.q0
+    e2 = signals_at(PAPER.reference, 0.0, 1) - PAPER.dq0
+    np.testing.assert_allclose(y0[:4], np.concatenate([e1, e2]), atol=1e-15)
+    np.testing.assert_allclose(y0[4:6], e2, atol=1e-15)  # zeta(0) = q'(0)
+    np.testing.assert_array_equal(y0[6:], 0.0)
+
+
+def test_divergence_bound_and_model_type() -> None:
+    _, law, fused, _ = _loop("ct", "scaled", 0.001, "actual")
+    with pytest.raises(DivergenceError):
+        fused.rhs(0.0, np.array([2e3, 0.0, 0.0, 0.0]))
+    with pytest.raises(DivergenceError):
+        fused.rhs(0.0, np.array([np.nan, 0.0, 0.0, 0.0]))
+    with pytest.raises(InputError, match="TwoLinkArm"):
+        FusedClosedLoop(object(), law, PAPER.reference)  # type: ignore[arg-type]

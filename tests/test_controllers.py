@@ -1,0 +1,161 @@
+"""Controllers: computed torque (4), the internal-model DOB (Fig. 1, eq. 11), Chen's NDOB [11]."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from imdob.controllers import (
+    ChenNDOB,
+    ComputedTorque,
+    Controller,
+    InternalModelDOB,
+    build_controller,
+    chen_gain,
+)
+from imdob.errors import InputError
+from imdob.manipulator import TwoLinkArm
+from imdob.scenario import load_scenario
+
+PAPER = load_scenario()
+NOMINAL = TwoLinkArm.from_scenario(PAPER, "nominal")
+RNG = np.random.default_rng(7)
+
+
+def _state(controller: Controller) -> tuple[np.ndarray, ...]:
+    q, dq = RNG.uniform(-1, 1, 2), RNG.uniform(-1, 1, 2)
+    xc = RNG.standard_normal(controller.n_states)
+    ref = tuple(RNG.standard_normal(2) for _ in range(3))
+    return q, dq, xc, ref
+
+
+@pytest.mark.parametrize("kind", ["nominal", "ct", "imdob", "chen"])
+def test_every_kind_is_a_controller(kind: str) -> None:
+    c = build_controller(PAPER, kind)
+    assert isinstance(c, Controller)
+    assert len(c.state_names()) == c.n_states
+    q, dq, xc, ref = _state(c)
+    tau = c.torque(q, dq, xc, ref)
+    assert tau.shape == (2,)
+    assert c.state_derivative(q, dq, xc, tau).shape == (c.n_states,)
+
+
+def test_unknown_kind() -> None:
+    with pytest.raises(InputError, match="controller must be one of"):
+        build_controller(PAPER, "pid")
+
+
+def test_computed_torque_linearises_the_nominal_model() -> None:
+    """Eq. (4) on M-bar, N-bar gives q'' = qd'' + Kp e1 + Kd e2 exactly, i.e. e' = Ae e."""
+    ct = ComputedTorque.from_scenario(PAPER)
+    for _ in range(10):
+        q, dq, _, (qd, dqd, ddqd) = _state(ct)
+        tau = ct.torque(q, dq, np.zeros(0), (qd, dqd, ddqd))
+        ddq = NOMINAL.acceleration(q, dq, tau)
+        e = np.concatenate([qd - q, dqd - dq])
+        np.testing.assert_allclose(ddqd - ddq, (ct.error_matrix() @ e)[2:], atol=1e-12)
+    assert np.all(np.linalg.eigvals(ct.error_matrix()).real < 0)
+
+
+def test_nominal_error_solves_the_error_dynamics() -> None:
+    ct = ComputedTorque.from_scenario(PAPER)
+    e0 = np.array([-0.17, 0.175, 0.33, 0.0])
+    t = np.linspace(0, 3, 31)
+    A = ct.error_matrix()
+    sol = solve_ivp(lambda _, e: A @ e, (0, 3), e0, t_eval=t, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(ct.nominal_error(t, e0), sol.y, atol=1e-11)
+
+
+@pytest.mark.parametrize(("kp", "kd"), [(0.0, 10.0), (45.0, -1.0), (-1.0, -1.0)])
+def test_non_hurwitz_gains_are_rejected(kp: float, kd: float) -> None:
+    with pytest.raises(InputError, match="Hurwitz"):
+        ComputedTorque(NOMINAL, kp, kd)
+
+
+def test_imdob_layout_and_initial_state() -> None:
+    dob = InternalModelDOB.from_scenario(PAPER)
+    assert dob.n_states == 2 * (1 + 7)
+    assert dob.state_names()[2] == "eta[0][0]" and dob.state_names()[-1] == "eta[1][6]"
+    x0 = dob.initial_state(np.array([0.1, 0.2]), np.array([0.3, -0.4]))
+    np.testing.assert_array_equal(x0[:2], [0.3, -0.4])  # zeta(0) = q'(0)
+    np.testing.assert_array_equal(x0[2:], 0.0)  # eta(0) = 0
+    paper = InternalModelDOB.from_scenario(PAPER, realization="paper")
+    assert paper.state_names()[2] == "chi[0][0]"
+    with pytest.raises(InputError, match="mu must be > 0"):
+        InternalModelDOB(dob.outer, dob.internal_model, 0.0)
+    with pytest.raises(InputError, match="realization"):
+        InternalModelDOB(dob.outer, dob.internal_model, 50.0, "modal")  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("sigma", [0.3, 0.1, 0.01])
+def test_filter_realizations_are_similar(sigma: float) -> None:
+    """chi = S eta with S = sigma Delta_sigma^-1: A_paper = S A_eta S^-1, B_paper = S B_eta."""
+    scenario = PAPER.replace(sigma=sigma)
+    scaled = InternalModelDOB.from_scenario(scenario)
+    paper = InternalModelDOB.from_scenario(scenario, realization="paper")
+    A1, B1, C1 = scaled.filter_matrices()
+    A2, B2, C2 = paper.filter_matrices()
+    S = np.diag(paper.filter_state_scale())
+    np.testing.assert_allclose(S @ A1 @ np.linalg.inv(S), A2, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(S @ B1, B2, rtol=1e-12, atol=1e-12 * np.abs(B2).max())
+    np.testing.assert_array_equal(C1, C2)
+    np.testing.assert_array_equal(scaled.filter_state_scale(), 1.0)
+
+
+def test_imdob_law_is_fig_1() -> None:
+    """tau = tau_r - (tau_p-hat - C x) with tau_p-hat = M-bar zeta' + N-bar, zeta' from Lambda."""
+    dob = InternalModelDOB.from_scenario(PAPER.replace(sigma=0.05))
+    for _ in range(10):
+        q, dq, xc, ref = _state(dob)
+        zeta, x = dob.split(xc)
+        Lambda = dob.mu * np.linalg.inv(NOMINAL.inertia(q))
+        zeta_dot = -(1 / dob.sigma) * Lambda @ (zeta - dq)
+        np.testing.assert_allclose(dob.zeta_rate(q, dq, zeta), zeta_dot, rtol=1e-12)
+        tau_p = NOMINAL.inertia(q) @ zeta_dot + NOMINAL.bias(q, dq)
+        np.testing.assert_allclose(dob.estimated_plant_torque(q, dq, zeta), tau_p, rtol=1e-10)
+        tau_r = dob.outer.reference_torque(q, dq, ref)
+        np.testing.assert_allclose(dob.torque(q, dq, xc, ref), tau_r - tau_p + x[:, 0], rtol=1e-10)
+        tau = dob.torque(q, dq, xc, ref)
+        A, B, _ = dob.filter_matrices()
+        dx = dob.state_derivative(q, dq, xc, tau)[2:].reshape(2, -1)
+        for i in range(2):
+            np.testing.assert_allclose(dx[i], A @ x[i] + B[:, 0] * tau[i], rtol=1e-12)
+
+
+def test_chen_gain_and_initial_state() -> None:
+    np.testing.assert_array_equal(chen_gain(1000.0), [[1000.0, 0.0], [1000.0, 1000.0]])
+    chen = ChenNDOB.from_scenario(PAPER)
+    dq0 = np.array([0.5, -0.2])
+    z0 = chen.initial_state(np.zeros(2), dq0)
+    np.testing.assert_allclose(chen.disturbance_estimate(dq0, z0), 0.0)  # d-hat(0) = 0
+    with pytest.raises(InputError, match="chen_c must be > 0"):
+        chen_gain(0.0)
+    with pytest.raises(InputError, match="2x2"):
+        ChenNDOB(chen.outer, np.ones((3, 3)))
+
+
+def test_chen_observer_error_dynamics() -> None:
+    """d-hat' = L (d - d-hat) with d = M-bar q'' + N-bar - tau, for any q'' (Chen et al.)."""
+    chen = ChenNDOB.from_scenario(PAPER)
+    for _ in range(10):
+        q, dq, z, _ = _state(chen)
+        tau = RNG.standard_normal(2) * 10  # any torque, not only the closed-loop one
+        ddq = RNG.standard_normal(2)
+        d = NOMINAL.inertia(q) @ ddq + NOMINAL.bias(q, dq) - tau
+        d_hat = chen.disturbance_estimate(dq, z)
+        d_hat_dot = chen.state_derivative(q, dq, z, tau) + chen.gain @ ddq
+        L = chen.gain @ np.linalg.inv(NOMINAL.inertia(q))
+        np.testing.assert_allclose(d_hat_dot, L @ (d - d_hat), rtol=1e-9, atol=1e-6)
+
+
+def test_chen_in_closed_loop_integrates_the_outer_acceleration() -> None:
+    """With tau = tau_r - d-hat: z' = -L M-bar v = -X v (the form the fused loop integrates)."""
+    chen = ChenNDOB.from_scenario(PAPER)
+    for _ in range(10):
+        q, dq, z, ref = _state(chen)
+        tau = chen.torque(q, dq, z, ref)
+        v = chen.outer.outer_acceleration(q, dq, ref)
+        np.testing.assert_allclose(
+            chen.state_derivative(q, dq, z, tau), -chen.gain @ v, rtol=1e-9, atol=1e-7
+        )

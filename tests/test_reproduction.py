@@ -1,0 +1,87 @@
+"""reproduce_paper: the runs of Section V, the table against the paper, Figs. 2-7."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from matplotlib.figure import Figure
+
+from imdob.cli.common import to_jsonable
+from imdob.reproduction import PAPER_RMS_DIFF, PaperReproduction, reproduce_paper
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def rep() -> PaperReproduction:
+    return reproduce_paper()
+
+
+def test_runs_and_numbers(rep: PaperReproduction) -> None:
+    assert list(rep.imdob) == [0.1, 0.01, 0.001] and list(rep.alpha) == [-0.5, -1.0, -2.0]
+    assert rep.alpha[-1.0] is rep.imdob[0.1]  # the default alpha is not simulated twice
+    assert rep.main_sigma == 0.001
+    d = rep.to_dict()
+    rms = [r["imdob"] for r in d["rms_diff_q1"]]
+    assert rms == sorted(rms, reverse=True)
+    assert [r["paper"] for r in d["rms_diff_q1"]] == list(PAPER_RMS_DIFF.values())
+    # Same order of magnitude as the paper's numbers (alpha is not in the paper).
+    for r in d["rms_diff_q1"]:
+        assert 0.1 < r["imdob"] / r["paper"] < 10
+    slope = np.polyfit(np.log10([0.1, 0.01, 0.001]), np.log10(rms), 1)[0]
+    assert d["slope"]["imdob"] == pytest.approx(slope)
+    assert d["slope"]["paper"] == pytest.approx(1.154, abs=1e-3)
+    ss = d["steady_state"]
+    assert ss["chen"] == pytest.approx(max(rep.chen.metrics().ss_max_error))
+    assert ss["imdob"][0]["ratio"] == pytest.approx(ss["chen"] / ss["imdob"][0]["value"])
+    # Faster p_alpha (roots further left) makes q closer to q-bar at the same sigma.
+    alpha = [r["rms_diff_q1"] for r in d["alpha_sensitivity"]["runs"]]
+    assert alpha == sorted(alpha, reverse=True)
+    json.dumps(to_jsonable(d), allow_nan=False)
+
+
+def test_table_states_windows_and_paper_values(rep: PaperReproduction) -> None:
+    table = rep.table()
+    for text in ("5.34e-04", "4.19e-05", "2.63e-06", "windows:", "[5, 10] s", "10001"):
+        assert text in table
+    assert "all roots of p_alpha at -0.5" in table and "2.00e-05" in table
+
+
+def test_figures_have_the_papers_axes(rep: PaperReproduction, tmp_path: Path) -> None:
+    figures = rep.figures()
+    assert list(figures) == [
+        "fig2_nominal",
+        "fig3_disturbance",
+        "fig4_computed_torque",
+        "fig5_proposed",
+        "fig6_sigma",
+        "fig7_chen",
+    ]
+    assert all(isinstance(f, Figure) for f in figures.values())
+    assert figures["fig3_disturbance"].axes[0].get_ylabel() == "Disturbance Torque [Nm]"
+    assert figures["fig6_sigma"].axes[0].get_ylim() == (-5e-5, 5e-5)
+    legend = [t.get_text() for t in figures["fig7_chen"].axes[0].get_legend().get_texts()]
+    assert legend[2:] == ["e1 Chen's controller", "e2 Chen's controller"]
+    low, high = figures["fig4_computed_torque"].axes[0].get_ylim()
+    assert low <= -0.6 and high >= max(1.2, rep.ct.q.max())  # paper's axis, widened if needed
+    paths = rep.write_figures(tmp_path)
+    assert [p.name for p in paths] == [f"{name}.png" for name in figures]
+    assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in paths)
+
+
+def test_analysis_script(tmp_path: Path) -> None:
+    done = subprocess.run(
+        [sys.executable, str(ROOT / "analysis" / "reproduce.py"), "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr
+    assert "rms(q1 - q-bar1)" in done.stdout and "windows:" in done.stdout
+    assert len(list(tmp_path.glob("fig*.png"))) == 6

@@ -1,0 +1,113 @@
+"""Scenarios (Section V, Table I in TOML): the paper's values, overlays, and validation."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from imdob.errors import InputError
+from imdob.scenario import load_scenario, signals_at
+
+PAPER = load_scenario()
+
+
+def test_paper_scenario_is_table_1_and_section_5() -> None:
+    s = PAPER
+    assert (s.nominal.m1, s.nominal.m2, s.nominal.l1, s.nominal.l2) == (3.0, 2.0, 0.75, 0.75)
+    assert (s.actual.m1, s.actual.m2, s.actual.l1, s.actual.l2) == (3.3, 1.85, 0.685, 0.8)
+    assert (s.nominal.I1, s.nominal.I2, s.actual.I1, s.actual.I2) == (0.5625, 0.375, 0.516, 0.3947)
+    assert s.nominal.lc1 == s.nominal.l1 / 2 and s.actual.lc2 == s.actual.l2 / 2  # ambiguity 3
+    assert (s.kp, s.kd, s.mu, s.sigma, s.chen_c) == (45.0, 10.0, 50.0, 0.001, 1000.0)
+    assert s.q0 == (0.17, 0.61) and s.dq0 == (0.0, 0.0)
+    assert s.frequencies == (0.0, 2.0, 3.0, 5.0)  # from the disturbance
+    assert s.alpha_poles == (-1.0,) * 7  # ambiguity 1: default all at -1
+    assert s.inertia_model == "consistent"  # ambiguity 2
+    assert s.time_grid.size == 10001 and s.time_grid[-1] == 10.0
+
+
+def test_reference_and_disturbance_signals() -> None:
+    """qd1 = pi/6 sin(pi t/5), qd2 = pi/12 + pi/6 cos(pi t/5); tau_d as in Section V."""
+    t = np.linspace(0, 10, 101)
+    w = math.pi / 5
+    qd = signals_at(PAPER.reference, t)
+    np.testing.assert_allclose(qd[0], math.pi / 6 * np.sin(w * t), atol=1e-15)
+    np.testing.assert_allclose(qd[1], math.pi / 12 + math.pi / 6 * np.cos(w * t), atol=1e-15)
+    np.testing.assert_allclose(
+        signals_at(PAPER.reference, t, 2)[1], -math.pi / 6 * w * w * np.cos(w * t), atol=1e-15
+    )
+    d = signals_at(PAPER.disturbance, t)
+    d1 = 5 * np.sin(2 * t + math.pi / 5) + 3 * np.sin(3 * t + math.pi / 6) + np.sin(5 * t) + 3
+    d2 = (
+        2 * np.sin(2 * t + math.pi / 12)
+        + 3 * np.sin(3 * t + math.pi / 3)
+        + 4.5 * np.sin(5 * t + math.pi / 6)
+        + 5
+    )
+    np.testing.assert_allclose(d, [d1, d2], atol=1e-13)
+
+
+def test_user_file_overlays_the_paper(tmp_path: Path) -> None:
+    path = tmp_path / "mine.toml"
+    path.write_text('[controller]\nsigma = "1/100"\nkp = "3*15"\n[plant.actual]\nm2 = 2.5\n')
+    s = load_scenario(path)
+    assert s.name == "mine" and s.sigma == 0.01 and s.kp == 45.0 and s.actual.m2 == 2.5
+    assert s.actual.m1 == PAPER.actual.m1 and s.reference == PAPER.reference
+
+
+def test_replace_revalidates() -> None:
+    assert PAPER.replace(sigma=0.1).internal_model.sigma == 0.1
+    with pytest.raises(InputError, match="sigma must be in"):
+        PAPER.replace(sigma=1.0)
+
+
+BAD = [
+    ("[controller]\nkp = -1.0\n", "Ae = [[0, I], [-kp I, -kd I]] Hurwitz"),
+    ("[controller]\nkd = 0\n", "Ae = [[0, I], [-kp I, -kd I]] Hurwitz"),
+    ("[controller]\nmu = 0\n", "controller.mu must be > 0"),
+    ("[controller]\nchen_c = -5\n", "controller.chen_c must be > 0"),
+    ("[controller]\nsigma = 1.5\n", "controller.sigma must be in (0, 1)"),
+    ("[controller]\nsigma = 0\n", "controller.sigma must be in (0, 1)"),
+    ("[initial]\nq = [0.1]\n", "initial.q must have length n = 2"),
+    ("[initial]\ndq = [0, 0, 0]\n", "initial.dq must have length n = 2"),
+    ("[simulation]\nt_final = 0\n", "simulation.t_final must be > 0"),
+    ("[simulation]\nsamples = 1\n", "simulation.samples must be >= 2"),
+    ("[simulation]\nsamples = 10.5\n", "simulation.samples must be an integer"),
+    ("[plant.actual]\nm1 = -3\n", "plant.actual.m1 must be > 0"),
+    ("[plant.nominal]\nl2 = 0\n", "plant.nominal.l2 must be > 0"),
+    ("[plant.actual]\nI2 = -0.1\n", "plant.actual.I2 must be > 0"),
+    ("[plant.actual]\nlc1 = 0\n", "plant.actual.lc1 must be > 0"),
+    ("[plant]\ninertia_model = 'other'\n", "plant.inertia_model must be one of"),
+    ("[controller]\nalpha_poles = [-1, -1]\n", "alpha_poles must have nu = 7 entries"),
+    ("[controller]\nalpha_poles = [1, -1, -1, -1, -1, -1, -1]\n", "open left half-plane"),
+    ("[controller]\ngain = 3\n", "unknown scenario key 'controller.gain'"),
+    ("[plant.actual]\nmass = 3\n", "unknown scenario key 'plant.actual.mass'"),
+    ("[controller]\nkp = 'import os'\n", "controller.kp must be a number or an arithmetic"),
+    ("[controller]\nkp = true\n", "controller.kp must be a number"),
+    ("controller = 3\n", "controller must be a table"),
+]
+
+
+@pytest.mark.parametrize(("text", "message"), BAD, ids=[m for _, m in BAD])
+def test_bad_scenario_names_the_key(tmp_path: Path, text: str, message: str) -> None:
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(InputError) as info:
+        load_scenario(path)
+    assert message in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+def test_missing_and_non_toml_files(tmp_path: Path) -> None:
+    with pytest.raises(InputError, match="--scenario must be an existing file"):
+        load_scenario(tmp_path / "nope.toml")
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[controller]\nkp = = 3\n")
+    with pytest.raises(InputError, match=r"valid TOML.*line 2, column 6"):
+        load_scenario(bad)
+    binary = tmp_path / "bin.toml"
+    binary.write_bytes(b"\xff\xfe\x00")
+    with pytest.raises(InputError, match="UTF-8"):
+        load_scenario(binary)
