@@ -16,8 +16,13 @@ Every timing is the median of ``--repeat`` runs in this process. Sections:
 * ``reproduction`` (issue 3) -- ``reproduce_paper`` plus the six PNG figures.
 * ``profile`` (issue 3) -- where the time of one simulation goes (cProfile, per-call costs).
 
-Other sections are added as further ``section_*(options) -> list[Row]`` functions registered
-in ``SECTIONS``.
+* ``lmi`` (issue 4) -- condition (15) on the configuration set (72 samples), the box set and
+  the admissible-scale bisection.
+* ``symbolic`` (issue 2) -- the exact pole certificate, numeric and fully symbolic (nu = 7).
+* ``report`` (issue 6) -- the whole design report for the paper scenario.
+
+Further sections are ``section_*(options) -> list[Row]`` functions registered in
+``SECTIONS``.
 """
 
 from __future__ import annotations
@@ -40,10 +45,16 @@ from scipy.integrate import solve_ivp
 
 from imdob.closed_loop import FusedClosedLoop, reference_rhs
 from imdob.controllers import ComputedTorque, InternalModelDOB, build_controller
+from imdob.lyapunov_search import common_lyapunov
 from imdob.manipulator import TwoLinkArm
+from imdob.report import build_report
 from imdob.reproduction import reproduce_paper
+from imdob.robust import A_psi, robust_analysis
+from imdob.robust_scale import admissible_scale
 from imdob.scenario import Scenario, load_scenario, signals_at
 from imdob.simulate import TORQUE_SCALE, simulate
+from imdob.symbolic import certify_poles
+from imdob.uncertainty import configuration_set
 
 RTOL, ATOL = 1e-8, 1e-10  # the paper scenario's tolerances
 SIGMA = 0.001
@@ -366,11 +377,87 @@ def section_profile(options: Options) -> list[Row]:
     return rows
 
 
+# ------------------------------------------------------------------------- lmi (issue 4)
+def section_lmi(options: Options) -> list[Row]:
+    """Condition (15): common P_psi on the configuration set (72 samples); target < 2 s."""
+    scenario = load_scenario()
+    sec, res = median_time(
+        lambda: robust_analysis(scenario, "configuration", 72, scale=False), options.repeat
+    )
+    verified = res.verification is not None and res.verification.holds
+    rows = [
+        Row(
+            "lmi",
+            "configuration set, 72 samples: found + verified",
+            sec,
+            f"feasible {res.feasible}, verified on {res.dense.n_samples} denser samples "
+            f"{verified}, {res.search.iterations} iterations; target < 2 s",
+            sec < 2 and res.feasible and verified,
+        )
+    ]
+    u = configuration_set(scenario, 72)
+    A = A_psi(u.M, u.M_bar, scenario.internal_model.alpha, scenario.mu)
+    sec, _ = median_time(lambda: common_lyapunov(A), options.repeat)
+    rows.append(Row("lmi", "configuration set, search only", sec, "P is 16 x 16"))
+    sec, res = median_time(lambda: robust_analysis(scenario, "box", scale=False), options.repeat)
+    rows.append(
+        Row(
+            "lmi",
+            "box set: scan + search",
+            sec,
+            f"{res.uncertainty.n_samples} pairs, {res.search.status}",
+        )
+    )
+    sec, scale = median_time(lambda: admissible_scale(scenario, "configuration", 72), 1)
+    rows.append(
+        Row("lmi", "admissible-scale bisection", sec, f"admissible s = {scale.admissible:.4g}")
+    )
+    return rows
+
+
+# ------------------------------------------------------------------------- symbolic (issue 2)
+def section_symbolic(options: Options) -> list[Row]:
+    """The exact pole certificate: paper numbers, and alpha, sigma symbolic at nu = 7."""
+    rows = []
+    for case, kwargs in (
+        ("paper certificate (numeric, exact)", {"sigma": 0.001}),
+        ("alpha_1..alpha_7 and sigma symbolic", {"symbolic": True}),
+    ):
+        sec, cert = median_time(lambda k=kwargs: certify_poles([0, 2, 3, 5], **k), options.repeat)
+        target = case.startswith("alpha")
+        rows.append(
+            Row(
+                "symbolic",
+                case,
+                sec,
+                f"verified {cert.verified}" + ("; target < 2 s" if target else ""),
+                (sec < 2 and cert.verified) if target else None,
+            )
+        )
+    return rows
+
+
+# ------------------------------------------------------------------------- report (issue 6)
+def section_report(options: Options) -> list[Row]:
+    """The whole design report for the paper scenario; target < 60 s (30 s aim)."""
+
+    def run() -> Any:
+        with tempfile.TemporaryDirectory() as tmp:
+            return build_report(load_scenario(), f"{tmp}/paper")
+
+    sec, result = median_time(run, options.repeat)
+    stages = ", ".join(f"{k} {v:.2f}" for k, v in result.stage_seconds.items())
+    return [Row("report", "imdob report (paper scenario)", sec, f"stages [s]: {stages}", sec < 60)]
+
+
 SECTIONS: dict[str, Callable[[Options], list[Row]]] = {
     "simulation": section_simulation,
     "accuracy": section_accuracy,
     "reproduction": section_reproduction,
     "profile": section_profile,
+    "lmi": section_lmi,
+    "symbolic": section_symbolic,
+    "report": section_report,
 }
 
 
