@@ -122,6 +122,14 @@ def test_bad_scenario_is_one_line_exit_2(capsys, tmp_path: Path, text: str, mess
         (["--rtol", "2"], "--rtol must be in (0, 1)"),
         (["--atol", "0"], "--atol must be > 0"),
         (["--scenario", "/nonexistent/paper.toml"], "--scenario must be an existing file"),
+        (
+            ["--controller", "chen", "--sigma", "0.1"],
+            "--sigma applies only to --controller imdob, got --controller chen",
+        ),
+        (
+            ["--controller", "ct", "--alpha-poles", "-1,-1,-1,-1,-1,-1,-1"],
+            "--alpha-poles applies only to --controller imdob",
+        ),
     ],
 )
 def test_bad_option_is_one_line_exit_2(capsys, args: list[str], message: str) -> None:

@@ -4,13 +4,24 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from imdob.errors import InputError
+from imdob.errors import InputError, require_open_interval
 from imdob.expressions import parse_expression
 from imdob.serialize import to_jsonable
 
-__all__ = ["CommandOutput", "parse_complex_list", "parse_list", "to_jsonable"]
+if TYPE_CHECKING:
+    import argparse
+
+    from imdob.scenario import Scenario
+
+__all__ = [
+    "CommandOutput",
+    "apply_design_options",
+    "parse_complex_list",
+    "parse_list",
+    "to_jsonable",
+]
 
 
 @dataclass(frozen=True)
@@ -45,3 +56,22 @@ def parse_complex_list(name: str, text: str) -> list[complex]:
             raise InputError.rule(name, "contain only finite numbers", item)
         values.append(value)
     return values
+
+
+def apply_design_options(scenario: Scenario, args: argparse.Namespace) -> Scenario:
+    """The scenario with ``--sigma``, ``--frequencies`` and ``--alpha-poles`` applied.
+
+    Options a command does not define are skipped. A new frequency set without
+    ``--alpha-poles`` puts every root of ``p_alpha`` at -1 (the default), for its ``nu``.
+    """
+    changes: dict[str, Any] = {}
+    if getattr(args, "sigma", None) is not None:
+        value = parse_expression("--sigma", args.sigma)
+        changes["sigma"] = require_open_interval("--sigma", value, 0.0, 1.0)
+    if getattr(args, "frequencies", None) is not None:
+        freqs = tuple(parse_list("--frequencies", args.frequencies))
+        changes["frequencies"] = freqs
+        changes["alpha_poles"] = (-1.0 + 0j,) * sum(1 if w == 0 else 2 for w in freqs)
+    if getattr(args, "alpha_poles", None) is not None:
+        changes["alpha_poles"] = tuple(parse_complex_list("--alpha-poles", args.alpha_poles))
+    return scenario.replace(**changes) if changes else scenario

@@ -14,8 +14,8 @@ import argparse
 import json
 from pathlib import Path
 
-from imdob.cli.common import CommandOutput, parse_complex_list, parse_list, to_jsonable
-from imdob.errors import InputError, require_open_interval, require_positive
+from imdob.cli.common import CommandOutput, apply_design_options, parse_list, to_jsonable
+from imdob.errors import InputError, require_positive
 from imdob.expressions import parse_expression
 
 
@@ -71,20 +71,7 @@ def run(args: argparse.Namespace) -> CommandOutput:
     from imdob.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
-    changes: dict[str, object] = {}
-    if args.sigma is not None:
-        changes["sigma"] = require_open_interval(
-            "--sigma", parse_expression("--sigma", args.sigma), 0.0, 1.0
-        )
-    if args.frequencies is not None:
-        freqs = tuple(parse_list("--frequencies", args.frequencies))
-        changes["frequencies"] = freqs
-        if args.alpha_poles is None:
-            changes["alpha_poles"] = (-1.0 + 0j,) * sum(1 if w == 0 else 2 for w in freqs)
-    if args.alpha_poles is not None:
-        changes["alpha_poles"] = tuple(parse_complex_list("--alpha-poles", args.alpha_poles))
-    if changes:
-        scenario = scenario.replace(**changes)
+    scenario = apply_design_options(scenario, args)
     configuration = None
     if args.configuration is not None:
         configuration = validate_configuration(

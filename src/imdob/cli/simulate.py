@@ -12,7 +12,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from imdob.cli.common import CommandOutput, parse_complex_list
+from imdob.cli.common import CommandOutput, apply_design_options
 from imdob.controllers import CONTROLLER_KINDS
 from imdob.errors import InputError, require_open_interval, require_positive
 from imdob.expressions import parse_expression
@@ -56,14 +56,13 @@ def run(args: argparse.Namespace) -> CommandOutput:
     from imdob.scenario import load_scenario
     from imdob.simulate import simulate
 
-    scenario = load_scenario(args.scenario)
+    for flag, value in (("--sigma", args.sigma), ("--alpha-poles", args.alpha_poles)):
+        if value is not None and args.controller != "imdob":
+            raise InputError(
+                f"{flag} applies only to --controller imdob, got --controller {args.controller}"
+            )
+    scenario = apply_design_options(load_scenario(args.scenario), args)
     options: dict[str, Any] = {"method": args.method}
-    if args.sigma is not None:
-        options["sigma"] = require_open_interval(
-            "--sigma", parse_expression("--sigma", args.sigma), 0.0, 1.0
-        )
-    if args.alpha_poles is not None:
-        options["alpha_poles"] = parse_complex_list("--alpha-poles", args.alpha_poles)
     if args.rtol is not None:
         options["rtol"] = require_open_interval(
             "--rtol", parse_expression("--rtol", args.rtol), 0.0, 1.0
