@@ -170,3 +170,16 @@ def test_bad_scenario_gives_one_line_and_no_output(
     err = capsys.readouterr().err.strip().splitlines()
     assert err == ["imdob: error: controller.mu must be > 0, got -3.0"]
     assert not out.exists()
+
+
+@pytest.mark.parametrize("where", ["file", "unwritable"])
+def test_bad_out_folder_is_one_line_exit_2(
+    where: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("x", encoding="utf-8")
+    out = blocker if where == "file" else blocker / "inside"
+    assert main(["report", "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("imdob: error: --out must be a"), err
+    assert blocker.read_text(encoding="utf-8") == "x"

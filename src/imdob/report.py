@@ -23,7 +23,7 @@ from typing import Any
 
 from imdob import __version__
 from imdob.document import Block, Code, Heading, Image, Paragraph, Table, to_html, to_markdown
-from imdob.errors import ReportError
+from imdob.errors import InputError, ReportError
 from imdob.report_sections import SECTIONS, SectionOutput
 from imdob.scenario import Scenario
 from imdob.serialize import to_jsonable
@@ -80,8 +80,7 @@ def build_report(
         A stage failed; nothing was written to ``out_dir``.
     """
     target = Path(out_dir) if out_dir is not None else default_out_dir(scenario)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
+    tmp = _temporary_folder(target)
     try:
         (tmp / "figures").mkdir()
         blocks, results, seconds = _run_stages(scenario, tmp, progress)
@@ -180,6 +179,19 @@ def _versions() -> dict[str, str]:
         "platform": f"{platform.system()} {platform.machine()}",
         "executable": Path(sys.executable).name,
     }
+
+
+def _temporary_folder(target: Path) -> Path:
+    """A fresh folder beside ``target`` (same file system, so the final move is a rename)."""
+    if target.exists() and not target.is_dir():
+        raise InputError.rule("--out", "be a folder", str(target))
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+        return Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
+    except OSError as exc:
+        raise InputError(
+            f"--out must be a writable folder, got {str(target)!r}: {exc.strerror}"
+        ) from None
 
 
 def _replace_dir(new: Path, target: Path) -> None:
