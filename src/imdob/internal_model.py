@@ -77,11 +77,6 @@ class DisturbanceModel:
         return cls(tuple(sorted(values)))
 
     @property
-    def has_constant(self) -> bool:
-        """Whether ``0`` is in the set (a constant component, a pole of ``1/(1-Q)`` at 0)."""
-        return self.frequencies[0] == 0.0
-
-    @property
     def nu(self) -> int:
         """Order of the disturbance model, ``deg D``."""
         return sum(1 if w == 0.0 else 2 for w in self.frequencies)
@@ -348,7 +343,9 @@ class InternalModel:
     def paper_realization(self) -> control.StateSpace:
         """Realization (11) of ``Q_chi`` as a :class:`control.StateSpace` (states ``chi``)."""
         A, B, C = self.paper_matrices()
-        return control.ss(A, B, C, 0.0, inputs="tau", outputs="Qtau", states=_names("chi", self.nu))
+        return control.ss(
+            A, B, C, 0.0, inputs="tau", outputs="Qtau", states=signal_names("chi", self.nu)
+        )
 
     def scaled_realization(self) -> control.StateSpace:
         """Well-conditioned realization of ``Q_chi`` (states ``eta``), same transfer function."""
@@ -360,7 +357,7 @@ class InternalModel:
             0.0,
             inputs="tau",
             outputs="Qtau",
-            states=_names("eta", self.nu),
+            states=signal_names("eta", self.nu),
         )
 
     def transfer_function(self) -> control.TransferFunction:
@@ -393,5 +390,6 @@ class InternalModel:
         return np.array(values).reshape(s.shape)
 
 
-def _names(prefix: str, count: int) -> list[str]:
+def signal_names(prefix: str, count: int) -> list[str]:
+    """``["x[0]", ..., "x[count-1]"]``: python-control signal names for a vector signal."""
     return [f"{prefix}[{i}]" for i in range(count)]

@@ -392,10 +392,6 @@ def validate_configuration(
     return tuple(require_finite(name, v) for v in values)
 
 
-def _names(prefix: str, n: int) -> list[str]:
-    return [f"{prefix}[{i}]" for i in range(n)]
-
-
 __all__ = [
     "MAPS",
     "OBSERVERS",

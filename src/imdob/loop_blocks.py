@@ -16,6 +16,7 @@ import control
 import numpy as np
 
 from imdob.errors import InputError, require_positive
+from imdob.internal_model import signal_names
 
 if TYPE_CHECKING:  # pragma: no cover
     from imdob.loop import LinearLoop, Observer
@@ -60,9 +61,9 @@ def loop_blocks(
         t * b_plant,
         np.eye(2 * n),
         0.0,
-        inputs=plant_in + (_names("tau_d", n) if disturbance else []),
-        outputs=_names("q", n) + _names("dq", n),
-        states=_names("q", n) + _names("dq", n),
+        inputs=plant_in + (signal_names("tau_d", n) if disturbance else []),
+        outputs=signal_names("q", n) + signal_names("dq", n),
+        states=signal_names("q", n) + signal_names("dq", n),
         name="plant",
     )
     systems = [plant]
@@ -78,12 +79,12 @@ def loop_blocks(
                 [],
                 [],
                 np.vstack([d_tau, d_err]),
-                inputs=_names("qd", n)
-                + _names("dqd", n)
-                + _names("ddqd", n)
-                + _names("q", n)
-                + _names("dq", n),
-                outputs=_names("tau_r", n) + _names("e", n),
+                inputs=signal_names("qd", n)
+                + signal_names("dqd", n)
+                + signal_names("ddqd", n)
+                + signal_names("q", n)
+                + signal_names("dq", n),
+                outputs=signal_names("tau_r", n) + signal_names("e", n),
                 name="computed_torque",
             )
         )
@@ -97,9 +98,9 @@ def loop_blocks(
                 t * lam,
                 -a * np.eye(n),
                 a * np.eye(n),
-                inputs=_names("dq", n),
-                outputs=_names("tau_p_hat", n),
-                states=_names("zeta", n),
+                inputs=signal_names("dq", n),
+                outputs=signal_names("tau_p_hat", n),
+                states=signal_names("zeta", n),
                 name="zeta_filter",
             )
         )
@@ -112,8 +113,8 @@ def loop_blocks(
                 k * np.kron(np.eye(n), G),
                 np.kron(np.eye(n), C),
                 0.0,
-                inputs=_names("tau", n),
-                outputs=_names("Qtau", n),
+                inputs=signal_names("tau", n),
+                outputs=signal_names("Qtau", n),
                 states=[f"eta[{i}][{j}]" for i in idx for j in range(nu)],
                 name="q_filter",
             )
@@ -127,9 +128,9 @@ def loop_blocks(
                 t * np.hstack([-Lc, -Lc @ X]),
                 np.eye(n),
                 np.hstack([zeros, X]),
-                inputs=_names("tau", n) + _names("dq", n),
-                outputs=_names("d_hat", n),
-                states=_names("z", n),
+                inputs=signal_names("tau", n) + signal_names("dq", n),
+                outputs=signal_names("d_hat", n),
+                states=signal_names("z", n),
                 name="chen_observer",
             )
         )
@@ -154,8 +155,11 @@ def closed_loop_system(
     if key not in loop._cache:
         loop._cache[key] = control.interconnect(
             loop_blocks(loop, observer, time_scale=time_scale),
-            inputs=_names("qd", n) + _names("dqd", n) + _names("ddqd", n) + _names("tau_d", n),
-            outputs=_names("e", n) + _names("tau", n) + _names("q", n),
+            inputs=signal_names("qd", n)
+            + signal_names("dqd", n)
+            + signal_names("ddqd", n)
+            + signal_names("tau_d", n),
+            outputs=signal_names("e", n) + signal_names("tau", n) + signal_names("q", n),
             name=f"closed_loop_{observer}",
         )
     return loop._cache[key]
@@ -205,10 +209,6 @@ def loop_at_input_system(
             name=f"loop_{observer}",
         )
     return loop._cache[key]
-
-
-def _names(prefix: str, n: int) -> list[str]:
-    return [f"{prefix}[{i}]" for i in range(n)]
 
 
 __all__ = ["closed_loop_system", "loop_at_input_system", "loop_blocks"]

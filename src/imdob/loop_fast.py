@@ -30,7 +30,7 @@ from matplotlib.figure import Figure
 from scipy.optimize import brentq
 
 from imdob.errors import InputError, require_positive
-from imdob.internal_model import output_row, shift_matrix, validate_alpha
+from imdob.internal_model import output_row, shift_matrix, signal_names, validate_alpha
 from imdob.loop import LinearLoop
 from imdob.loop_margins import Margins, finite_or_none, margins
 from imdob.robust import A_psi
@@ -92,7 +92,7 @@ class FastLoop:
                 [],
                 np.linalg.inv(self.M),
                 inputs=plant_in,
-                outputs=_names("acc", n),
+                outputs=signal_names("acc", n),
                 name="inertia",
             ),
             control.ss(  # p w = mu M-bar^-1 (acc - w), tau_p_hat = M-bar w
@@ -100,9 +100,9 @@ class FastLoop:
                 self.mu * Mb_inv,
                 self.M_bar,
                 0.0,
-                inputs=_names("acc", n),
-                outputs=_names("tau_p_hat", n),
-                states=_names("w", n),
+                inputs=signal_names("acc", n),
+                outputs=signal_names("tau_p_hat", n),
+                states=signal_names("w", n),
                 name="acceleration_filter",
             ),
             control.ss(  # p eta = (A_nu - alpha^fl C_nu) eta + alpha^fl tau (sigma = 0)
@@ -110,8 +110,8 @@ class FastLoop:
                 np.kron(np.eye(n), a_fl),
                 np.kron(np.eye(n), output_row(nu)),
                 0.0,
-                inputs=_names("tau", n),
-                outputs=_names("Qtau", n),
+                inputs=signal_names("tau", n),
+                outputs=signal_names("Qtau", n),
                 states=[f"eta[{i}][{j}]" for i in range(n) for j in range(nu)],
                 name="q0_filter",
             ),
@@ -124,7 +124,10 @@ class FastLoop:
         """The closed fast loop, input ``tau_r`` (frozen slow input), output ``tau``."""
         n = self.n
         return control.interconnect(
-            self.blocks(), inputs=_names("tau_r", n), outputs=_names("tau", n), name="fast_loop"
+            self.blocks(),
+            inputs=signal_names("tau_r", n),
+            outputs=signal_names("tau", n),
+            name="fast_loop",
         )
 
     def transfer_function(self) -> control.TransferFunction:
@@ -135,10 +138,6 @@ class FastLoop:
         num = np.concatenate(([1.0], self.alpha[::-1])) * (self.M_bar[0, 0] / self.M[0, 0])
         den = np.polymul(np.concatenate(([1.0], np.zeros(self.nu))), [b, 1.0])
         return control.tf(num / b, den / b, inputs="u", outputs="y", name="L_fast")
-
-
-def _names(prefix: str, n: int) -> list[str]:
-    return [f"{prefix}[{i}]" for i in range(n)]
 
 
 def _a_psi_siso(ratios: np.ndarray, mu_over_m_bar: float, alpha: Sequence[float]) -> np.ndarray:
