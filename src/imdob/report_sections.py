@@ -190,13 +190,16 @@ def frequency_section(scenario: Scenario, context: dict[str, Any]) -> SectionOut
             fmt(n["frequency"]),
             "exactly 0" if n["exact_zero"] else fmt(n["magnitude"]),
             fmt(n["computed_torque_magnitude"]),
-            _opt(n["attenuation_db_vs_computed_torque"]),
+            "-inf (exact zero)"
+            if n["exact_zero"]
+            else _opt(n["attenuation_db_vs_computed_torque"]),
         )
         for n in d["notch_depths"]
     )
     prediction_rows = tuple(
         (
             observer,
+            c["source"],
             fmt(c["frequency"]),
             ", ".join(fmt(a) for a in c["amplitude"]),
         )
@@ -223,8 +226,7 @@ def frequency_section(scenario: Scenario, context: dict[str, Any]) -> SectionOut
     blocks: tuple[Block, ...] = (
         Paragraph(
             f"Linear loop of the {d['label']}, sigma = {fmt(d['sigma'])}. "
-            + " ".join(d["notes"])
-            + "."
+            + " ".join(note[0].upper() + note[1:].rstrip(".") + "." for note in d["notes"])
         ),
         Table(
             ("loop", "gain margin", "GM [dB]", "phase margin [deg]", "crossover [rad/s]", "stable"),
@@ -248,7 +250,12 @@ def frequency_section(scenario: Scenario, context: dict[str, Any]) -> SectionOut
         Image("figures/loop_bode_error.png", "Bode magnitude of e/tau_d for both observers"),
         Image("figures/loop_singular_values.png", "MIMO singular values"),
         Table(
-            ("observer", "omega [rad/s]", "predicted steady-state amplitude per joint [rad]"),
+            (
+                "observer",
+                "source",
+                "omega [rad/s]",
+                "predicted steady-state amplitude per joint [rad]",
+            ),
             prediction_rows,
             caption="Linear prediction of the steady-state error per disturbance sinusoid "
             f"(peak incl. reference: proposed {', '.join(fmt(v) for v in peaks['proposed'])}; "
