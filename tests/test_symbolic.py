@@ -10,6 +10,7 @@ import pytest
 import sympy as sp
 
 from imdob.errors import InputError
+from imdob.exact import exact_complex, exact_number
 from imdob.internal_model import InternalModel
 from imdob.symbolic import (
     SIGMA,
@@ -17,8 +18,6 @@ from imdob.symbolic import (
     certify_poles,
     check_poles,
     disturbance_polynomial,
-    exact_complex,
-    exact_number,
     frequency_symbols,
     p_alpha_at_sigma_s,
     realization_matrices,

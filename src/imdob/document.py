@@ -107,23 +107,26 @@ def to_html(blocks: Sequence[Block], root: Path, title: str) -> str:
     opens offline in any browser.
     """
     body: list[str] = []
+    toc: list[str] = []
+    ids: set[str] = set()
     for b in blocks:
         if isinstance(b, Heading):
-            body.append(f"<h{b.level}>{_inline(b.text)}</h{b.level}>")
+            if b.level == 1:
+                body.append(f"<h1>{_inline(b.text)}</h1>")
+                continue
+            anchor = _anchor(b.text, ids)
+            if b.level == 2:
+                toc.append(f'<li><a href="#{anchor}">{_inline(b.text)}</a></li>')
+                if len(toc) == 1:
+                    body.append(_TOC_MARK)
+            body.append(f'<h{b.level} id="{anchor}">{_inline(b.text)}</h{b.level}>')
         elif isinstance(b, Paragraph):
             body.append(f"<p>{_inline(b.text)}</p>")
         elif isinstance(b, BulletList):
             items = "".join(f"<li>{_inline(i)}</li>" for i in b.items)
             body.append(f"<ul>{items}</ul>")
         elif isinstance(b, Table):
-            head = "".join(f"<th>{_inline(h)}</th>" for h in b.header)
-            rows = "".join(
-                "<tr>" + "".join(f"<td>{_inline(c)}</td>" for c in r) + "</tr>" for r in b.rows
-            )
-            caption = f"<caption>{_inline(b.caption)}</caption>" if b.caption else ""
-            body.append(
-                f"<table>{caption}<thead><tr>{head}</tr></thead><tbody>{rows}</tbody></table>"
-            )
+            body.append(_html_table(b))
         elif isinstance(b, Image):
             data = base64.b64encode((root / b.path).read_bytes()).decode("ascii")
             body.append(
@@ -134,10 +137,59 @@ def to_html(blocks: Sequence[Block], root: Path, title: str) -> str:
             body.append(f'<pre class="math">{html.escape(b.latex)}</pre>')
         elif isinstance(b, Code):
             body.append(f"<pre><code>{html.escape(b.text.rstrip())}</code></pre>")
+    if _TOC_MARK in body:
+        # A contents box only when there are at least two sections to jump between.
+        nav = (
+            f'<nav class="toc" aria-label="Contents"><p>Contents</p><ol>{"".join(toc)}</ol></nav>'
+            if len(toc) >= 2
+            else ""
+        )
+        body[body.index(_TOC_MARK)] = nav
     return (
         '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
+        '<meta name="viewport" content="width=device-width, initial-scale=1">'
         f"<title>{html.escape(title)}</title><style>{_STYLE}</style></head>"
         f"<body><main>{''.join(body)}</main></body></html>\n"
+    )
+
+
+_TOC_MARK = "\0toc\0"
+_NUMERIC = re.compile(r"[-+]?(\d+(\.\d*)?|\.\d+)([eE][-+]?\d+)?(/\d+)?")
+
+
+def _anchor(text: str, taken: set[str]) -> str:
+    base = "sec-" + (re.sub(r"[^a-z0-9]+", "-", text.lower()).strip("-") or "x")
+    anchor, n = base, 2
+    while anchor in taken:
+        anchor, n = f"{base}-{n}", n + 1
+    taken.add(anchor)
+    return anchor
+
+
+def _html_table(t: Table) -> str:
+    """A table in a horizontal-scroll wrapper; all-numeric columns are right-aligned."""
+    numeric = [
+        any(_NUMERIC.fullmatch(r[i].strip()) for r in t.rows if i < len(r))
+        and all(
+            _NUMERIC.fullmatch(r[i].strip()) or r[i].strip() in ("", "-")
+            for r in t.rows
+            if i < len(r)
+        )
+        for i in range(len(t.header))
+    ]
+
+    def cell(tag: str, i: int, text: str) -> str:
+        cls = ' class="num"' if i < len(numeric) and numeric[i] else ""
+        return f"<{tag}{cls}>{_inline(text)}</{tag}>"
+
+    head = "".join(cell("th", i, h) for i, h in enumerate(t.header))
+    rows = "".join(
+        "<tr>" + "".join(cell("td", i, c) for i, c in enumerate(r)) + "</tr>" for r in t.rows
+    )
+    caption = f"<caption>{_inline(t.caption)}</caption>" if t.caption else ""
+    return (
+        f'<div class="table-wrap"><table>{caption}<thead><tr>{head}</tr></thead>'
+        f"<tbody>{rows}</tbody></table></div>"
     )
 
 
@@ -158,21 +210,71 @@ def _inline(text: str) -> str:
 
 
 _STYLE = """
-body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,sans-serif;color:#1d232a;
-background:#fafbfc;margin:0;line-height:1.5}
-main{max-width:62rem;margin:0 auto;padding:2rem 1.5rem 4rem;background:#fff}
-h1{font-size:1.8rem;border-bottom:2px solid #2b6cb0;padding-bottom:.3rem}
-h2{font-size:1.35rem;margin-top:2.2rem;border-bottom:1px solid #d8dee4;padding-bottom:.2rem}
-h3{font-size:1.1rem;margin-top:1.5rem}
-table{border-collapse:collapse;margin:1rem 0;font-size:.92rem}
-caption{caption-side:top;text-align:left;font-style:italic;padding-bottom:.3rem}
-th,td{border:1px solid #d0d7de;padding:.3rem .6rem;text-align:left;vertical-align:top}
-th{background:#f0f3f6}
-tbody tr:nth-child(even){background:#f8fafc}
-code,pre{font-family:ui-monospace,SFMono-Regular,Menlo,Consolas,monospace;font-size:.88rem}
-pre{background:#f3f5f7;padding:.8rem;overflow-x:auto;border-radius:4px}
-pre.math{background:#fff8e6}
-figure{margin:1.2rem 0}
-img{max-width:100%;height:auto;border:1px solid #e1e4e8}
-figcaption{font-style:italic;font-size:.9rem;color:#57606a}
+:root{--ink:#1f2328;--muted:#59636e;--line:#d1d9e0;--soft:#f6f8fa;--accent:#1f5fa8}
+*{box-sizing:border-box}
+html{-webkit-text-size-adjust:100%;text-size-adjust:100%}
+body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,"Helvetica Neue",Arial,sans-serif;
+color:var(--ink);background:#eef1f4;margin:0;line-height:1.6;font-size:16px}
+main{max-width:60rem;margin:2rem auto;padding:2.5rem 3rem 4rem;background:#fff;
+border:1px solid #e1e6eb;border-radius:6px;box-shadow:0 1px 3px rgba(31,35,40,.06)}
+h1,h2,h3{line-height:1.25;color:#111418;font-weight:650}
+h1{font-size:2rem;margin:0 0 1rem;padding-bottom:.6rem;border-bottom:3px solid var(--accent);
+letter-spacing:-.01em}
+h1+p{color:var(--muted);font-size:1.02rem}
+h2{font-size:1.4rem;margin:2.8rem 0 1rem;padding-bottom:.35rem;border-bottom:1px solid var(--line);
+scroll-margin-top:1rem}
+h3{font-size:1.12rem;margin:1.8rem 0 .6rem;scroll-margin-top:1rem}
+p,ul{margin:.7rem 0}
+ul{padding-left:1.4rem}
+li{margin:.35rem 0}
+strong{font-weight:650}
+a{color:var(--accent);text-decoration:none}
+a:hover{text-decoration:underline}
+nav.toc{background:var(--soft);border:1px solid var(--line);border-radius:6px;
+padding:.8rem 1.4rem;margin:1.5rem 0 .5rem;display:inline-block;min-width:16rem}
+nav.toc p{margin:0 0 .3rem;font-weight:650;font-size:.8rem;text-transform:uppercase;
+letter-spacing:.06em;color:var(--muted)}
+nav.toc ol{list-style:none;margin:0;padding:0;columns:2;column-gap:2.5rem}
+nav.toc li{margin:0;padding:.1rem 0;break-inside:avoid}
+.table-wrap{overflow-x:auto;margin:1.2rem 0 1.6rem;-webkit-overflow-scrolling:touch}
+table{border-collapse:collapse;font-size:.88rem;line-height:1.45}
+caption{caption-side:top;text-align:left;font-size:.88rem;color:var(--muted);
+padding:0 0 .45rem;max-width:56rem}
+th,td{border-bottom:1px solid var(--line);padding:.38rem .75rem;text-align:left;vertical-align:top}
+thead th{background:var(--soft);border-top:1.5px solid #8c959f;border-bottom:1.5px solid #8c959f;
+font-weight:600;vertical-align:bottom}
+tbody tr:last-child td{border-bottom:1.5px solid #8c959f}
+tbody tr:nth-child(even){background:#fafbfc}
+tbody tr:hover{background:#f0f5fb}
+.num{text-align:right;font-variant-numeric:tabular-nums}
+td.num{white-space:nowrap}
+code,pre{font-family:ui-monospace,SFMono-Regular,"SF Mono",Menlo,Consolas,"Liberation Mono",
+monospace;font-size:.86em}
+:not(pre)>code{background:var(--soft);border:1px solid #e5e9ed;border-radius:4px;
+padding:.05em .3em;overflow-wrap:anywhere}
+pre{background:var(--soft);border:1px solid #e1e6eb;padding:.85rem 1rem;overflow-x:auto;
+border-radius:6px;line-height:1.45;margin:1rem 0}
+pre.math{background:#fffaf0;border-color:#f0e2c2;border-left:3px solid #d4a23c;
+white-space:pre-wrap;overflow-wrap:anywhere;font-size:.82rem;color:#3d3320}
+figure{margin:1.8rem auto;text-align:center;break-inside:avoid}
+img{max-width:100%;height:auto;display:block;margin:0 auto;border:1px solid #e6e9ed;
+border-radius:4px;background:#fff}
+figcaption{font-size:.88rem;color:var(--muted);margin:.6rem auto 0;max-width:44rem}
+@media (max-width:700px){
+body{font-size:15px;background:#fff}
+main{margin:0;padding:1.2rem 1rem 3rem;border:0;border-radius:0;box-shadow:none}
+h1{font-size:1.55rem}
+h2{font-size:1.22rem;margin-top:2.2rem}
+nav.toc{display:block;min-width:0}
+nav.toc ol{columns:1}
+th,td{padding:.32rem .5rem}
+}
+@media print{
+body{background:#fff;font-size:11pt}
+main{max-width:none;margin:0;padding:0;border:0;box-shadow:none}
+nav.toc{display:none}
+h2,h3{break-after:avoid}
+table,figure,pre{break-inside:avoid}
+tbody tr:hover{background:none}
+}
 """

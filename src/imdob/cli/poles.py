@@ -4,7 +4,7 @@ Numbers are parsed exactly: decimal and fraction text (``1.5``, ``1e-3``, ``1/3`
 rationals they spell; other expressions (``pi/5``) are evaluated in double precision and then
 rationalised from their shortest repr; complex ``--alpha-poles`` entries are parsed as Python
 complex numbers and each part rationalised the same way (exact for up to 15 significant
-digits). See :func:`imdob.symbolic.exact_number`.
+digits). See :func:`imdob.exact.exact_number`.
 """
 
 from __future__ import annotations
