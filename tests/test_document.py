@@ -75,3 +75,12 @@ def test_html_is_self_contained_and_escaped(blocks: list, tmp_path: Path) -> Non
     assert "Title &lt;&amp;&gt;" in page
     assert "<strong>bold</strong>" in page and "<code>code</code>" in page
     assert "http" not in page.lower()
+
+
+def test_html_shows_the_plain_text_formula_with_the_latex_folded(tmp_path: Path) -> None:
+    page = to_html([Math(r"x^{2} < 1", "x² < 1")], tmp_path, "t")
+    pretty = page.index('<pre class="math pretty">x² &lt; 1</pre>')
+    folded = page.index('<details><summary>LaTeX</summary><pre class="math">x^{2} &lt; 1</pre>')
+    assert pretty < folded
+    md = to_markdown([Math(r"x^{2} < 1", "x² < 1")])
+    assert "x² < 1" not in md and "$$\nx^{2} < 1\n$$" in md

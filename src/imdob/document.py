@@ -59,9 +59,12 @@ class Image:
 
 @dataclass(frozen=True)
 class Math:
-    """A display formula in LaTeX (rendered by code hosts; shown as source in the HTML)."""
+    """A display formula: LaTeX for the Markdown (code hosts render it), and optionally a
+    plain-text 2-D rendering (``sympy.pretty``) that the HTML shows, with the LaTeX source
+    folded underneath; without ``text`` the HTML shows the LaTeX source."""
 
     latex: str
+    text: str = ""
 
 
 @dataclass(frozen=True)
@@ -133,6 +136,12 @@ def to_html(blocks: Sequence[Block], root: Path, title: str) -> str:
                 f'<figure><img alt="{html.escape(b.caption)}" src="data:image/png;base64,{data}">'
                 f"<figcaption>{_inline(b.caption)}</figcaption></figure>"
             )
+        elif isinstance(b, Math) and b.text:
+            body.append(
+                f'<pre class="math pretty">{html.escape(b.text)}</pre>'
+                f"<details><summary>LaTeX</summary>"
+                f'<pre class="math">{html.escape(b.latex)}</pre></details>'
+            )
         elif isinstance(b, Math):
             body.append(f'<pre class="math">{html.escape(b.latex)}</pre>')
         elif isinstance(b, Code):
@@ -186,10 +195,12 @@ def _html_table(t: Table) -> str:
     rows = "".join(
         "<tr>" + "".join(cell("td", i, c) for i, c in enumerate(r)) + "</tr>" for r in t.rows
     )
-    caption = f"<caption>{_inline(t.caption)}</caption>" if t.caption else ""
+    # The caption sits outside the scroll box, so it keeps the text width on narrow tables
+    # and stays put while a wide table scrolls sideways.
+    caption = f"<figcaption>{_inline(t.caption)}</figcaption>" if t.caption else ""
     return (
-        f'<div class="table-wrap"><table>{caption}<thead><tr>{head}</tr></thead>'
-        f"<tbody>{rows}</tbody></table></div>"
+        f'<figure class="tbl">{caption}<div class="table-wrap"><table><thead><tr>{head}</tr>'
+        f"</thead><tbody>{rows}</tbody></table></div></figure>"
     )
 
 
@@ -236,10 +247,10 @@ nav.toc p{margin:0 0 .3rem;font-weight:650;font-size:.8rem;text-transform:upperc
 letter-spacing:.06em;color:var(--muted)}
 nav.toc ol{list-style:none;margin:0;padding:0;columns:2;column-gap:2.5rem}
 nav.toc li{margin:0;padding:.1rem 0;break-inside:avoid}
-.table-wrap{overflow-x:auto;margin:1.2rem 0 1.6rem;-webkit-overflow-scrolling:touch}
+figure.tbl{margin:1.3rem 0 1.7rem;text-align:left}
+figure.tbl figcaption{margin:0 0 .45rem;max-width:none;font-size:.88rem;color:var(--muted)}
+.table-wrap{overflow-x:auto;-webkit-overflow-scrolling:touch}
 table{border-collapse:collapse;font-size:.88rem;line-height:1.45}
-caption{caption-side:top;text-align:left;font-size:.88rem;color:var(--muted);
-padding:0 0 .45rem;max-width:56rem}
 th,td{border-bottom:1px solid var(--line);padding:.38rem .75rem;text-align:left;vertical-align:top}
 thead th{background:var(--soft);border-top:1.5px solid #8c959f;border-bottom:1.5px solid #8c959f;
 font-weight:600;vertical-align:bottom}
@@ -254,9 +265,10 @@ monospace;font-size:.86em}
 padding:.05em .3em;overflow-wrap:anywhere}
 pre{background:var(--soft);border:1px solid #e1e6eb;padding:.85rem 1rem;overflow-x:auto;
 border-radius:6px;line-height:1.45;margin:1rem 0}
+pre code{font-size:inherit}
 pre.math{background:#fffaf0;border-color:#f0e2c2;border-left:3px solid #d4a23c;
 white-space:pre-wrap;overflow-wrap:anywhere;font-size:.82rem;color:#3d3320}
-figure{margin:1.8rem auto;text-align:center;break-inside:avoid}
+figure{margin:1.8rem 0;text-align:center;break-inside:avoid}
 img{max-width:100%;height:auto;display:block;margin:0 auto;border:1px solid #e6e9ed;
 border-radius:4px;background:#fff}
 figcaption{font-size:.88rem;color:var(--muted);margin:.6rem auto 0;max-width:44rem}
@@ -277,4 +289,7 @@ h2,h3{break-after:avoid}
 table,figure,pre{break-inside:avoid}
 tbody tr:hover{background:none}
 }
+pre.math.pretty{white-space:pre;overflow-x:auto;line-height:1.2}
+details{margin:-.4rem 0 1rem}
+summary{cursor:pointer;color:#57606a;font-size:.85rem}
 """

@@ -12,6 +12,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+import sympy as sp
 from matplotlib.figure import Figure
 
 from imdob.document import Block, BulletList, Image, Math, Paragraph, Table
@@ -133,10 +134,19 @@ def internal_model_section(scenario: Scenario, context: dict[str, Any]) -> Secti
         Paragraph(
             "Derived exactly (SymPy) from realization (11), with alpha and sigma kept as symbols:"
         ),
-        Math("1 - Q_\\chi(s) = " + general.latex["one_minus_Q"]),
+        Math(
+            "1 - Q_\\chi(s) = " + general.latex["one_minus_Q"],
+            _pretty("1 - Q(s)", general.one_minus_q_factored),
+        ),
         Paragraph("With this scenario's numbers:"),
-        Math("1 - Q_\\chi(s) = " + cert.latex["one_minus_Q"]),
-        Math("\\frac{1}{1 - Q_\\chi(s)} = " + cert.latex["inverse_one_minus_Q"]),
+        Math(
+            "1 - Q_\\chi(s) = " + cert.latex["one_minus_Q"],
+            _pretty("1 - Q(s)", cert.one_minus_q_factored),
+        ),
+        Math(
+            "\\frac{1}{1 - Q_\\chi(s)} = " + cert.latex["inverse_one_minus_Q"],
+            _pretty("1/(1 - Q(s))", 1 / cert.one_minus_q_factored),
+        ),
         Table(
             ("pole of 1/(1 - Q_chi)", "multiplicity", "expected"),
             pole_rows,
@@ -159,6 +169,11 @@ def internal_model_section(scenario: Scenario, context: dict[str, Any]) -> Secti
         ),
     )
     return SectionOutput(blocks, d)
+
+
+def _pretty(lhs: str, expr: Any) -> str:
+    """A 2-D plain-text rendering of ``lhs = expr`` for the HTML (SymPy's pretty printer)."""
+    return sp.pretty(sp.Eq(sp.Symbol(lhs), expr, evaluate=False), use_unicode=True, num_columns=96)
 
 
 def _yes_no(v: bool | None) -> str:
