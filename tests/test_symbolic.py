@@ -12,11 +12,10 @@ import sympy as sp
 from imdob.errors import InputError
 from imdob.exact import exact_complex, exact_number
 from imdob.internal_model import InternalModel
-from imdob.symbolic import (
+from imdob.pole_check import check_poles
+from imdob.polynomials import (
     SIGMA,
     alpha_symbols,
-    certify_poles,
-    check_poles,
     disturbance_polynomial,
     frequency_symbols,
     p_alpha_at_sigma_s,
@@ -24,6 +23,7 @@ from imdob.symbolic import (
     s,
     transfer_polynomials,
 )
+from imdob.symbolic import certify_poles
 
 J = sp.I  # the imaginary unit
 

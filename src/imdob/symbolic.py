@@ -5,26 +5,13 @@ poles of ``1/(1 - Q_chi(s))`` exactly the disturbance's ``0`` (if present) and `
 simple? :func:`certify_poles` derives ``Q_chi``, ``1 - Q_chi`` and ``1/(1 - Q_chi)`` in exact
 arithmetic and returns a :class:`SymbolicCertificate`.
 
-Derivation (no ``simplify``). Realization (11) has ``A = A_nu - a C_nu`` with ``a = Delta_sigma^-1
-alpha^fl``: observable canonical form. With ``r(s) = [s^(nu-1), ..., s, 1]`` one has ``r(s) (sI -
-A_nu) = [s^nu, 0, ..., 0]`` and ``r(s) a C_nu = (sum_i a_i s^(nu-i)) C_nu``, hence
-
-    r(s) (sI - A) = det(sI - A) C_nu,   det(sI - A) = s^nu + sum_i a_i s^(nu-i),
-
-so ``C_nu (sI - A)^-1 = r(s) / det(sI - A)`` and ``Q_chi = (sum_i B_i s^(nu-i)) / det(sI - A)``:
-numerator and denominator are read off ``B`` and the first column of ``A`` (polynomial
-arithmetic only, milliseconds even for symbolic ``alpha`` and ``sigma`` at ``nu = 7``). Both are
-multiplied by ``sigma^nu`` so the denominator is ``p_alpha(sigma s)``. The certificate then
-*checks*, exactly: that denominator equals ``p_alpha(sigma s)`` built independently from
-``alpha``; ``Q_chi`` is strictly proper; the numerator of ``1 - Q_chi`` is ``sigma^nu D(s)``; no
-root of it is cancelled by ``p_alpha(sigma s)``; and its roots, found by exact factorization,
-are the expected poles with multiplicities.
-
-Exactness of inputs: integers stay integers; decimal text becomes the exact rational it spells
-(``"1.5"`` -> ``3/2``, ``"1e-3"`` -> ``1/1000``, also ``"1/3"``); a Python ``float`` ``x`` becomes
-``sympy.Rational(repr(x))``, the rational its shortest repr spells (``0.1`` -> ``1/10``, not the
-binary double); other expressions (``"pi/5"``) are evaluated by :mod:`imdob.expressions` to a
-double and then rationalised the same way. Exact SymPy numbers (``sympy.pi / 5``) are kept.
+:mod:`imdob.polynomials` reads ``Q_chi`` off the structure of realization (11) and
+:mod:`imdob.pole_check` compares the poles; this module turns user input into exact numbers
+(:mod:`imdob.exact`) and assembles the certificate. The certificate *checks*, exactly: that the
+denominator equals ``p_alpha(sigma s)`` built independently from ``alpha``; ``Q_chi`` is strictly
+proper; the numerator of ``1 - Q_chi`` is ``sigma^nu D(s)``; no root of it is cancelled by
+``p_alpha(sigma s)``; and its roots, found by exact factorization, are the expected poles with
+multiplicities.
 
 Symbols. ``alpha_1..alpha_nu``, ``sigma`` and the frequencies may be SymPy symbols. Then:
 
@@ -58,268 +45,22 @@ from imdob.internal_model import (
     validate_alpha,
     validate_frequencies,
 )
+from imdob.pole_check import Pole, PoleCheck, check_poles
+from imdob.polynomials import (
+    SIGMA,
+    alpha_symbols,
+    disturbance_polynomial,
+    frequency_symbols,
+    p_alpha_at_sigma_s,
+    realization_matrices,
+    transfer_polynomials,
+)
 
-#: The Laplace variable.
-s = sp.Symbol("s")
-#: The symbol used for ``sigma`` when it is kept symbolic.
-SIGMA = sp.Symbol("sigma", positive=True)
 #: The paper's frequency set (Section V) and ``sigma``.
 PAPER_FREQUENCIES: tuple[int, ...] = (0, 2, 3, 5)
 PAPER_SIGMA = sp.Rational(1, 1000)
 
-Pole = tuple[sp.Expr, int]
 
-
-# --------------------------------------------------------------------------- symbols
-def alpha_symbols(nu: int) -> tuple[sp.Symbol, ...]:
-    """``(alpha_1, ..., alpha_nu)`` as real SymPy symbols.
-
-    Examples
-    --------
-    >>> alpha_symbols(2)
-    (alpha_1, alpha_2)
-    """
-    return tuple(sp.Symbol(f"alpha_{i}", real=True) for i in range(1, nu + 1))
-
-
-def frequency_symbols(count: int) -> tuple[sp.Symbol, ...]:
-    """``(w_1, ..., w_count)`` as positive SymPy symbols.
-
-    Examples
-    --------
-    >>> frequency_symbols(3)
-    (w_1, w_2, w_3)
-    """
-    return tuple(sp.Symbol(f"w_{k}", positive=True) for k in range(1, count + 1))
-
-
-# --------------------------------------------------------------------------- polynomials
-def disturbance_polynomial(frequencies: Sequence[sp.Expr]) -> sp.Poly:
-    """``D(s) = s^[0 in set] prod_{w != 0} (s^2 + w^2)`` as a :class:`sympy.Poly` in ``s``.
-
-    Examples
-    --------
-    >>> disturbance_polynomial([0, 2]).as_expr()
-    s**3 + 4*s
-    """
-    poly = sp.Poly(1, s)
-    for w in frequencies:
-        poly *= sp.Poly(s, s) if w == 0 else sp.Poly(s**2 + w**2, s)
-    return poly
-
-
-def p_alpha_at_sigma_s(alpha: Sequence[sp.Expr], sigma: sp.Expr) -> sp.Poly:
-    """``p_alpha(sigma s) = (sigma s)^nu + alpha_nu (sigma s)^(nu-1) + ... + alpha_1`` in ``s``.
-
-    Examples
-    --------
-    >>> p_alpha_at_sigma_s([1, 2], sp.Rational(1, 10)).as_expr()
-    s**2/100 + s/5 + 1
-    """
-    nu = len(alpha)
-    terms = [(sigma * s) ** nu] + [alpha[k] * (sigma * s) ** k for k in range(nu)]
-    return sp.Poly(sp.expand(sp.Add(*terms)), s)
-
-
-def realization_matrices(
-    delta: Sequence[sp.Expr], alpha: Sequence[sp.Expr], sigma: sp.Expr
-) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix]:
-    """Exact ``(A, B, C)`` of realization (11) for one joint.
-
-    ``A = A_nu - Delta_sigma^-1 alpha^fl C_nu``, ``B = Delta_sigma^-1 alpha^fl - delta^fl``,
-    ``C = C_nu``; ``delta`` and ``alpha`` are given as ``(x_1, ..., x_nu)``.
-
-    Examples
-    --------
-    >>> A, B, C = realization_matrices([0], [1], sp.Rational(1, 2))
-    >>> A, B, C
-    (Matrix([[-2]]), Matrix([[2]]), Matrix([[1]]))
-    """
-    nu = len(alpha)
-    if len(delta) != nu:
-        raise ValueError("delta and alpha must have the same length nu")
-    column = sp.Matrix([alpha[nu - i] / sigma**i for i in range(1, nu + 1)])
-    A = sp.Matrix(nu, nu, lambda i, j: 1 if j == i + 1 else 0)
-    A[:, 0] -= column
-    B = column - sp.Matrix(list(delta)[::-1])
-    C = sp.Matrix(1, nu, lambda _, j: 1 if j == 0 else 0)
-    return A, B, C
-
-
-def transfer_polynomials(
-    A: sp.Matrix, B: sp.Matrix, C: sp.Matrix, scale: sp.Expr = 1
-) -> tuple[sp.Poly, sp.Poly]:
-    """``scale`` times numerator and denominator of ``C (sI - A)^-1 B``, from the structure.
-
-    Requires the observable canonical form ``A = A_nu - a C_nu``, ``C = C_nu`` (checked), for
-    which ``C (sI - A)^-1 = [s^(nu-1), ..., 1] / det(sI - A)`` and ``det(sI - A) = s^nu +
-    sum_i a_i s^(nu-i)`` (proof in the module docstring). No matrix inverse, no ``simplify``.
-
-    Examples
-    --------
-    >>> A, B, C = realization_matrices([0], [1], sp.Rational(1, 2))
-    >>> num, den = transfer_polynomials(A, B, C)
-    >>> num.as_expr(), den.as_expr()
-    (2, s + 2)
-    """
-    nu = A.rows
-    shift = sp.Matrix(nu, nu, lambda i, j: 1 if j == i + 1 else 0)
-    if A.shape != (nu, nu) or A[:, 1:] != shift[:, 1:] or list(C) != [1] + [0] * (nu - 1):
-        raise ValueError("(A, C) is not in observable canonical form A = A_nu - a C_nu, C = C_nu")
-    powers = [s ** (nu - i) for i in range(1, nu + 1)]
-    det = s**nu - sum(A[i, 0] * powers[i] for i in range(nu))
-    num = sum(B[i, 0] * powers[i] for i in range(nu))
-    return sp.Poly(sp.expand(scale * num), s), sp.Poly(sp.expand(scale * det), s)
-
-
-# --------------------------------------------------------------------------- pole check
-@dataclass(frozen=True)
-class PoleCheck:
-    """Exact comparison of the poles of ``1/(1 - Q) = denominator / numerator`` with ``expected``.
-
-    Attributes
-    ----------
-    poles : tuple of (sympy.Expr, int)
-        Roots of ``numerator / gcd(numerator, denominator)`` with multiplicities.
-    expected : tuple of (sympy.Expr, int)
-        The poles that should appear.
-    resolved : bool
-        Every root was found exactly (``sum of multiplicities == degree``).
-    coprime : bool or None
-        ``gcd(numerator, denominator) = 1``; ``None`` if that depends on free symbols.
-    cancelled : tuple of sympy.Expr
-        Roots of the numerator that the denominator cancels (then they are not poles).
-    conditions : tuple of sympy.Expr
-        Expressions ``denominator(r)`` that must be non-zero for an undecided coprimality.
-    matches : bool
-        ``poles`` equals ``expected`` as a multiset, exactly.
-    """
-
-    poles: tuple[Pole, ...]
-    expected: tuple[Pole, ...]
-    resolved: bool
-    coprime: bool | None
-    cancelled: tuple[sp.Expr, ...]
-    conditions: tuple[sp.Expr, ...]
-    matches: bool
-
-    @property
-    def verified(self) -> bool:
-        """All roots found, none cancelled, and the multiset equals ``expected``."""
-        return self.resolved and self.coprime is not False and self.matches
-
-
-def check_poles(numerator: sp.Poly, denominator: sp.Poly, expected: Sequence[Pole]) -> PoleCheck:
-    """Poles of ``denominator / numerator`` (polynomials in ``s``), compared with ``expected``.
-
-    The numerator is factored exactly into irreducible factors ``f_i^k_i``; ``gcd(numerator,
-    denominator) = prod f_i^j_i`` where ``j_i`` is how often ``f_i`` divides the denominator
-    (pseudo-division, exact). The poles are the roots of the ``f_i^(k_i - j_i)``. This is the
-    exact gcd for numeric coefficients; it avoids SymPy's multivariate ``gcd``, which needs
-    about two minutes for symbolic ``alpha`` and ``sigma`` at ``nu = 7``. When coefficients
-    hold free symbols, ``denominator(r)`` is also evaluated at each pole ``r``: an expression
-    SymPy cannot decide to be non-zero becomes a condition (coprimality then is ``None``).
-
-    Parameters
-    ----------
-    numerator : sympy.Poly
-        Numerator of ``1 - Q`` (for the filter of eq. (11): ``sigma^nu D(s)``).
-    denominator : sympy.Poly
-        Denominator of ``1 - Q`` (``p_alpha(sigma s)``).
-    expected : sequence of (sympy.Expr, int)
-        Expected poles of ``1/(1 - Q)`` with multiplicities.
-
-    Examples
-    --------
-    >>> expected = [(2 * sp.I, 1), (-2 * sp.I, 1)]
-    >>> check = check_poles(sp.Poly(s**2 + 4, s), sp.Poly(s + 1, s), expected)
-    >>> check.verified
-    True
-    >>> check_poles(sp.Poly(s**2 + 4, s), sp.Poly(s**2 + 4, s), check.expected).verified
-    False
-    """
-    content, factors = numerator.factor_list()
-    constants = [content, *(f.as_expr() ** k for f, k in factors if f.degree() == 0)]
-    conditions = [c for c in constants if c.is_zero is None]
-    poles: list[Pole] = []
-    cancelled: list[sp.Expr] = []
-    resolved = not numerator.is_zero
-    for factor, power in factors:
-        if factor.degree() == 0:
-            continue
-        roots, found_all = _roots(factor)
-        resolved = resolved and found_all
-        shared = _divisions(factor, denominator, power)
-        cancelled.extend(r for r, _ in roots if shared)
-        poles.extend((r, (power - shared) * m) for r, m in roots if power > shared)
-    expected = tuple((sp.sympify(r), int(m)) for r, m in expected)
-    poles = list(_ordered_like(poles, expected))
-    if (numerator.free_symbols | denominator.free_symbols) - {s}:
-        for r, _ in poles:
-            value = sp.expand(denominator.as_expr().subs(s, r))
-            if value.is_zero:
-                cancelled.append(r)
-            elif value.is_zero is None:
-                conditions.append(value)
-    coprime = False if cancelled else (None if conditions else True)
-    return PoleCheck(
-        poles=tuple(poles),
-        expected=expected,
-        resolved=resolved,
-        coprime=coprime,
-        cancelled=tuple(cancelled),
-        conditions=tuple(conditions),
-        matches=_same_multiset(poles, expected),
-    )
-
-
-def _divisions(factor: sp.Poly, poly: sp.Poly, limit: int) -> int:
-    """How often (up to ``limit``) the irreducible ``factor`` divides ``poly`` exactly."""
-    count = 0
-    while count < limit and not poly.is_zero:
-        quotient, remainder = sp.pdiv(poly, factor)
-        if not remainder.is_zero:
-            break
-        poly, count = quotient, count + 1
-    return count
-
-
-def _roots(factor: sp.Poly) -> tuple[list[Pole], bool]:
-    """Exact roots of ``factor`` with multiplicities; ``False`` if some were not found."""
-    found = sp.roots(factor)
-    if sum(found.values()) < factor.degree():
-        if factor.free_symbols - {s}:
-            return list(found.items()), False
-        every = factor.all_roots()  # CRootOf: exact, for any numeric polynomial
-        found = {r: every.count(r) for r in dict.fromkeys(every)}
-    return list(found.items()), True
-
-
-def _equal(a: sp.Expr, b: sp.Expr) -> bool:
-    return sp.expand(a - b) == 0
-
-
-def _same_multiset(found: Sequence[Pole], expected: Sequence[Pole]) -> bool:
-    remaining = list(expected)
-    for r, m in found:
-        index = next((i for i, (q, n) in enumerate(remaining) if n == m and _equal(r, q)), None)
-        if index is None:
-            return False
-        remaining.pop(index)
-    return not remaining
-
-
-def _ordered_like(found: Sequence[Pole], expected: Sequence[Pole]) -> tuple[Pole, ...]:
-    """``found`` in the order of ``expected`` (unmatched ones last, in SymPy's sort order)."""
-
-    def rank(pole: Pole) -> tuple[int, Any]:
-        index = next((i for i, (q, _) in enumerate(expected) if _equal(pole[0], q)), len(expected))
-        return index, sp.default_sort_key(pole[0])
-
-    return tuple(sorted(found, key=rank))
-
-
-# --------------------------------------------------------------------------- certificate
 @dataclass(frozen=True)
 class SymbolicCertificate:
     """Exact ``Q_chi``, ``1 - Q_chi``, ``1/(1 - Q_chi)`` of eq. (11) and the pole certificate.
