@@ -45,11 +45,12 @@ from scipy.integrate import solve_ivp
 
 from imdob.closed_loop import FusedClosedLoop, reference_rhs
 from imdob.controllers import ComputedTorque, InternalModelDOB, build_controller
+from imdob.fast_matrix import A_psi
 from imdob.lyapunov_search import common_lyapunov
 from imdob.manipulator import TwoLinkArm
 from imdob.report import build_report
 from imdob.reproduction import reproduce_paper
-from imdob.robust import A_psi, robust_analysis
+from imdob.robust import robust_analysis
 from imdob.robust_scale import admissible_scale
 from imdob.scenario import Scenario, load_scenario, signals_at
 from imdob.simulate import TORQUE_SCALE, simulate

@@ -26,13 +26,13 @@ import imdob.loop_predict
 import imdob.loop_time
 from imdob.cli.common import to_jsonable
 from imdob.errors import InputError
+from imdob.fast_matrix import A_psi
 from imdob.loop import LinearLoop, validate_configuration, validate_omega
 from imdob.loop_analysis import loop_analysis
 from imdob.loop_fast import FastLoop, inertia_ratio_limit
 from imdob.loop_margins import loop_margins, loop_transfer_function
 from imdob.loop_predict import predict_steady_state
 from imdob.loop_time import linear_time_response
-from imdob.robust import A_psi
 from imdob.scenario import Signal, Sinusoid, load_scenario
 
 PAPER = load_scenario()

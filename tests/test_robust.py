@@ -32,11 +32,12 @@ import imdob.robust
 import imdob.robust_scale
 import imdob.uncertainty
 from imdob.errors import InputError
+from imdob.fast_matrix import A_psi
 from imdob.internal_model import InternalModel, alpha_from_poles
 from imdob.lmi_evp import max_margin
 from imdob.lyapunov_search import common_lyapunov, lyapunov
 from imdob.manipulator import TwoLinkArm
-from imdob.robust import A_psi, hurwitz_scan, robust_analysis, verify_certificate
+from imdob.robust import hurwitz_scan, robust_analysis, verify_certificate
 from imdob.robust_scale import admissible_scale
 from imdob.scenario import load_scenario
 from imdob.uncertainty import box_set, build_set, configuration_set, geodesic, ratio_set
@@ -226,7 +227,7 @@ def test_configuration_set_covers_q2_by_symmetry():
 def test_box_set_extreme_points():
     u = box_set(PAPER, 6)
     assert u.n_samples == 6 * (6 + 2)
-    eigs = np.linalg.eigvalsh(imdob.robust.A_psi.__globals__["_spd_inverse"](u.M))
+    eigs = np.linalg.eigvalsh(np.linalg.inv(u.M))
     m_minus, m_plus = 1 / eigs.max(), 1 / eigs.min()
     arm_eigs = np.linalg.eigvalsh(TwoLinkArm.from_scenario(PAPER, "actual").inertia_q2(
         np.linspace(0, np.pi, 1441)))  # fmt: skip

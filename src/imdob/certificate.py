@@ -55,7 +55,7 @@ def write_npz(path: str | Path, arrays: dict[str, Any]) -> Path:
 
 
 def a_psi(M: np.ndarray, M_bar: np.ndarray, alpha: np.ndarray, mu: float) -> np.ndarray:
-    """Eq. (14), written out with ``numpy.kron`` (independent of :func:`imdob.robust.A_psi`)."""
+    """Eq. (14) written out with ``numpy.kron``, independent of :mod:`imdob.fast_matrix`."""
     n, nu = M.shape[0], len(alpha)
     M_inv, M_bar_inv = np.linalg.inv(M), np.linalg.inv(M_bar)
     shift = np.eye(nu, k=1)  # A_nu

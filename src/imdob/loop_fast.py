@@ -30,10 +30,10 @@ from matplotlib.figure import Figure
 from scipy.optimize import brentq
 
 from imdob.errors import InputError, require_positive
+from imdob.fast_matrix import A_psi
 from imdob.internal_model import output_row, shift_matrix, signal_names, validate_alpha
 from imdob.loop import LinearLoop
 from imdob.loop_margins import Margins, finite_or_none, margins
-from imdob.robust import A_psi
 
 
 @dataclass(frozen=True, eq=False)

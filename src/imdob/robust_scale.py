@@ -17,8 +17,9 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
+from imdob.fast_matrix import A_psi
 from imdob.lyapunov_search import common_lyapunov
-from imdob.robust import A_psi, alpha_and_mu
+from imdob.robust import alpha_and_mu
 from imdob.scenario import Scenario
 from imdob.uncertainty import build_set
 
