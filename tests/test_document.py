@@ -84,3 +84,11 @@ def test_html_shows_the_plain_text_formula_with_the_latex_folded(tmp_path: Path)
     assert pretty < folded
     md = to_markdown([Math(r"x^{2} < 1", "x² < 1")])
     assert "x² < 1" not in md and "$$\nx^{2} < 1\n$$" in md
+
+
+def test_html_table_marks_numeric_and_long_text_columns(tmp_path: Path) -> None:
+    long = "L proposed: coupled arm at q* = (0, 0.2618) rad"
+    page = to_html([Table(("loop", "GM"), ((long, "0.47"), ("short", "-")))], tmp_path, "t")
+    assert f'<td class="long">{long}</td><td class="num">0.47</td>' in page
+    assert '<th class="long">loop</th><th class="num">GM</th>' in page
+    assert '<td class="long">short</td>' in page  # the class is per column

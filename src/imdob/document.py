@@ -163,6 +163,8 @@ def to_html(blocks: Sequence[Block], root: Path, title: str) -> str:
 
 
 _TOC_MARK = "\0toc\0"
+#: Characters from which a table column counts as long text (see :func:`_html_table`).
+_LONG_CELL = 28
 _NUMERIC = re.compile(r"[-+]?(\d+(\.\d*)?|\.\d+)([eE][-+]?\d+)?(/\d+)?")
 
 
@@ -176,19 +178,21 @@ def _anchor(text: str, taken: set[str]) -> str:
 
 
 def _html_table(t: Table) -> str:
-    """A table in a horizontal-scroll wrapper; all-numeric columns are right-aligned."""
-    numeric = [
-        any(_NUMERIC.fullmatch(r[i].strip()) for r in t.rows if i < len(r))
-        and all(
-            _NUMERIC.fullmatch(r[i].strip()) or r[i].strip() in ("", "-")
-            for r in t.rows
-            if i < len(r)
+    """A table in a horizontal-scroll wrapper; all-numeric columns are right-aligned, and
+    columns with long text keep a minimum width, so a narrow screen scrolls the table instead
+    of folding such a column one word per line."""
+    columns = [[r[i].strip() for r in t.rows if i < len(r)] for i in range(len(t.header))]
+    classes = []
+    for head, cells in zip(t.header, columns, strict=True):
+        numeric = any(_NUMERIC.fullmatch(c) for c in cells) and all(
+            _NUMERIC.fullmatch(c) or c in ("", "-") for c in cells
         )
-        for i in range(len(t.header))
-    ]
+        long = max(map(len, [head, *cells])) >= _LONG_CELL
+        names = " ".join(n for n, on in (("num", numeric), ("long", long)) if on)
+        classes.append(f' class="{names}"' if names else "")
 
     def cell(tag: str, i: int, text: str) -> str:
-        cls = ' class="num"' if i < len(numeric) and numeric[i] else ""
+        cls = classes[i] if i < len(classes) else ""
         return f"<{tag}{cls}>{_inline(text)}</{tag}>"
 
     head = "".join(cell("th", i, h) for i, h in enumerate(t.header))
@@ -221,7 +225,8 @@ def _inline(text: str) -> str:
 
 
 _STYLE = """
-:root{--ink:#1f2328;--muted:#59636e;--line:#d1d9e0;--soft:#f6f8fa;--accent:#1f5fa8}
+:root{--ink:#1f2328;--muted:#59636e;--line:#d1d9e0;--soft:#f6f8fa;--accent:#1f5fa8;
+--rule:#8c959f}
 *{box-sizing:border-box}
 html{-webkit-text-size-adjust:100%;text-size-adjust:100%}
 body{font-family:system-ui,-apple-system,"Segoe UI",Roboto,"Helvetica Neue",Arial,sans-serif;
@@ -249,16 +254,23 @@ nav.toc ol{list-style:none;margin:0;padding:0;columns:2;column-gap:2.5rem}
 nav.toc li{margin:0;padding:.1rem 0;break-inside:avoid}
 figure.tbl{margin:1.3rem 0 1.7rem;text-align:left}
 figure.tbl figcaption{margin:0 0 .45rem;max-width:none;font-size:.88rem;color:var(--muted)}
-.table-wrap{overflow-x:auto;-webkit-overflow-scrolling:touch}
+.table-wrap{overflow-x:auto;-webkit-overflow-scrolling:touch;
+background:linear-gradient(90deg,#fff 40%,rgba(255,255,255,0)) left/2.5rem 100% no-repeat local,
+linear-gradient(270deg,#fff 40%,rgba(255,255,255,0)) right/2.5rem 100% no-repeat local,
+radial-gradient(farthest-side at 0 50%,rgba(31,35,40,.2),rgba(31,35,40,0)) left/.8rem 100%
+no-repeat scroll,
+radial-gradient(farthest-side at 100% 50%,rgba(31,35,40,.2),rgba(31,35,40,0)) right/.8rem 100%
+no-repeat scroll}
 table{border-collapse:collapse;font-size:.88rem;line-height:1.45}
 th,td{border-bottom:1px solid var(--line);padding:.38rem .75rem;text-align:left;vertical-align:top}
-thead th{background:var(--soft);border-top:1.5px solid #8c959f;border-bottom:1.5px solid #8c959f;
-font-weight:600;vertical-align:bottom}
-tbody tr:last-child td{border-bottom:1.5px solid #8c959f}
-tbody tr:nth-child(even){background:#fafbfc}
-tbody tr:hover{background:#f0f5fb}
+thead th{background:rgba(31,35,40,.035);border-top:1.5px solid var(--rule);
+border-bottom:1.5px solid var(--rule);font-weight:600;vertical-align:bottom}
+tbody tr:last-child td{border-bottom:1.5px solid var(--rule)}
+tbody tr:nth-child(even){background:rgba(31,35,40,.018)}
+tbody tr:hover{background:rgba(31,95,168,.055)}
 .num{text-align:right;font-variant-numeric:tabular-nums}
 td.num{white-space:nowrap}
+.long{min-width:10rem}
 code,pre{font-family:ui-monospace,SFMono-Regular,"SF Mono",Menlo,Consolas,"Liberation Mono",
 monospace;font-size:.86em}
 :not(pre)>code{background:var(--soft);border:1px solid #e5e9ed;border-radius:4px;
@@ -268,6 +280,9 @@ border-radius:6px;line-height:1.45;margin:1rem 0}
 pre code{font-size:inherit}
 pre.math{background:#fffaf0;border-color:#f0e2c2;border-left:3px solid #d4a23c;
 white-space:pre-wrap;overflow-wrap:anywhere;font-size:.82rem;color:#3d3320}
+pre.math.pretty{white-space:pre;overflow-wrap:normal;overflow-x:auto;line-height:1.2}
+details{margin:-.4rem 0 1rem}
+summary{cursor:pointer;color:var(--muted);font-size:.85rem}
 figure{margin:1.8rem 0;text-align:center;break-inside:avoid}
 img{max-width:100%;height:auto;display:block;margin:0 auto;border:1px solid #e6e9ed;
 border-radius:4px;background:#fff}
@@ -280,16 +295,28 @@ h2{font-size:1.22rem;margin-top:2.2rem}
 nav.toc{display:block;min-width:0}
 nav.toc ol{columns:1}
 th,td{padding:.32rem .5rem}
+figure:not(.tbl){margin-left:-.6rem;margin-right:-.6rem}
+img{border-radius:0;border-left:0;border-right:0}
 }
 @media print{
-body{background:#fff;font-size:11pt}
+@page{margin:16mm 14mm}
+html{font-size:10pt}
+body{background:#fff;font-size:1rem;line-height:1.45}
 main{max-width:none;margin:0;padding:0;border:0;box-shadow:none}
-nav.toc{display:none}
-h2,h3{break-after:avoid}
-table,figure,pre{break-inside:avoid}
+nav.toc,details{display:none}
+a{color:inherit}
+h1{font-size:18pt}
+h2{font-size:14pt;margin-top:1.6rem}
+h2,h3,figure.tbl figcaption,p:has(+pre){break-after:avoid}
+.table-wrap{overflow:visible;background:none}
+table{font-size:8.5pt}
+th,td{padding:.22rem .45rem}
+figure,tr,pre{break-inside:avoid}
 tbody tr:hover{background:none}
+.long{min-width:0}
+pre{white-space:pre-wrap;overflow-wrap:anywhere}
+pre.math.pretty{white-space:pre;overflow:visible;font-size:7.5pt}
+figure{margin:1rem 0}
+img{max-height:11cm;width:auto;border:0}
 }
-pre.math.pretty{white-space:pre;overflow-x:auto;line-height:1.2}
-details{margin:-.4rem 0 1rem}
-summary{cursor:pointer;color:#57606a;font-size:.85rem}
 """

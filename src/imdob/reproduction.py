@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter
 
 from imdob.scenario import Scenario, load_scenario
 from imdob.simulate import SimulationResult, simulate
@@ -202,39 +203,50 @@ class PaperReproduction:
 
     def _figure_sigma(self) -> Figure:
         """Fig. 6: ``q1 - q-bar1`` per sigma on the paper's axis, and ``|.|`` on a log axis."""
-        fig = Figure(figsize=(6.4, 6.0), layout="constrained")
+        fig = Figure(figsize=(7.0, 6.4), layout="constrained")
         top, bottom = fig.subplots(2, 1, sharex=True)
         floor = min(self.rms_diff(r) for r in self.imdob.values()) * 1e-3
         for s, r in self.imdob.items():
             diff = r.q[0] - self.nominal.q[0]
             top.plot(r.t, diff, label=f"σ = {s:g}")
-            bottom.semilogy(r.t, np.maximum(np.abs(diff), floor), label=f"σ = {s:g}")
+            bottom.semilogy(r.t, np.maximum(np.abs(diff), floor))
         top.set_ylim(-5e-5, 5e-5)
+        # The scale goes into the label rather than an offset text that collides with the title.
+        top.yaxis.set_major_formatter(_scaled(1e5))
+        top.set_ylabel("Difference [10⁻⁵ rad]")
+        top.set_title("q1 − q̄1 for each σ: the paper's axis (top), log magnitude (bottom)")
+        top.legend(loc="upper right", ncols=len(self.imdob), fontsize=9, framealpha=0.92)
         bottom.set_ylim(bottom=floor)
-        top.set_ylabel("Difference [rad]")
-        top.set_title("q1 - q̄1 (paper's axis; larger sigma leaves it)", fontsize=9)
-        bottom.set_ylabel("|q1 - q̄1| [rad]")
+        bottom.set_ylabel("|q1 − q̄1| [rad]")
         bottom.set_xlabel("Time [s]")
         for ax in (top, bottom):
             ax.set_xlim(float(self.nominal.t[0]), float(self.nominal.t[-1]))
             ax.grid(True, alpha=0.3)
-            ax.legend(loc="upper right")
         return fig
 
     def _figure_chen(self, main: SimulationResult) -> Figure:
-        """Fig. 7: tracking errors of the proposed controller and of Chen's."""
-        fig = Figure(figsize=(6.4, 4.0), layout="constrained")
-        ax = fig.add_subplot()
+        """Fig. 7: tracking errors of the proposed controller and of Chen's, on the paper's axis
+        and, as ``max_i |e_i|``, on a log axis where the steady-state gap shows."""
+        fig = Figure(figsize=(7.0, 6.4), layout="constrained")
+        top, bottom = fig.subplots(2, 1, sharex=True)
         proposed = f"proposed controller (σ = {self.main_sigma:g})"
-        for r, name in ((main, proposed), (self.chen, "Chen's controller")):
+        for r, name, colour in ((main, proposed, "C0"), (self.chen, "Chen's controller", "C3")):
             for i in range(r.e.shape[0]):
-                ax.plot(r.t, r.e[i], label=f"e{i + 1} {name}")
-        ax.set_ylim(-5e-3, 5e-3)
-        ax.set_xlim(float(main.t[0]), float(main.t[-1]))
-        ax.set_xlabel("Time [s]")
-        ax.set_ylabel("Tracking Error [rad]")
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="upper right")
+                top.plot(
+                    r.t, r.e[i], ("-", "--", ":")[i % 3], color=colour, label=f"e{i + 1} {name}"
+                )
+            bottom.semilogy(r.t, np.max(np.abs(r.e), axis=0), color=colour, label=name)
+        top.set_ylim(-5e-3, 5e-3)
+        top.yaxis.set_major_formatter(_scaled(1e3))
+        top.set_ylabel("Tracking Error [10⁻³ rad]")
+        top.set_title("Tracking error qd − q, proposed against Chen's controller")
+        top.legend(loc="upper right", ncols=2, fontsize=8.5, framealpha=0.92)
+        bottom.set_ylabel("max over joints |e| [rad]")
+        bottom.set_xlabel("Time [s]")
+        bottom.legend(loc="upper right", fontsize=8.5, framealpha=0.92)
+        for ax in (top, bottom):
+            ax.set_xlim(float(main.t[0]), float(main.t[-1]))
+            ax.grid(True, alpha=0.3)
         return fig
 
     def write_figures(self, directory: str | Path, *, dpi: int = 120) -> list[Path]:
@@ -252,6 +264,11 @@ class PaperReproduction:
 def _three_digits(x: float) -> str:
     """Three significant digits: ``0.0123`` -> ``1.23e-02``, ``25.1`` -> ``25.1``."""
     return f"{x:.3g}" if x == 0 or 0.01 <= abs(x) < 1e4 else f"{x:.2e}"
+
+
+def _scaled(factor: float) -> FuncFormatter:
+    """Tick labels in units of ``1 / factor`` (the axis label names the unit)."""
+    return FuncFormatter(lambda y, _: f"{y * factor:g}".replace("-", "\N{MINUS SIGN}"))
 
 
 def _limits(fig: Figure, ylim: tuple[float, float]) -> None:

@@ -49,6 +49,7 @@ from types import MappingProxyType
 from typing import Any
 
 import numpy as np
+from matplotlib.colors import to_rgb
 from matplotlib.figure import Figure
 from scipy.integrate import ODEintWarning, odeint, solve_ivp
 
@@ -215,6 +216,9 @@ class SimulationResult:
     def plot(self, kind: str = "angles", *, labels: Sequence[str] | None = None) -> Figure:
         """A :class:`matplotlib.figure.Figure` of the run (no pyplot, no backend needed).
 
+        Each joint keeps one colour; for ``angles`` the reference ``qd`` is a darker dashed
+        line drawn over the response ``q``, so it stays visible where they coincide.
+
         Parameters
         ----------
         kind : {"angles", "error", "torque", "disturbance"}
@@ -223,37 +227,55 @@ class SimulationResult:
         labels : sequence of str, optional
             Legend labels of the ``q`` lines (default ``q1``, ``q2``; ``q̄i`` for ``nominal``).
         """
-        fig = Figure(figsize=(6.4, 4.0), layout="constrained")
+        fig = Figure(figsize=(7.0, 4.2), layout="constrained")
         ax = fig.add_subplot()
         n = self.q.shape[0]
+        colours = [f"C{i}" for i in range(n)]
         if kind == "angles":
             names = labels or [
                 ("q̄" if self.controller == "nominal" else "q") + f"{i + 1}" for i in range(n)
             ]
             for i in range(n):
-                ax.plot(self.t, self.qd[i], "--", label=f"qd{i + 1}")
+                dark = tuple(0.55 * c for c in to_rgb(colours[i]))
+                ax.plot(self.t, self.qd[i], "--", color=dark, lw=1.2, zorder=3, label=f"qd{i + 1}")
             for i in range(n):
-                ax.plot(self.t, self.q[i], label=names[i])
+                ax.plot(self.t, self.q[i], color=colours[i], lw=2.0, alpha=0.75, label=names[i])
             ax.set_ylabel("Angle [rad]")
+            title = "Joint angles"
         elif kind == "error":
             for i in range(n):
-                ax.plot(self.t, self.e[i], label=f"e{i + 1}")
+                ax.plot(self.t, self.e[i], color=colours[i], label=f"e{i + 1}")
             ax.set_ylabel("Tracking Error [rad]")
+            title = "Tracking error qd − q"
         elif kind == "torque":
             for i in range(n):
-                ax.plot(self.t, self.tau[i], label=f"τ{i + 1}")
+                ax.plot(self.t, self.tau[i], color=colours[i], label=f"τ{i + 1}")
             ax.set_ylabel("Torque [Nm]")
+            title = "Applied torque"
         elif kind == "disturbance":
             for i in range(n):
-                ax.plot(self.t, self.tau_d[i], label=f"τd{i + 1}")
+                ax.plot(self.t, self.tau_d[i], color=colours[i], label=f"τd{i + 1}")
             ax.set_ylabel("Disturbance Torque [Nm]")
+            title = "Disturbance torque"
         else:
             raise InputError.rule("kind", "be angles, error, torque or disturbance", kind)
+        # The disturbance does not depend on the controller; everything else does.
+        ax.set_title(title if kind == "disturbance" else f"{title}: {self._plot_name()}")
         ax.set_xlabel("Time [s]")
         ax.set_xlim(float(self.t[0]), float(self.t[-1]))
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="best")
+        ax.legend(loc="best", ncols=2, fontsize=9, framealpha=0.92)
         return fig
+
+    def _plot_name(self) -> str:
+        """The controller as a figure title names it."""
+        if self.controller == "imdob":
+            return f"proposed controller (σ = {self.sigma:g})"
+        if self.controller == "chen":
+            return f"Chen's controller (c = {self.scenario.chen_c:g})"
+        if self.controller == "nominal":
+            return "computed torque, nominal arm, no disturbance"
+        return "computed torque, actual disturbed arm"
 
 
 def _rms(x: np.ndarray) -> tuple[float, ...]:
