@@ -285,20 +285,40 @@ class InertiaRatioCurve:
         }
 
     def plot(self) -> Figure:
-        """The limit against ``mu / m-bar`` (log x), with the loops' operating points."""
-        fig = Figure(figsize=(6.4, 4.2), layout="constrained")
+        """The limit against ``mu / m-bar`` (log x), with the loops' operating points.
+
+        The Nyquist limit is the line, the ``eig(A_psi)`` root the (sparse) markers on it; the
+        legend gives their largest relative difference.
+        """
+        fig = Figure(figsize=(7.0, 4.2), layout="constrained")
         ax = fig.add_subplot()
-        ax.semilogx(self.mu_over_m_bar, self.limit, "-", label="limit (Nyquist gain margin)")
-        ax.semilogx(self.mu_over_m_bar, self.limit_eig, ":", label="limit (eig A_psi)")
-        for label, x, y in self.marks:
-            ax.plot([x], [y], "o")
-            ax.annotate(label, (x, y), textcoords="offset points", xytext=(4, 4), fontsize=8)
-        ax.axhline(1.0, color="0.6", lw=0.8)
-        ax.set_xlabel("mu / m-bar [1/s]")
-        ax.set_ylabel("admissible m / m-bar")
+        x = self.mu_over_m_bar
+        ax.semilogx(x, self.limit, color="C0", lw=1.6, label="limit from Nyquist gain margin")
+        ok = np.isfinite(self.limit) & np.isfinite(self.limit_eig)
+        gap = np.max(np.abs(self.limit[ok] - self.limit_eig[ok]) / self.limit_eig[ok], initial=0)
+        ax.semilogx(
+            x,
+            self.limit_eig,
+            "o",
+            color="k",
+            mfc="none",
+            ms=5,
+            markevery=0.05,
+            label=f"limit from eig(A_ψ) bisection (agrees to {gap:.1g}, relative)",
+        )
+        ax.fill_between(x, 0.0, self.limit, color="C0", alpha=0.08, lw=0, label="stable")
+        ax.axhline(1.0, color="0.6", lw=0.8, label="m = m̄")
+        for i, (label, mx, my) in enumerate(self.marks):
+            ax.plot(
+                [mx], [my], "s", color="0.2", ms=6, label="operating points" if i == 0 else None
+            )
+            ax.annotate(label, (mx, my), textcoords="offset points", xytext=(6, -10), fontsize=8.5)
+        ax.set_ylim(bottom=0.0)
+        ax.set_xlabel("μ / m̄ [1/s]")
+        ax.set_ylabel("admissible m / m̄")
         ax.set_title("Fast-loop inertia tolerance (stable below the curve)")
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
+        fig.legend(loc="outside lower center", ncols=2, fontsize=8.5, frameon=False)
         return fig
 
 

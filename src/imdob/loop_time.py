@@ -23,9 +23,11 @@ from typing import TYPE_CHECKING, Any
 import control
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter
 from scipy.linalg import expm
 
 from imdob.loop import OBSERVERS, LinearLoop, Observer
+from imdob.loop_plots import _LEGEND, _NAMES, _positive
 
 if TYPE_CHECKING:  # pragma: no cover
     from imdob.scenario import Scenario
@@ -75,19 +77,45 @@ class LinearTimeResponse:
         }
 
     def plot(self, other: LinearTimeResponse | None = None) -> Figure:
-        """``e(t)`` per joint (with ``other``, e.g. Chen's, on the same axes: a linear Fig. 7)."""
-        fig = Figure(figsize=(7.0, 4.2), layout="constrained")
-        ax = fig.add_subplot()
-        for r, ls in ((self, "-"), (other, "--")):
-            if r is None:
-                continue
+        """``e(t)`` per joint (linear axis) and ``max_i |e_i|`` (log axis) against time.
+
+        With ``other`` (e.g. Chen's) on the same axes this is a linear Fig. 7. The linear axis
+        is zoomed to the largest error over the second half of the horizon, where the observers
+        differ (the initial transient leaves it); the log axis shows the whole run.
+        """
+        fig = Figure(figsize=(7.0, 6.4), layout="constrained")
+        top, bottom = fig.subplots(2, 1, sharex=True)
+        runs = [r for r in (self, other) if r is not None]
+        for r in runs:
+            colour = "C3" if r.observer == "chen" else "C0"
+            name = _NAMES.get(r.observer, r.observer)
             for i in range(r.e.shape[0]):
-                ax.plot(r.t, r.e[i], ls, lw=1.0, label=f"e{i + 1}, {r.observer}")
-        ax.set_xlabel("time [s]")
-        ax.set_ylabel("tracking error qd - q [rad]")
-        ax.set_title(f"Linearised loop at q*, sigma = {self.sigma:g}")
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=8)
+                style = ("-", "--", ":")[i % 3]
+                top.plot(r.t, r.e[i], style, color=colour, label=f"e{i + 1}, {name}")
+            bottom.semilogy(r.t, _positive(np.max(np.abs(r.e), axis=0)), color=colour, label=name)
+        late = 1.3 * max(float(r.ss_max_error.max()) for r in runs)
+        unit = "rad"
+        if late > 0:
+            top.set_ylim(-late, late)
+            k = int(np.floor(np.log10(late)))
+            if k != 0:  # the scale in the label, not in an offset text that hits the title
+                power = str(k).translate(str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹"))
+                unit = f"10{power} rad"
+                top.yaxis.set_major_formatter(
+                    FuncFormatter(lambda y, _: f"{y / 10.0**k:g}".replace("-", "\N{MINUS SIGN}"))
+                )
+        top.set_ylabel(f"tracking error qd − q [{unit}]")
+        top.set_title(
+            f"Linearised loop at q*, σ = {self.sigma:g}: tracking error\n"
+            "zoomed to the second-half amplitude (top), log magnitude (bottom)"
+        )
+        top.legend(loc="upper right", ncols=2, **_LEGEND)
+        bottom.set_ylabel("max over joints |e| [rad]")
+        bottom.set_xlabel("time [s]")
+        bottom.legend(loc="upper right", **_LEGEND)
+        for ax in (top, bottom):
+            ax.set_xlim(float(self.t[0]), float(self.t[-1]))
+            ax.grid(True, alpha=0.3)
         return fig
 
 

@@ -70,6 +70,10 @@ __all__ = [
 ]
 
 
+#: Abscissa labels of :meth:`RobustResult.plot`, by :attr:`UncertaintySet.axis`.
+_AXIS_LABELS = {"q2": "q2 [rad]", "ratio": "inertia ratio r = m / m̄"}
+
+
 # ------------------------------------------------------------------------- Hurwitz scan
 @dataclass(frozen=True)
 class HurwitzScan:
@@ -195,6 +199,14 @@ def verify_certificate(
     return Verification(lmi, float(w[0]), float(w[-1]), worst, uncertainty.point(worst))
 
 
+def _mark_largest(ax, x: np.ndarray, y: np.ndarray, k: int, key: str, name: str) -> None:
+    """Ring the largest sample ``k`` (value and abscissa in the legend) and draw ``y = 0``."""
+    value = f"{y[k]:+.3g}".replace("-", "\N{MINUS SIGN}")
+    label = f"largest {name}: {value} at {key} = {x[k]:.3g}"
+    ax.plot(x[k], y[k], "o", mfc="none", color="k", ms=8, mew=1.4, label=label)
+    ax.axhline(0.0, color="k", lw=0.8)
+
+
 # -------------------------------------------------------------------------- the analysis
 @dataclass(frozen=True)
 class RobustResult:
@@ -289,27 +301,60 @@ class RobustResult:
         return data
 
     def plot(self) -> Figure:
-        """``max Re eig(A_psi)`` and ``lambda_max(P A + A^T P + I)`` against the set's axis."""
-        fig = Figure(figsize=(7.0, 5.5), layout="constrained")
-        ax1, ax2 = fig.subplots(2, 1, sharex=True)
+        """``max Re eig(A_psi)`` and ``lambda_max(P A + A^T P + I)`` against the set's axis.
+
+        Without a certificate only the Hurwitz scan is drawn, with the reason in the title.
+        """
+        certified = self.P is not None and self.verification is not None
+        fig = Figure(figsize=(7.0, 6.0 if certified else 4.0), layout="constrained")
+        axes = fig.subplots(2 if certified else 1, 1, sharex=True, squeeze=False)[:, 0]
         key = self.uncertainty.axis
-        x_dense = self.dense.where[key]
-        ax1.plot(x_dense, self.hurwitz.max_real, ".", ms=3, label="dense grid")
-        ax1.axhline(0.0, color="k", lw=0.8)
-        ax1.set_ylabel("max Re eig(A_psi)")
-        ax1.set_title(f"{self.uncertainty.name} set: {self.search.status}")
-        ax1.legend(loc="best")
-        if self.P is not None and self.verification is not None:
-            ax2.plot(x_dense, self.verification.lmi, ".", ms=3, label="dense grid (check)")
+        x, y = self.dense.where[key], self.hurwitz.max_real
+        dense = f"dense grid ({self.dense.n_samples} samples)"
+        ax = axes[0]
+        ax.plot(x, y, ".", color="C0", ms=2.5, alpha=0.6, label=dense)
+        values, group = np.unique(x, return_inverse=True)
+        if values.size < x.size:  # several samples per abscissa (the box): their largest
+            top = np.full(values.size, -np.inf)
+            np.maximum.at(top, group, y)
+            ax.plot(values, top, color="C0", lw=1.2, label=f"largest at each {key}")
+        _mark_largest(ax, x, y, self.hurwitz.worst, key, "max Re eig")
+        ax.set_ylabel("max Re eig(A_ψ)")
+        name = f"{self.uncertainty.name} set"
+        if certified:
+            ax.set_title(f"{name}: common P_ψ found and verified on the dense grid")
+            lmi = axes[1]
+            v = self.verification
+            lmi.plot(x, v.lmi, ".", color="C0", ms=2.5, alpha=0.6)
             A = A_psi(self.uncertainty.M, self.uncertainty.M_bar, self.alpha, self.mu)
             searched = lmi_eigenvalues(self.P, A) + 1.0
-            ax2.plot(self.uncertainty.where[key], searched, "o", mfc="none", label="searched")
-            ax2.axhline(0.0, color="k", lw=0.8)
-            ax2.legend(loc="best")
+            lmi.plot(
+                self.uncertainty.where[key],
+                searched,
+                "o",
+                mfc="none",
+                color="C1",
+                ms=5,
+                label=f"searched ({self.uncertainty.n_samples} samples)",
+            )
+            _mark_largest(lmi, x, v.lmi, v.worst, key, "λmax")
+            lmi.set_ylabel("λmax(P A_ψ + A_ψᵀ P + I)\n(15) holds where ≤ 0")
+        elif not self.hurwitz.hurwitz:
+            bad = int(np.count_nonzero(y >= 0))
+            ax.set_title(f"{name}: no certificate, A_ψ is not Hurwitz on {bad} of {y.size} samples")
         else:
-            ax2.text(0.5, 0.5, "no certificate", ha="center", va="center", transform=ax2.transAxes)
-        ax2.set_ylabel("lambda_max(P A + A^T P + I)")
-        ax2.set_xlabel(key)
+            ax.set_title(f"{name}: no certificate, the search for P_ψ is {self.search.status}")
+        for a in axes:
+            a.grid(True, alpha=0.3)
+        axes[-1].set_xlabel(_AXIS_LABELS.get(key, key))
+        handles = [h for a in axes for h in a.get_legend_handles_labels()[0]]
+        fig.legend(
+            handles=handles,
+            loc="outside lower center",
+            ncols=len(handles) if len(handles) <= 3 else 2,
+            fontsize=8.5,
+            frameon=False,
+        )
         return fig
 
     def save_certificate(self, path: str | Path) -> Path:

@@ -65,21 +65,34 @@ class ScaleResult:
         }
 
     def plot(self) -> Figure:
-        """Tested scales: ``max Re eig(A_psi)`` coloured by whether a certificate was found."""
-        fig = Figure(figsize=(6.0, 3.5), layout="constrained")
+        """Tested scales: ``max Re eig(A_psi)``, marked by whether a certificate was found."""
+        fig = Figure(figsize=(7.0, 3.8), layout="constrained")
         ax = fig.subplots()
-        for found, marker, label in ((True, "o", "certificate"), (False, "x", "none")):
+        for found, style, label in (
+            (True, {"marker": "o", "color": "C0"}, "common P_ψ found"),
+            (False, {"marker": "x", "color": "k", "ms": 7}, "no common P_ψ"),
+        ):
             pts = [(d["scale"], d["max_real_eig"]) for d in self.tested if d["found"] == found]
             if pts:
-                ax.plot(*zip(*pts, strict=True), marker, ls="none", label=label)
+                ax.plot(*zip(*pts, strict=True), ls="none", label=label, **style)
         if self.admissible is not None:
             ax.axvline(
-                self.admissible, color="g", lw=0.8, label=f"admissible {self.admissible:.4g}"
+                self.admissible, color="C0", lw=0.9, label=f"admissible s = {self.admissible:.4g}"
+            )
+        if self.hurwitz_limit is not None:
+            ax.axvline(
+                self.hurwitz_limit,
+                color="0.45",
+                lw=0.9,
+                ls="--",
+                label=f"A_ψ Hurwitz up to s = {self.hurwitz_limit:.4g}",
             )
         ax.axhline(0.0, color="k", lw=0.8)
-        ax.set_xlabel("scale s")
-        ax.set_ylabel("max Re eig(A_psi)")
-        ax.legend(loc="best")
+        ax.set_title("Largest admissible uncertainty scale (bisection on s)")
+        ax.set_xlabel("geodesic scale s of the inertia error (0 = nominal, 1 = actual arm)")
+        ax.set_ylabel("max Re eig(A_ψ)")
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper left", fontsize=8.5, framealpha=0.92)
         return fig
 
 

@@ -250,12 +250,12 @@ class SimulationResult:
         elif kind == "torque":
             for i in range(n):
                 ax.plot(self.t, self.tau[i], color=colours[i], label=f"τ{i + 1}")
-            ax.set_ylabel("Torque [Nm]")
+            ax.set_ylabel("Torque [N m]")
             title = "Applied torque"
         elif kind == "disturbance":
             for i in range(n):
                 ax.plot(self.t, self.tau_d[i], color=colours[i], label=f"τd{i + 1}")
-            ax.set_ylabel("Disturbance Torque [Nm]")
+            ax.set_ylabel("Disturbance Torque [N m]")
             title = "Disturbance torque"
         else:
             raise InputError.rule("kind", "be angles, error, torque or disturbance", kind)
