@@ -46,6 +46,23 @@ t_final = 6.0
 samples = 3001
 """
 
+# The actual arm about four times heavier than the model: past the inertia ratio the proposed
+# observer's fast loop tolerates (about 1.9, section 3), so every proposed run diverges, while
+# computed torque and Chen's observer finish. The report must still be written, and say so.
+UNSTABLE = """
+name = "unstable"
+
+[plant.actual]
+m1 = 12.0
+m2 = 8.0
+I1 = 2.5
+I2 = 1.6
+
+[simulation]
+t_final = 3.0
+samples = 1501
+"""
+
 _PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
@@ -79,7 +96,20 @@ def second_report(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
-@pytest.mark.parametrize("which", ["paper_report", "second_report"])
+@pytest.fixture(scope="module")
+def unstable_report(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    folder = tmp_path_factory.mktemp("unstable")
+    scenario = folder / "unstable.toml"
+    scenario.write_text(UNSTABLE, encoding="utf-8")
+    out = folder / "report"
+    assert main(["report", "--scenario", str(scenario), "--out", str(out), "--quiet"]) == 0
+    return out
+
+
+REPORTS = ["paper_report", "second_report", "unstable_report"]
+
+
+@pytest.mark.parametrize("which", REPORTS)
 def test_report_files_are_complete_and_valid(which: str, request: pytest.FixtureRequest) -> None:
     out: Path = request.getfixturevalue(which)
     md = (out / "report.md").read_text(encoding="utf-8")
@@ -108,7 +138,7 @@ def test_report_files_are_complete_and_valid(which: str, request: pytest.Fixture
     assert parser.images == len(linked)
 
 
-@pytest.mark.parametrize("which", ["paper_report", "second_report"])
+@pytest.mark.parametrize("which", REPORTS)
 def test_results_json_matches_report_numbers(which: str, request: pytest.FixtureRequest) -> None:
     out: Path = request.getfixturevalue(which)
     results = json.loads((out / "results.json").read_text(encoding="utf-8"))
@@ -132,6 +162,24 @@ def _numbers(rows: list[dict]) -> list[tuple[str, float]]:
             if isinstance(value, float):
                 out.append((f"{row.get('case', '?')}.{key}", value))
     return out
+
+
+def test_unstable_design_is_reported_not_a_failed_stage(unstable_report: Path) -> None:
+    results = json.loads((unstable_report / "results.json").read_text(encoding="utf-8"))
+    md = (unstable_report / "report.md").read_text(encoding="utf-8")
+    time_domain = results["time_domain"]
+    failed = {name: run for name, run in time_domain["runs"].items() if run.get("failed")}
+    assert {"imdob_sigma_0.1", "imdob_sigma_0.01", "imdob_sigma_0.001"} <= set(failed)
+    assert "ct" not in failed and "chen" not in failed and "nominal" not in failed
+    for name, run in failed.items():
+        assert 0 < run["t"] < 3.0 and "divergence" in run["reason"], name
+        assert f"**{name}**: failed at t = {run['t']:.3g} s" in md
+    assert all(r["imdob"] is None for r in time_domain["rms_diff_q1"])
+    assert time_domain["steady_state"]["chen"] > 0
+    assert "Fig. 5 is not drawn" in md and "Fig. 6 is not drawn" in md
+    # The robustness section predicts it: A_psi is not Hurwitz over the configuration set.
+    configuration = results["robustness"]["configuration"]
+    assert configuration["hurwitz"] is False and configuration["feasible"] is False
 
 
 def test_second_scenario_certificate_uses_its_frequencies(second_report: Path) -> None:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -12,7 +13,8 @@ import pytest
 from matplotlib.figure import Figure
 
 from imdob.cli.common import to_jsonable
-from imdob.reproduction import PAPER_RMS_DIFF, PaperReproduction, reproduce_paper
+from imdob.reproduction import PAPER_RMS_DIFF, FailedRun, PaperReproduction, reproduce_paper
+from imdob.scenario import paper_toml_text, scenario_from_mapping
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -63,7 +65,7 @@ def test_figures_have_the_papers_axes(rep: PaperReproduction, tmp_path: Path) ->
         "fig7_chen",
     ]
     assert all(isinstance(f, Figure) for f in figures.values())
-    assert figures["fig3_disturbance"].axes[0].get_ylabel() == "Disturbance Torque [Nm]"
+    assert figures["fig3_disturbance"].axes[0].get_ylabel() == "Disturbance Torque [N m]"
     assert figures["fig6_sigma"].axes[0].get_ylim() == (-5e-5, 5e-5)
     legend = [t.get_text() for t in figures["fig7_chen"].axes[0].get_legend().get_texts()]
     assert legend[2:] == ["e1 Chen's controller", "e2 Chen's controller"]
@@ -85,3 +87,30 @@ def test_analysis_script(tmp_path: Path) -> None:
     assert done.returncode == 0, done.stderr
     assert "rms(q1 - q-bar1)" in done.stdout and "windows:" in done.stdout
     assert len(list(tmp_path.glob("fig*.png"))) == 6
+
+
+def test_a_diverging_run_is_kept_with_its_time_and_left_out_of_numbers_and_figures() -> None:
+    # Actual arm about 4x the model: beyond the proposed observer's inertia-ratio limit.
+    data = tomllib.loads(paper_toml_text())
+    data["plant"]["actual"].update(m1=12.0, m2=8.0, I1=2.5, I2=1.6)
+    data["simulation"].update(t_final=1.0, samples=501)
+    rep = reproduce_paper(
+        scenario_from_mapping(data), sigmas=(0.01, 0.001), alpha_roots=(-1.0,), alpha_sigma=0.01
+    )
+    failed = rep.failures
+    assert set(failed) == {"imdob_sigma_0.01", "imdob_sigma_0.001", "imdob_alpha_-1"}
+    for run in failed.values():
+        assert isinstance(run, FailedRun) and 0 < run.t < 1.0 and "divergence" in run.reason
+    assert rep.rms_diff(rep.imdob[0.01]) is None and rep.slope() is None
+    assert rep.steady_state(rep.chen) > 0  # Chen's observer finishes
+    d = rep.to_dict()
+    assert d["rms_diff_q1"][0]["failed"]["t"] == failed["imdob_sigma_0.01"].t
+    assert all(r["ratio"] is None for r in d["steady_state"]["imdob"])
+    json.dumps(to_jsonable(d), allow_nan=False)  # no NaN stands in for a missing number
+    assert "failed at t =" in rep.table()
+    figures = rep.figures()
+    assert "fig5_proposed" not in figures and "fig6_sigma" not in figures
+    assert {"fig2_nominal", "fig3_disturbance", "fig4_computed_torque", "fig7_chen"} <= set(figures)
+    omitted = rep.omitted_figures()
+    assert set(omitted) == {"fig5_proposed", "fig6_sigma"}
+    assert "imdob (sigma = 0.001) failed at t = " in omitted["fig5_proposed"]

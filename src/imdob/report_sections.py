@@ -300,6 +300,11 @@ def _opt(x: float | None, digits: int = 4) -> str:
     return "-" if x is None else fmt(x, digits)
 
 
+def _run_cell(x: float | None, failed: dict[str, Any] | None) -> str:
+    """A number of a simulation run, or when the run failed."""
+    return f"failed at t = {failed['t']:.3g} s" if failed else _opt(x)
+
+
 def robustness_section(scenario: Scenario, context: dict[str, Any]) -> SectionOutput:
     """4. Robustness: Hurwitz scan and P_psi certificate per uncertainty set, admissible scale."""
     from imdob.robust import robust_analysis
@@ -362,35 +367,54 @@ def time_section(scenario: Scenario, context: dict[str, Any]) -> SectionOutput:
     rep = reproduce_paper(scenario)
     d = rep.to_dict()
     ss = d["steady_state"]
-    raw: list[tuple[str, float | None, float | None]] = [
-        (f"rms(q1 - q-bar1), sigma = {fmt(r['sigma'])}", r["imdob"], r["paper"])
+    # (case, ours, paper, failure of ours): a failed run shows when it failed instead of a number
+    raw: list[tuple[str, float | None, float | None, dict | None]] = [
+        (f"rms(q1 - q-bar1), sigma = {fmt(r['sigma'])}", r["imdob"], r["paper"], r["failed"])
         for r in d["rms_diff_q1"]
     ]
-    raw.append(("log-log slope of rms against sigma", d["slope"]["imdob"], d["slope"]["paper"]))
+    raw.append(
+        ("log-log slope of rms against sigma", d["slope"]["imdob"], d["slope"]["paper"], None)
+    )
     raw += [
-        (f"steady-state error, proposed, sigma = {fmt(r['sigma'])}", r["value"], None)
+        (f"steady-state error, proposed, sigma = {fmt(r['sigma'])}", r["value"], None, r["failed"])
         for r in ss["imdob"]
     ]
     raw += [
-        ("steady-state error, proposed (paper: sigma not stated)", None, ss["paper"]["imdob"]),
-        (f"steady-state error, Chen (c = {fmt(scenario.chen_c)})", ss["chen"], ss["paper"]["chen"]),
+        (
+            "steady-state error, proposed (paper: sigma not stated)",
+            None,
+            ss["paper"]["imdob"],
+            None,
+        ),
+        (
+            f"steady-state error, Chen (c = {fmt(scenario.chen_c)})",
+            ss["chen"],
+            ss["paper"]["chen"],
+            ss["chen_failed"],
+        ),
     ]
     raw += [
-        (f"Chen / proposed, sigma = {fmt(r['sigma'])}", r["ratio"], ss["paper"]["ratio"])
+        (f"Chen / proposed, sigma = {fmt(r['sigma'])}", r["ratio"], ss["paper"]["ratio"], None)
         for r in ss["imdob"]
     ]
-    closest = min(ss["imdob"], key=lambda r: abs(math.log(r["ratio"] / ss["paper"]["ratio"])))
-    rows = tuple((case, _opt(ours), _opt(paper)) for case, ours, paper in raw)
+    rows = tuple((case, _run_cell(ours, failed), _opt(paper)) for case, ours, paper, failed in raw)
     alpha_rows = tuple(
-        (fmt(r["root"]), fmt(r["rms_diff_q1"]), fmt(r["steady_state"]))
+        (fmt(r["root"]), _run_cell(r["rms_diff_q1"], r["failed"]), _opt(r["steady_state"]))
         for r in d["alpha_sensitivity"]["runs"]
     )
-    blocks_finding = Paragraph(
-        "The paper does not say which sigma its steady-state comparison used. Here the ratio "
-        f"Chen / proposed is closest to the paper's {fmt(ss['paper']['ratio'])}x at sigma = "
-        f"{fmt(closest['sigma'])} ({fmt(closest['ratio'])}x, proposed "
-        f"{fmt(closest['value'])} rad against the paper's {fmt(ss['paper']['imdob'])} rad)."
-    )
+    ratios = [r for r in ss["imdob"] if r["ratio"] is not None]
+    if ratios:
+        closest = min(ratios, key=lambda r: abs(math.log(r["ratio"] / ss["paper"]["ratio"])))
+        blocks_finding = Paragraph(
+            "The paper does not say which sigma its steady-state comparison used. Here the ratio "
+            f"Chen / proposed is closest to the paper's {fmt(ss['paper']['ratio'])}x at sigma = "
+            f"{fmt(closest['sigma'])} ({fmt(closest['ratio'])}x, proposed "
+            f"{fmt(closest['value'])} rad against the paper's {fmt(ss['paper']['imdob'])} rad)."
+        )
+    else:
+        blocks_finding = Paragraph(
+            "No Chen / proposed steady-state ratio exists here: a run it needs did not finish."
+        )
     loop = context.get("loop")
     blocks: list[Block] = [
         Paragraph(
@@ -412,7 +436,17 @@ def time_section(scenario: Scenario, context: dict[str, Any]) -> SectionOutput:
             f"sigma = {fmt(rep.alpha_sigma)} number moves with it",
         ),
     ]
-    if loop is not None:
+    if rep.failures:
+        blocks[1:1] = [
+            Paragraph(
+                "Runs that did not finish (their numbers are missing below; sections 3 and 4 "
+                "give the linear and robust-stability reasons a design can fail):"
+            ),
+            BulletList(
+                tuple(f"**{name}**: {f.summary} ({f.reason})" for name, f in rep.failures.items())
+            ),
+        ]
+    if loop is not None and ss["chen"] is not None:
         chen_pred = loop.to_dict()["predicted_steady_state_error"]["chen"]["peak_with_reference"]
         blocks.append(
             Paragraph(
@@ -431,7 +465,11 @@ def time_section(scenario: Scenario, context: dict[str, Any]) -> SectionOutput:
     }
     figures = rep.figures()
     blocks += [Image(f"figures/{name}.png", captions.get(name, name)) for name in figures]
-    d["table"] = [{"case": c, "imdob": ours, "paper": paper} for c, ours, paper in raw]
+    blocks += [
+        Paragraph(f"{captions[name].split(':')[0]} is not drawn: {why}.")
+        for name, why in rep.omitted_figures().items()
+    ]
+    d["table"] = [{"case": c, "imdob": ours, "paper": paper} for c, ours, paper, _ in raw]
     return SectionOutput(tuple(blocks), d, figures)
 
 

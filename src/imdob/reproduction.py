@@ -9,6 +9,11 @@ holds them, computes the table and draws the figures without simulating again, s
 Windows (printed with every table): ``rms`` -- over the whole horizon, every sample of the
 scenario grid (paper: 10001 samples on [0, 10] s); ``steady-state error`` -- ``max_i max_t
 |qd_i - q_i|`` over the second half ``[t_final/2, t_final]``.
+
+A design can fail: a run that diverges or that the integrator cannot finish is kept as a
+:class:`FailedRun` (when and why), shown as such in the table, and left out of the numbers and
+figures that need it, so a report on an unstable design still says everything else. Only the
+nominal loop must finish: without ``q-bar`` nothing can be compared.
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import FuncFormatter
 
+from imdob.errors import SimulationError
 from imdob.scenario import Scenario, load_scenario
 from imdob.simulate import SimulationResult, simulate
 
@@ -33,16 +39,55 @@ PAPER_STEADY_STATE: dict[str, float] = {"imdob": 2e-5, "chen": 5e-4}
 
 
 @dataclass(frozen=True)
+class FailedRun:
+    """A run that did not finish: the closed loop diverged or the integrator failed.
+
+    Attributes
+    ----------
+    controller : str
+    sigma : float or None
+    t : float
+        Simulation time [s] at which the failure was detected.
+    reason : str
+    """
+
+    controller: str
+    sigma: float | None
+    t: float
+    reason: str
+
+    @property
+    def summary(self) -> str:
+        """``failed at t = 0.23 s``, for tables and legends."""
+        return f"failed at t = {self.t:.3g} s"
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready."""
+        return {
+            "controller": self.controller,
+            "sigma": self.sigma,
+            "failed": True,
+            "t": self.t,
+            "reason": self.reason,
+        }
+
+
+#: One run of the reproduction: its result, or when and why it failed.
+Run = SimulationResult | FailedRun
+
+
+@dataclass(frozen=True)
 class PaperReproduction:
     """The runs of Section V and what the paper reports about them.
 
     Attributes
     ----------
     scenario : Scenario
-    nominal, ct, chen : SimulationResult
-    imdob : mapping of float to SimulationResult
+    nominal : SimulationResult
+    ct, chen : SimulationResult or FailedRun
+    imdob : mapping of float to SimulationResult or FailedRun
         The proposed controller by ``sigma`` (descending).
-    alpha : mapping of float to SimulationResult
+    alpha : mapping of float to SimulationResult or FailedRun
         The proposed controller at ``alpha_sigma`` with every root of ``p_alpha`` at the key.
     alpha_sigma : float
     wall_seconds : float
@@ -51,10 +96,10 @@ class PaperReproduction:
 
     scenario: Scenario
     nominal: SimulationResult
-    ct: SimulationResult
-    imdob: Mapping[float, SimulationResult]
-    chen: SimulationResult
-    alpha: Mapping[float, SimulationResult]
+    ct: Run
+    imdob: Mapping[float, Run]
+    chen: Run
+    alpha: Mapping[float, Run]
     alpha_sigma: float
     wall_seconds: float
 
@@ -64,20 +109,30 @@ class PaperReproduction:
         """``sigma`` of Figs. 5 and 7: the scenario's (Table I) if simulated, else the smallest."""
         return self.scenario.sigma if self.scenario.sigma in self.imdob else min(self.imdob)
 
-    def rms_diff(self, result: SimulationResult, joint: int = 0) -> float:
-        """rms of ``q_joint - q-bar_joint`` over the whole horizon."""
+    def rms_diff(self, result: Run, joint: int = 0) -> float | None:
+        """rms of ``q_joint - q-bar_joint`` over the whole horizon (``None`` for a failed run)."""
+        if isinstance(result, FailedRun):
+            return None
         return result.metrics(self.nominal).rms_diff_nominal[joint]  # type: ignore[index]
 
     @staticmethod
-    def steady_state(result: SimulationResult) -> float:
-        """Steady-state error magnitude: ``max_i max_{t >= t_final/2} |e_i|``."""
-        return max(result.metrics().ss_max_error)
+    def steady_state(result: Run) -> float | None:
+        """Steady-state error magnitude ``max_i max_{t >= t_final/2} |e_i|`` (or ``None``)."""
+        return None if isinstance(result, FailedRun) else max(result.metrics().ss_max_error)
 
-    def slope(self) -> float:
-        """Least-squares slope of ``log10 rms(q1 - q-bar1)`` against ``log10 sigma``."""
-        sig = np.log10(list(self.imdob))
-        rms = np.log10([self.rms_diff(r) for r in self.imdob.values()])
-        return float(np.polyfit(sig, rms, 1)[0])
+    def slope(self) -> float | None:
+        """Least-squares slope of ``log10 rms(q1 - q-bar1)`` against ``log10 sigma``, over the
+        runs that finished (``None`` with fewer than two)."""
+        finished = {s: self.rms_diff(r) for s, r in self.imdob.items()}
+        finished = {s: v for s, v in finished.items() if v is not None}
+        if len(finished) < 2:
+            return None
+        return float(np.polyfit(np.log10(list(finished)), np.log10(list(finished.values())), 1)[0])
+
+    @property
+    def failures(self) -> dict[str, FailedRun]:
+        """The runs that did not finish, by run name."""
+        return {k: r for k, r in self._named_runs().items() if isinstance(r, FailedRun)}
 
     @staticmethod
     def paper_slope() -> float:
@@ -96,23 +151,31 @@ class PaperReproduction:
         }
 
     def to_dict(self) -> dict[str, Any]:
-        """Every number of the table, JSON-ready."""
+        """Every number of the table, JSON-ready; a failed run has ``None`` for its numbers and
+        its failure (``{"t", "reason", ...}``) under ``"failed"``."""
         chen = self.steady_state(self.chen)
         return {
             "scenario": self.scenario.name,
             "windows": self.windows(),
             "rms_diff_q1": [
-                {"sigma": s, "imdob": self.rms_diff(r), "paper": PAPER_RMS_DIFF.get(s)}
+                {
+                    "sigma": s,
+                    "imdob": self.rms_diff(r),
+                    "paper": PAPER_RMS_DIFF.get(s),
+                    "failed": _failure(r),
+                }
                 for s, r in self.imdob.items()
             ],
             "slope": {"imdob": self.slope(), "paper": self.paper_slope()},
             "steady_state": {
                 "chen": chen,
+                "chen_failed": _failure(self.chen),
                 "imdob": [
                     {
                         "sigma": s,
                         "value": self.steady_state(r),
-                        "ratio": chen / self.steady_state(r),
+                        "ratio": _ratio(chen, self.steady_state(r)),
+                        "failed": _failure(r),
                     }
                     for s, r in self.imdob.items()
                 ],
@@ -128,20 +191,22 @@ class PaperReproduction:
                         "root": root,
                         "rms_diff_q1": self.rms_diff(r),
                         "steady_state": self.steady_state(r),
+                        "failed": _failure(r),
                     }
                     for root, r in self.alpha.items()
                 ],
                 "paper": PAPER_RMS_DIFF.get(self.alpha_sigma),
             },
             "runs": {
-                name: r.to_dict(None if name == "nominal" else self.nominal)
+                name: r.to_dict() if isinstance(r, FailedRun) else r.to_dict(nominal)
                 for name, r in self._named_runs().items()
+                for nominal in [None if name == "nominal" else self.nominal]
             },
             "wall_seconds": self.wall_seconds,
         }
 
-    def _named_runs(self) -> dict[str, SimulationResult]:
-        runs = {"nominal": self.nominal, "ct": self.ct, "chen": self.chen}
+    def _named_runs(self) -> dict[str, SimulationResult | FailedRun]:
+        runs: dict[str, Run] = {"nominal": self.nominal, "ct": self.ct, "chen": self.chen}
         runs.update({f"imdob_sigma_{s:g}": r for s, r in self.imdob.items()})
         runs.update({f"imdob_alpha_{a:g}": r for a, r in self.alpha.items()})
         return runs
@@ -151,7 +216,10 @@ class PaperReproduction:
         d = self.to_dict()
 
         def row(label: str, *cells: object) -> str:
-            text = [_three_digits(c) if isinstance(c, float) else str(c) for c in cells]
+            text = [
+                _three_digits(c) if isinstance(c, float) else "-" if c is None else str(c)
+                for c in cells
+            ]
             return f"  {label:<30}" + "".join(f"{c:<14}" for c in text).rstrip()
 
         def head(label: str, *columns: str) -> str:
@@ -178,35 +246,67 @@ class PaperReproduction:
                 row(f"all roots of p_alpha at {r['root']:g}", r["rms_diff_q1"], r["steady_state"])
             )
         lines += ["windows:"] + [f"  {k}: {v}" for k, v in d["windows"].items()]
+        if self.failures:
+            lines += ["runs that did not finish (their numbers are shown as -):"]
+            lines += [f"  {k}: {f.summary}: {f.reason}" for k, f in self.failures.items()]
         return "\n".join(lines)
 
     # ------------------------------------------------------------------ figures
     def figures(self) -> dict[str, Figure]:
-        """Figs. 2-7 with the paper's axes and legends, by file stem."""
+        """Figs. 2-7 with the paper's axes and legends, by file stem.
+
+        A figure whose runs all failed is left out (:meth:`omitted_figures` says why); Figs. 6
+        and 7 draw the runs that finished and name the ones that did not in their legend.
+        """
         main = self.imdob[self.main_sigma]
-        fig2 = self.nominal.plot("angles")
-        fig3 = self.ct.plot("disturbance")
-        fig4 = self.ct.plot("angles")
-        fig5 = main.plot("angles")
-        _limits(fig2, (-0.6, 0.8))
-        _limits(fig3, (-4, 14))
-        _limits(fig4, (-0.6, 1.2))
-        _limits(fig5, (-0.6, 0.8))
-        return {
-            "fig2_nominal": fig2,
-            "fig3_disturbance": fig3,
-            "fig4_computed_torque": fig4,
-            "fig5_proposed": fig5,
-            "fig6_sigma": self._figure_sigma(),
-            "fig7_chen": self._figure_chen(main),
+        disturbed = next((r for r in self._disturbed_runs() if _finished(r)), None)
+        figures: dict[str, Figure] = {"fig2_nominal": self.nominal.plot("angles")}
+        _limits(figures["fig2_nominal"], (-0.6, 0.8))
+        drawn = {
+            "fig3_disturbance": (disturbed, "disturbance", (-4, 14)),
+            "fig4_computed_torque": (self.ct, "angles", (-0.6, 1.2)),
+            "fig5_proposed": (main, "angles", (-0.6, 0.8)),
         }
+        for name, (run, kind, ylim) in drawn.items():
+            if _finished(run):
+                figures[name] = run.plot(kind)
+                _limits(figures[name], ylim)
+        if any(_finished(r) for r in self.imdob.values()):
+            figures["fig6_sigma"] = self._figure_sigma()
+        if _finished(main) or _finished(self.chen):
+            figures["fig7_chen"] = self._figure_chen(main)
+        return figures
+
+    def omitted_figures(self) -> dict[str, str]:
+        """The figures :meth:`figures` leaves out, with the reason (which run failed when)."""
+        main = self.imdob[self.main_sigma]
+        needs = {
+            "fig3_disturbance": self._disturbed_runs(),
+            "fig4_computed_torque": [self.ct],
+            "fig5_proposed": [main],
+            "fig6_sigma": list(self.imdob.values()),
+            "fig7_chen": [main, self.chen],
+        }
+        return {
+            name: "; ".join(_describe(r) for r in runs)
+            for name, runs in needs.items()
+            if not any(_finished(r) for r in runs)
+        }
+
+    def _disturbed_runs(self) -> list[Run]:
+        """Runs on the disturbed arm (any of them shows the disturbance, Fig. 3), ``ct`` first."""
+        return [self.ct, self.chen, *self.imdob.values()]
 
     def _figure_sigma(self) -> Figure:
         """Fig. 6: ``q1 - q-bar1`` per sigma on the paper's axis, and ``|.|`` on a log axis."""
         fig = Figure(figsize=(7.0, 6.4), layout="constrained")
         top, bottom = fig.subplots(2, 1, sharex=True)
-        floor = min(self.rms_diff(r) for r in self.imdob.values()) * 1e-3
+        rms = [v for v in (self.rms_diff(r) for r in self.imdob.values()) if v is not None]
+        floor = min(rms) * 1e-3
         for s, r in self.imdob.items():
+            if isinstance(r, FailedRun):
+                top.plot([], [], " ", label=f"σ = {s:g}: {r.summary}")
+                continue
             diff = r.q[0] - self.nominal.q[0]
             top.plot(r.t, diff, label=f"σ = {s:g}")
             bottom.semilogy(r.t, np.maximum(np.abs(diff), floor))
@@ -215,7 +315,8 @@ class PaperReproduction:
         top.yaxis.set_major_formatter(_scaled(1e5))
         top.set_ylabel("Difference [10⁻⁵ rad]")
         top.set_title("q1 − q̄1 for each σ: the paper's axis (top), log magnitude (bottom)")
-        top.legend(loc="upper right", ncols=len(self.imdob), fontsize=9, framealpha=0.92)
+        columns = len(self.imdob) if not self.failures else 1
+        top.legend(loc="upper right", ncols=columns, fontsize=9, framealpha=0.92)
         bottom.set_ylim(bottom=floor)
         bottom.set_ylabel("|q1 − q̄1| [rad]")
         bottom.set_xlabel("Time [s]")
@@ -224,13 +325,17 @@ class PaperReproduction:
             ax.grid(True, alpha=0.3)
         return fig
 
-    def _figure_chen(self, main: SimulationResult) -> Figure:
+    def _figure_chen(self, main: Run) -> Figure:
         """Fig. 7: tracking errors of the proposed controller and of Chen's, on the paper's axis
         and, as ``max_i |e_i|``, on a log axis where the steady-state gap shows."""
         fig = Figure(figsize=(7.0, 6.4), layout="constrained")
         top, bottom = fig.subplots(2, 1, sharex=True)
         proposed = f"proposed controller (σ = {self.main_sigma:g})"
         for r, name, colour in ((main, proposed, "C0"), (self.chen, "Chen's controller", "C3")):
+            if isinstance(r, FailedRun):
+                for ax in (top, bottom):
+                    ax.plot([], [], " ", label=f"{name}: {r.summary}")
+                continue
             for i in range(r.e.shape[0]):
                 top.plot(
                     r.t, r.e[i], ("-", "--", ":")[i % 3], color=colour, label=f"e{i + 1} {name}"
@@ -245,7 +350,7 @@ class PaperReproduction:
         bottom.set_xlabel("Time [s]")
         bottom.legend(loc="upper right", fontsize=8.5, framealpha=0.92)
         for ax in (top, bottom):
-            ax.set_xlim(float(main.t[0]), float(main.t[-1]))
+            ax.set_xlim(float(self.nominal.t[0]), float(self.nominal.t[-1]))
             ax.grid(True, alpha=0.3)
         return fig
 
@@ -259,6 +364,24 @@ class PaperReproduction:
             fig.savefig(path, dpi=dpi)
             paths.append(path)
         return paths
+
+
+def _finished(run: Run | None) -> bool:
+    return isinstance(run, SimulationResult)
+
+
+def _describe(run: Run) -> str:
+    """``imdob (sigma = 0.001) failed at t = 0.0312 s``."""
+    name = run.controller + ("" if run.sigma is None else f" (sigma = {run.sigma:g})")
+    return f"{name} {run.summary}" if isinstance(run, FailedRun) else name
+
+
+def _failure(run: Run) -> dict[str, Any] | None:
+    return run.to_dict() if isinstance(run, FailedRun) else None
+
+
+def _ratio(chen: float | None, proposed: float | None) -> float | None:
+    return None if chen is None or proposed is None else chen / proposed
 
 
 def _three_digits(x: float) -> str:
@@ -313,19 +436,19 @@ def reproduce_paper(
     scenario = load_scenario() if scenario is None else scenario
     start = time.perf_counter()
     nu = scenario.internal_model.nu
-    nominal = simulate(scenario, "nominal", **options)
-    ct = simulate(scenario, "ct", **options)
+    nominal = simulate(scenario, "nominal", **options)  # must finish: q-bar is the reference
+    ct = _attempt(scenario, "ct", **options)
     imdob = {
-        float(s): simulate(scenario, "imdob", sigma=s, **options) for s in sorted(sigmas)[::-1]
+        float(s): _attempt(scenario, "imdob", sigma=s, **options) for s in sorted(sigmas)[::-1]
     }
-    chen = simulate(scenario, "chen", **options)
+    chen = _attempt(scenario, "chen", **options)
     default_roots = all(p == -1 for p in scenario.alpha_poles)
     alpha = {}
     for root in alpha_roots:
         if root == -1.0 and default_roots and float(alpha_sigma) in imdob:
             alpha[float(root)] = imdob[float(alpha_sigma)]
         else:
-            alpha[float(root)] = simulate(
+            alpha[float(root)] = _attempt(
                 scenario, "imdob", sigma=alpha_sigma, alpha_poles=[root] * nu, **options
             )
     return PaperReproduction(
@@ -340,4 +463,19 @@ def reproduce_paper(
     )
 
 
-__all__ = ["PAPER_RMS_DIFF", "PAPER_STEADY_STATE", "PaperReproduction", "reproduce_paper"]
+def _attempt(scenario: Scenario, controller: str, **options: Any) -> Run:
+    """:func:`~imdob.simulate.simulate`, or a :class:`FailedRun` saying when and why it failed."""
+    try:
+        return simulate(scenario, controller, **options)
+    except SimulationError as exc:
+        return FailedRun(controller, options.get("sigma"), exc.t, exc.reason)
+
+
+__all__ = [
+    "PAPER_RMS_DIFF",
+    "PAPER_STEADY_STATE",
+    "FailedRun",
+    "PaperReproduction",
+    "Run",
+    "reproduce_paper",
+]
