@@ -261,9 +261,20 @@ def frequency_section(scenario: Scenario, context: dict[str, Any]) -> SectionOut
             notch_rows,
             caption="Notch depths of the error map (largest singular value)",
         ),
-        Image("figures/loop_bode_q.png", "Bode magnitude of Q_chi and 1 - Q_chi"),
-        Image("figures/loop_bode_error.png", "Bode magnitude of e/tau_d for both observers"),
-        Image("figures/loop_singular_values.png", "MIMO singular values"),
+        Image(
+            "figures/loop_bode_q.png",
+            "Q_chi (magnitude and phase) and |1 - Q_chi| for joint 1, both observers: the "
+            "proposed filter's 1 - Q_chi vanishes at 0 and at each w_k",
+        ),
+        Image(
+            "figures/loop_bode_error.png",
+            "|e/tau_d| per joint for both observers and computed torque alone; the gaps are "
+            "exact zeros",
+        ),
+        Image(
+            "figures/loop_singular_values.png",
+            "Largest and smallest singular values of e/tau_d, S and L of the coupled arm at q*",
+        ),
         Table(
             (
                 "observer",
@@ -355,7 +366,11 @@ def robustness_section(scenario: Scenario, context: dict[str, Any]) -> SectionOu
     figures = {f"robust_{name}": r.plot() for name, r in results.items()}
     for name in results:
         blocks.append(
-            Image(f"figures/robust_{name}.png", f"{name} set: A_psi stability and LMI check")
+            Image(
+                f"figures/robust_{name}.png",
+                f"{name} set: largest real eigenvalue of A_psi per sample and, where a P_psi "
+                "was found, the margin of condition (15) on the dense grid",
+            )
         )
     return SectionOutput(tuple(blocks), data, figures)
 
