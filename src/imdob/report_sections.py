@@ -98,6 +98,7 @@ def _complex_text(p: complex) -> str:
 
 def internal_model_section(scenario: Scenario, context: dict[str, Any]) -> SectionOutput:
     """2. Internal model: delta, alpha, nu, Q_chi and 1 - Q_chi in LaTeX, the pole certificate."""
+    from imdob.pole_plot import pole_map
     from imdob.symbolic import certify_poles
 
     cert = certify_poles(
@@ -153,6 +154,11 @@ def internal_model_section(scenario: Scenario, context: dict[str, Any]) -> Secti
             caption=f"Pole certificate: {verdict} (expected: 0 if in the set, +-j w_k, each "
             "simple)",
         ),
+        Image(
+            "figures/internal_model_poles.png",
+            "Poles of 1/(1 - Q_chi) found exactly against the expected ones, and its zeros "
+            "(the roots of p_alpha(sigma s): the filter's bandwidth)",
+        ),
         Table(
             ("exact check", "result"),
             tuple((k, _yes_no(v)) for k, v in d["checks"].items()),
@@ -168,7 +174,7 @@ def internal_model_section(scenario: Scenario, context: dict[str, Any]) -> Secti
             + "."
         ),
     )
-    return SectionOutput(blocks, d)
+    return SectionOutput(blocks, d, {"internal_model_poles": pole_map(cert)})
 
 
 def _pretty(lhs: str, expr: Any) -> str:

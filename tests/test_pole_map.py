@@ -1,0 +1,44 @@
+"""The pole map draws the certificate's exact poles and the filter's zeros where they are."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from imdob.pole_plot import pole_map
+from imdob.symbolic import certify_poles
+
+
+def _points(ax, marker: str) -> np.ndarray:
+    pts = [
+        complex(x, y)
+        for line in ax.get_lines()
+        if line.get_marker() == marker
+        for x, y in zip(line.get_xdata(), line.get_ydata(), strict=True)
+    ]
+    return np.array(sorted(pts, key=lambda z: (z.imag, z.real)))
+
+
+def test_paper_pole_map_places_poles_on_the_frequencies_and_zeros_at_minus_one_over_sigma():
+    fig = pole_map(certify_poles([0, 2, 3, 5], sigma="1e-3"))
+    left, right = fig.axes
+    expected = np.array(sorted([0, 2j, -2j, 3j, -3j, 5j, -5j], key=lambda z: (z.imag, z.real)))
+    assert np.array_equal(_points(left, "x"), expected)  # exact poles, drawn at their values
+    assert np.array_equal(_points(left, "o"), expected)
+    # (s + 1000)^7: one marker with multiplicity 7, at -1/sigma (closed form for roots at -1)
+    assert np.array_equal(_points(right, "o"), [-1000])
+    assert [t.get_text() for t in right.texts] == ["×7"]
+    assert "verified" in left.get_title() and "NOT" not in left.get_title()
+
+
+def test_complex_alpha_roots_give_the_zeros_roots_over_sigma():
+    roots = [-1, -2 + 1j, -2 - 1j]
+    fig = pole_map(certify_poles([0, 1.5], sigma=0.01, alpha_poles=roots))  # nu = 3
+    zeros = _points(fig.axes[1], "o")
+    reference = np.array(sorted([r / 0.01 for r in roots], key=lambda z: (z.imag, z.real)))
+    np.testing.assert_allclose(zeros, reference, rtol=1e-12)  # CRootOf evaluated to double
+
+
+def test_symbolic_certificate_has_no_pole_map():
+    with pytest.raises(ValueError, match="numeric certificate"):
+        pole_map(certify_poles([0, 2], symbolic=True))
