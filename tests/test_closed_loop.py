@@ -45,7 +45,11 @@ def _physical_derivative_in_error_coordinates(kind, law, t, fx, reference):
 
 @pytest.mark.parametrize(("kind", "realization", "sigma", "plant"), CASES)
 def test_fused_right_hand_side_equals_the_readable_controllers(kind, realization, sigma, plant):
-    """Same torque law, same plant: f_fused(y(x)) = dy/dx f_plain(x) to rounding."""
+    """Same torque law, same plant: f_fused(y(x)) = dy/dx f_plain(x) to rounding.
+
+    Compared block by block (e1', e2', controller, filter rates), each to 1e-12 of its own
+    largest entry: the blocks differ in size by up to 1e9 (the filter rows carry 1/sigma), so
+    one global scale would hide errors in the slow rows. Measured <= 20 eps per block."""
     scenario, law, fused, plain = _loop(kind, realization, sigma, plant)
     rng = np.random.default_rng(3)
     for t in (0.0, 1.3, 7.9):
@@ -55,7 +59,10 @@ def test_fused_right_hand_side_equals_the_readable_controllers(kind, realization
             kind, law, t, plain(t, x), scenario.reference
         )
         got = fused.rhs(t, y)
-        np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
+        for block in (slice(0, 2), slice(2, 4), slice(4, 6), slice(6, None)):
+            if expected[block].size:
+                atol = 1e-12 * np.abs(expected[block]).max()
+                np.testing.assert_allclose(got[block], expected[block], rtol=1e-12, atol=atol)
         # The recorded outputs use the same code on arrays.
         out = fused.from_error_coordinates(np.array([t]), y[:, None])
         ref = tuple(signals_at(scenario.reference, t, k) for k in range(3))

@@ -46,24 +46,36 @@ def test_unknown_kind() -> None:
         build_controller(PAPER, "pid")
 
 
+#: Ae = [[0, I], [-Kp, -Kd]] of eq. (4) with kp = 45, kd = 10 (Table I), typed from NOTES.
+AE = np.block([[np.zeros((2, 2)), np.eye(2)], [-45.0 * np.eye(2), -10.0 * np.eye(2)]])
+
+
 def test_computed_torque_linearises_the_nominal_model() -> None:
-    """Eq. (4) on M-bar, N-bar gives q'' = qd'' + Kp e1 + Kd e2 exactly, i.e. e' = Ae e."""
+    """Eq. (4) on M-bar, N-bar gives q'' = qd'' + Kp e1 + Kd e2 exactly, i.e. e' = Ae e.
+
+    The plant solve undoes the torque of the law: terms of size <= ~300 (kp |e1| with
+    |e1| <= 4, M-bar entries <= 4), so rounding ~1e-13; atol 1e-12."""
     ct = ComputedTorque.from_scenario(PAPER)
+    np.testing.assert_array_equal(ct.error_matrix(), AE)
     for _ in range(10):
         q, dq, _, (qd, dqd, ddqd) = _state(ct)
         tau = ct.torque(q, dq, np.zeros(0), (qd, dqd, ddqd))
         ddq = NOMINAL.acceleration(q, dq, tau)
         e = np.concatenate([qd - q, dqd - dq])
-        np.testing.assert_allclose(ddqd - ddq, (ct.error_matrix() @ e)[2:], atol=1e-12)
-    assert np.all(np.linalg.eigvals(ct.error_matrix()).real < 0)
+        np.testing.assert_allclose(ddqd - ddq, -(45.0 * e[:2] + 10.0 * e[2:]), atol=1e-12)
+    # kp = 45, kd = 10: s^2 + 10 s + 45 = 0, s = -5 +- j sqrt(20), each twice (semisimple: the
+    # joints decouple, so eig is accurate to a few eps; rtol 1e-12)
+    eig = np.sort_complex(np.linalg.eigvals(ct.error_matrix()))
+    np.testing.assert_allclose(eig, [-5 - 20**0.5 * 1j] * 2 + [-5 + 20**0.5 * 1j] * 2, rtol=1e-12)
 
 
 def test_nominal_error_solves_the_error_dynamics() -> None:
+    """exp(Ae t) e0 against an adaptive integration of e' = Ae e (rtol 1e-12, atol 1e-14 on
+    |e| <= 1 over 3 s: global error ~1e-12), with Ae typed from the paper."""
     ct = ComputedTorque.from_scenario(PAPER)
     e0 = np.array([-0.17, 0.175, 0.33, 0.0])
     t = np.linspace(0, 3, 31)
-    A = ct.error_matrix()
-    sol = solve_ivp(lambda _, e: A @ e, (0, 3), e0, t_eval=t, rtol=1e-12, atol=1e-14)
+    sol = solve_ivp(lambda _, e: AE @ e, (0, 3), e0, t_eval=t, rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(ct.nominal_error(t, e0), sol.y, atol=1e-11)
 
 
@@ -146,6 +158,8 @@ def test_chen_observer_error_dynamics() -> None:
         d_hat = chen.disturbance_estimate(dq, z)
         d_hat_dot = chen.state_derivative(q, dq, z, tau) + chen.gain @ ddq
         L = chen.gain @ np.linalg.inv(NOMINAL.inertia(q))
+        # |L| ~ 1e3 / 0.3 and |d - d_hat| ~ 30: values ~1e5 from a cancelling sum, so rounding
+        # ~1e5 eps ~ 1e-11 relative to the terms; rtol 1e-9 with atol 1e-6 (1e-11 of 1e5)
         np.testing.assert_allclose(d_hat_dot, L @ (d - d_hat), rtol=1e-9, atol=1e-6)
 
 
@@ -156,6 +170,10 @@ def test_chen_in_closed_loop_integrates_the_outer_acceleration() -> None:
         q, dq, z, ref = _state(chen)
         tau = chen.torque(q, dq, z, ref)
         v = chen.outer.outer_acceleration(q, dq, ref)
+        # v = qd'' + Kp e1 + Kd e2 typed from eq. (4), not from the library
+        qd, dqd, ddqd = ref
+        np.testing.assert_allclose(v, ddqd + 45.0 * (qd - q) + 10.0 * (dqd - dq), rtol=1e-14)
+        # -X v with X ~ 1e3 and |v| ~ 1e2: 1e5-sized terms that cancel, as above
         np.testing.assert_allclose(
             chen.state_derivative(q, dq, z, tau), -chen.gain @ v, rtol=1e-9, atol=1e-7
         )

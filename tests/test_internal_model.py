@@ -1,7 +1,7 @@
 """The observer filter Q_chi of eq. (11): both realizations, their agreement and their accuracy.
 
-References are independent of :mod:`imdob.internal_model`: exact SymPy arithmetic on the
-matrices of (11) (``C (sI - A)^-1 B`` solved with rationals) and closed-form steady states.
+References are independent of imdob: exact SymPy arithmetic on the matrices of (11), typed
+here from NOTES (``C (sI - A)^-1 B`` solved with rationals), and closed-form steady states.
 """
 
 from __future__ import annotations
@@ -16,7 +16,6 @@ from sympy.polys.matrices import DomainMatrix
 
 from imdob.errors import InputError
 from imdob.internal_model import DisturbanceModel, InternalModel, alpha_from_poles
-from imdob.polynomials import disturbance_polynomial, realization_matrices
 
 PAPER = (0.0, 2.0, 3.0, 5.0)
 #: Generic test points [rad/s] from 0.05 to 2000, avoiding the disturbance frequencies.
@@ -24,12 +23,28 @@ GENERIC = np.logspace(np.log10(0.05), np.log10(2000.0), 37)
 SIGMAS_TREND = (0.3, 0.1, 0.01, 1e-3, 1e-4)
 
 
+def _eq11(frequencies, sigma: sp.Rational) -> tuple[sp.Matrix, sp.Matrix, sp.Matrix]:
+    """(A, B, C) of eq. (11) as NOTES writes them, exactly, for alpha roots all at -1.
+
+    D(s) = s^[0 in W] prod (s^2 + w^2), A = A_nu - Delta_sigma^-1 alpha^fl C_nu,
+    B = Delta_sigma^-1 alpha^fl - delta^fl, C = C_nu; nothing from imdob.
+    """
+    s, p = sp.Symbol("s"), sp.Symbol("p")
+    W = [sp.Rational(repr(float(f))) for f in frequencies]
+    D = sp.Poly(sp.Mul(*[s if w == 0 else s**2 + w**2 for w in W]), s)
+    nu = D.degree()
+    delta_fl = sp.Matrix(D.all_coeffs()[1:])  # (delta_nu, ..., delta_1)
+    alpha_fl = sp.Matrix(sp.Poly((p + 1) ** nu, p).all_coeffs()[1:])  # (alpha_nu, ..., alpha_1)
+    Delta_inv = sp.diag(*[sigma**-k for k in range(1, nu + 1)])
+    A_nu = sp.Matrix(nu, nu, lambda i, j: int(j == i + 1))
+    C_nu = sp.Matrix([[1] + [0] * (nu - 1)])
+    return A_nu - Delta_inv * alpha_fl * C_nu, Delta_inv * alpha_fl - delta_fl, C_nu
+
+
 def _exact_q(frequencies, sigma_text: str, w: float) -> sp.Expr:
     """Q_chi(j w) from the matrices of (11) in exact rational arithmetic (direct solve)."""
-    D = disturbance_polynomial([sp.Rational(repr(float(f))) for f in frequencies])
-    nu = D.degree()
-    alpha = sp.Poly((sp.Symbol("p") + 1) ** nu).all_coeffs()[1:][::-1]  # roots all at -1
-    A, B, C = realization_matrices(D.all_coeffs()[1:][::-1], alpha, sp.Rational(sigma_text))
+    A, B, C = _eq11(frequencies, sp.Rational(sigma_text))
+    nu = A.rows
     z = sp.I * sp.Rational(repr(float(w)))
     # Gaussian-rational LU (SymPy's DomainMatrix over QQ<I>): exact and ~2 ms for nu = 7.
     M = DomainMatrix.from_Matrix(z * sp.eye(nu) - A).convert_to(sp.QQ_I)
@@ -58,7 +73,11 @@ def test_disturbance_polynomial_of_the_paper_set() -> None:
 def test_alpha_from_poles_is_binomial_by_default() -> None:
     im = InternalModel.design(PAPER, 0.001)
     np.testing.assert_array_equal(im.alpha, [1, 7, 21, 35, 35, 21, 7])
-    np.testing.assert_allclose(alpha_from_poles([-1, -2 + 1j, -2 - 1j]), [5, 9, 5])
+    # (p + 1)(p^2 + 4 p + 5) = p^3 + 5 p^2 + 9 p + 5: small integers, exact up to rounding
+    np.testing.assert_allclose(alpha_from_poles([-1, -2 + 1j, -2 - 1j]), [5, 9, 5], rtol=1e-14)
+    # (p + 1)(p + 2)(p + 4) = p^3 + 7 p^2 + 14 p + 8: alpha is (alpha_1, ..., alpha_nu), the
+    # constant coefficient first ([5, 9, 5] above reads the same either way)
+    np.testing.assert_allclose(alpha_from_poles([-1, -2, -4]), [8, 14, 7], rtol=1e-14)
 
 
 # --------------------------------------------------------------------------- same transfer function
@@ -80,9 +99,13 @@ def test_realizations_have_the_same_transfer_function(sigma: str) -> None:
 
 
 def test_realizations_have_the_same_poles_and_zeros_structure() -> None:
+    """Poles are the roots of p_alpha(sigma s): r / sigma for r in {-1, -2, -3}, sigma = 0.3.
+    Simple, well separated eigenvalues of a 3 x 3 matrix: a few eps; rtol 1e-12."""
     im = InternalModel.design([0, 2], 0.3, alpha_poles=[-1, -2, -3])
     for system in (im.paper_realization(), im.scaled_realization()):
-        np.testing.assert_allclose(np.sort(control.poles(system).real), [-10, -20 / 3, -10 / 3])
+        poles = control.poles(system)
+        np.testing.assert_array_equal(poles.imag, 0.0)
+        np.testing.assert_allclose(np.sort(poles.real), [-10, -20 / 3, -10 / 3], rtol=1e-12)
 
 
 # --------------------------------------------------------------------------- the notch

@@ -16,7 +16,7 @@ import mpmath as mp
 import numpy as np
 import pytest
 from matplotlib.figure import Figure
-from scipy.optimize import linear_sum_assignment
+from scipy.optimize import brentq, linear_sum_assignment
 
 import imdob.loop
 import imdob.loop_analysis
@@ -57,7 +57,11 @@ def rel(a, b) -> float:
 @pytest.mark.parametrize("observer", ["proposed", "chen"])
 @pytest.mark.parametrize("which", ["coupled", "joint 1", "joint 2"])
 def test_structured_maps_equal_the_interconnection(observer, which):
-    """At sigma = 0.1 (well conditioned) the factored maps equal control.interconnect's."""
+    """At sigma = 0.1 (well conditioned) the factored maps equal control.interconnect's.
+
+    The reference is python-control's frequency response of the interconnected realization (up
+    to 20 states, a complex solve per point): measured relative differences <= 1.5e-10, so 1e-9;
+    the e/qd sum cancels and is compared relative to its largest term (measured <= 5e-12)."""
     loop = arm(0.1)
     if which != "coupled":
         loop = loop.joint(int(which[-1]) - 1)
@@ -169,7 +173,10 @@ def test_exact_zeros_on_the_imaginary_axis():
 @pytest.mark.parametrize("outer", [False, True])
 @pytest.mark.parametrize("sigma", [0.1, 1e-3])
 def test_transfer_functions_equal_the_interconnection(observer, outer, sigma):
-    """The polynomial L(p) (loop-at-a-time) against the cut interconnection in p = sigma s."""
+    """The polynomial L(p) (loop-at-a-time) against the cut interconnection in p = sigma s.
+
+    Measured: <= 2.8e-10 against the interconnection (state-space evaluation, as above), hence
+    1e-7; <= 4e-14 against the loop-at-a-time formula from the factored maps, hence 1e-10."""
     loop = arm(sigma)
     # at sigma = 1e-3 the float realization cannot resolve 1 - Q below p ~ 1e-2 (see above)
     p = np.logspace(-3 if sigma > 0.01 else -1, 2, 11)
@@ -220,6 +227,28 @@ def test_a_psi_matches_the_paper_formula_and_fast_interconnection():
         assert np.array_equal(stacked[k], a_psi([[r]], [[1.0]], 13.0, BINOMIAL))
 
 
+def _phase_crossings(a: float, alpha) -> list[tuple[float, float]]:
+    """(r, w) with 1 + G(j w) / r = 0, G(p) = p_alpha(p) / (p^nu (1 + p / a)), sorted by r.
+
+    A third way, written here from the fast loop's characteristic polynomial p^nu (1 + p / a)
+    + p_alpha(p) / r (n = 1, m_bar = 1, m = r, a = mu / m_bar): scan Im G(j w) for sign changes
+    on a fine log grid, refine each with Brent to 1e-15 relative, keep those with Re G < 0.
+    """
+    p_alpha = np.concatenate(([1.0], np.asarray(alpha, float)[::-1]))
+
+    def G(w):
+        p = 1j * w
+        return np.polyval(p_alpha, p) / (p ** len(alpha) * (1 + p / a))
+
+    grid = np.geomspace(1e-3, 1e5, 40001)
+    im = G(grid).imag
+    changes = np.flatnonzero(np.sign(im[:-1]) != np.sign(im[1:]))
+    w = [
+        brentq(lambda x: G(x).imag, grid[k], grid[k + 1], xtol=1e-300, rtol=1e-15) for k in changes
+    ]
+    return sorted((float(-G(x).real), float(x)) for x in w if G(x).real < 0)
+
+
 @pytest.mark.parametrize(
     ("mu_over_m_bar", "alpha"),
     [
@@ -231,9 +260,19 @@ def test_a_psi_matches_the_paper_formula_and_fast_interconnection():
     ],
 )
 def test_inertia_ratio_limit_two_ways(mu_over_m_bar, alpha):
-    """Nyquist gain margin of L_fast and bisection on max Re eig(A_psi) agree to 1e-6."""
+    """Nyquist gain margin of L_fast and bisection on max Re eig(A_psi) agree to 1e-6, and both
+    equal a third, in-test computation (``_phase_crossings``): the smallest r where the fast
+    loop's characteristic polynomial has a root j w. Measured agreement of all three <= 1.1e-14
+    relative (Brent to 1e-15 on a smooth G, the library's xtol 1e-14); 1e-10 leaves margin."""
     r = inertia_ratio_limit(mu_over_m_bar, alpha)
     assert r.relative_agreement < 1e-6
+    crossings = _phase_crossings(mu_over_m_bar, alpha)
+    limit, crossover = crossings[0]
+    assert r.limit == pytest.approx(limit, rel=1e-10)
+    assert r.limit_eig == pytest.approx(limit, rel=1e-10)
+    assert r.crossover == pytest.approx(crossover, rel=1e-10)
+    # critical gains of L_fast at m = m_bar are 1 / r at every crossing
+    assert r.critical_gains == pytest.approx(sorted(1 / x for x, _ in crossings), rel=1e-9)
     assert r.margins is not None and r.margins.stable == (r.limit > 1)
     below = np.linalg.eigvals(a_psi([[r.limit * (1 - 1e-6)]], [[1.0]], mu_over_m_bar, alpha))
     above = np.linalg.eigvals(a_psi([[r.limit * (1 + 1e-6)]], [[1.0]], mu_over_m_bar, alpha))

@@ -6,6 +6,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+import sympy as sp
 from scipy.integrate import solve_ivp
 
 from imdob.errors import InputError
@@ -33,13 +34,78 @@ def test_is_a_manipulator(arm: TwoLinkArm) -> None:
 
 
 def test_paper_numbers() -> None:
-    """Table I with lc = l/2: d1 = m1 lc1^2 + m2 l1^2 + Ic1, d3 = m2 lc2^2 + Ic2, h = m2 l1 lc2."""
+    """Table I with lc = l/2: d1 = m1 lc1^2 + m2 l1^2 + Ic1, d3 = m2 lc2^2 + Ic2, h = m2 l1 lc2,
+    g1 = (m1 lc1 + m2 l1) g cos q1, g2 = m2 lc2 g cos(q1 + q2). Table I typed in here, not read
+    from the scenario (pytest.approx's default rel = 1e-6: a few roundings of O(1) numbers)."""
     arm = ARMS["nominal-consistent"]
     assert arm.d1 == pytest.approx(3 * 0.375**2 + 2 * 0.75**2 + 0.5625)
     assert arm.d3 == pytest.approx(2 * 0.375**2 + 0.375)
     assert arm.h == pytest.approx(2 * 0.75 * 0.375)
+    assert arm.k1 == pytest.approx((3 * 0.375 + 2 * 0.75) * 9.81)
+    assert arm.k2 == pytest.approx(2 * 0.375 * 9.81)
+    actual = ARMS["actual-consistent"]
+    assert actual.d1 == pytest.approx(3.3 * 0.3425**2 + 1.85 * 0.685**2 + 0.516)
+    assert actual.d3 == pytest.approx(1.85 * 0.4**2 + 0.3947)
+    assert actual.k1 == pytest.approx((3.3 * 0.3425 + 1.85 * 0.685) * 9.81)
+    assert actual.k2 == pytest.approx(1.85 * 0.4 * 9.81)
     literal = ARMS["nominal-literal"]
     assert literal.d1 == pytest.approx(3 * 0.375**2 + 2 * (0.75 + 0.375) ** 2 + 0.5625)
+
+
+def test_matrices_are_the_papers_formulas(arm: TwoLinkArm) -> None:
+    """M, C, G entry by entry as NOTES writes them (Section V), with d1, d3, h from Table I."""
+    p = arm.links
+    d1 = p.m1 * p.lc1**2 + p.I1 + p.m2 * p.l1**2
+    if arm.inertia_model == "literal":
+        d1 += p.m2 * (p.lc2**2 + 2 * p.l1 * p.lc2)
+    d3, h = p.m2 * p.lc2**2 + p.I2, p.m2 * p.l1 * p.lc2
+    for q, dq in STATES:
+        d2 = h * np.cos(q[1])
+        c1, c2 = h * dq[1] * np.sin(q[1]), h * dq[0] * np.sin(q[1])
+        g1 = (p.m1 * p.lc1 + p.m2 * p.l1) * arm.g * np.cos(q[0])
+        g2 = p.m2 * p.lc2 * arm.g * np.cos(q[0] + q[1])
+        # same formulas, differently rounded: a few ulp of entries of size <= 33
+        tol = {"rtol": 1e-13, "atol": 1e-13}
+        np.testing.assert_allclose(
+            arm.inertia(q), [[d1 + 2 * d2 + d3, d2 + d3], [d2 + d3, d3]], **tol
+        )
+        np.testing.assert_allclose(arm.coriolis(q, dq), [[-c1, -c1 - c2], [c2, 0.0]], **tol)
+        np.testing.assert_allclose(arm.gravity(q), [g1 + g2, g2], **tol)
+
+
+def _lagrangian_dynamics(p, g: float):
+    """M(q), N(q, q') = C q' + G and G of the planar arm from its Lagrangian, in SymPy.
+
+    Independent of imdob's formulas: centres of mass at lc1 along link 1 and at l1 + lc2 along
+    link 2, angles from the horizontal (gravity along -y), inertias about the centres of mass;
+    then M = d^2 T / dq'^2 and Euler-Lagrange d/dt dT/dq' - dT/dq + dV/dq = tau.
+    """
+    q1, q2, w1, w2 = sp.symbols("q1 q2 w1 w2", real=True)
+    q, w = sp.Matrix([q1, q2]), sp.Matrix([w1, w2])
+    c1 = sp.Matrix([p.lc1 * sp.cos(q1), p.lc1 * sp.sin(q1)])
+    c2 = sp.Matrix(
+        [p.l1 * sp.cos(q1) + p.lc2 * sp.cos(q1 + q2), p.l1 * sp.sin(q1) + p.lc2 * sp.sin(q1 + q2)]
+    )
+    v1, v2 = c1.jacobian(q) * w, c2.jacobian(q) * w
+    T = (p.m1 * v1.dot(v1) + p.I1 * w1**2 + p.m2 * v2.dot(v2) + p.I2 * (w1 + w2) ** 2) / 2
+    V = g * (p.m1 * c1[1] + p.m2 * c2[1])
+    M = sp.hessian(T, (w1, w2))
+    G = sp.Matrix([V]).jacobian(q).T
+    N = (M * w).jacobian(q) * w - sp.Matrix([T]).jacobian(q).T + G  # d/dt(M) q' - dT/dq + G
+    return (sp.lambdify((q1, q2, w1, w2), x, "numpy") for x in (M, N, G))
+
+
+@pytest.mark.parametrize("which", ["nominal-consistent", "actual-consistent"])
+def test_consistent_model_is_the_lagrangian_of_the_arm(which: str) -> None:
+    """The default d1 reading (NOTES, ambiguity 2) is the rigid two-link arm: M, C q' + G and G
+    agree with the Euler-Lagrange equations derived symbolically here. Tolerance: the same
+    quantities summed in another order, entries <= 33 in size, so a few ulp (measured 9e-16)."""
+    arm = ARMS[which]
+    M, N, G = _lagrangian_dynamics(arm.links, arm.g)
+    for q, dq in STATES:
+        np.testing.assert_allclose(arm.inertia(q), M(*q, *dq), rtol=1e-13, atol=1e-13)
+        np.testing.assert_allclose(arm.bias(q, dq), N(*q, *dq).ravel(), rtol=1e-13, atol=1e-13)
+        np.testing.assert_allclose(arm.gravity(q), G(*q, *dq).ravel(), rtol=1e-13, atol=1e-13)
 
 
 def test_inertia_symmetric_positive_definite(arm: TwoLinkArm) -> None:
@@ -55,6 +121,8 @@ def test_inertia_symmetric_positive_definite(arm: TwoLinkArm) -> None:
 
 
 def test_inertia_derivative_matches_finite_differences(arm: TwoLinkArm) -> None:
+    """Central differences, h = 1e-6: truncation h^2 |M'''| / 6 ~ 1e-13, rounding eps |M| / h ~
+    1e-9 (|M| <= 5.3), so 1e-8 absolute is 10x above the error bound."""
     h = 1e-6
     for q, _ in STATES:
         e2 = np.array([0.0, h])
@@ -73,6 +141,8 @@ def test_skew_symmetry_of_mdot_minus_2c(arm: TwoLinkArm) -> None:
 
 
 def test_gravity_is_gradient_of_potential(arm: TwoLinkArm) -> None:
+    """Central differences, h = 1e-6: rounding eps |P| / h ~ 1e-9 (|P| <= 30), truncation
+    h^2 |P'''| / 6 ~ 1e-11; 1e-7 absolute leaves 100x."""
     h = 1e-6
     for q, _ in STATES:
         grad = [
@@ -83,6 +153,8 @@ def test_gravity_is_gradient_of_potential(arm: TwoLinkArm) -> None:
 
 
 def test_bias_jacobian_matches_finite_differences(arm: TwoLinkArm) -> None:
+    """Central differences, h = 1e-6: rounding eps |N| / h ~ 1e-8 (|N| <= 33 at |q'| <= 3),
+    truncation ~ h^2 |N'''| ~ 1e-11; 1e-6 absolute leaves 100x."""
     h = 1e-6
     for q, dq in STATES:
         dn_dq, dn_ddq = arm.bias_jacobian(q, dq)

@@ -13,10 +13,27 @@ import pytest
 from matplotlib.figure import Figure
 
 from imdob.cli.common import to_jsonable
-from imdob.reproduction import PAPER_RMS_DIFF, FailedRun, PaperReproduction, reproduce_paper
+from imdob.reproduction import (
+    PAPER_RMS_DIFF,
+    PAPER_STEADY_STATE,
+    FailedRun,
+    PaperReproduction,
+    reproduce_paper,
+)
 from imdob.scenario import paper_toml_text, scenario_from_mapping
 
 ROOT = Path(__file__).resolve().parents[1]
+#: Section V as NOTES restates it, typed here (not read from imdob): rms(q1 - q-bar1) per sigma.
+PAPER_RMS = {0.1: 5.34e-4, 0.01: 4.19e-5, 0.001: 2.63e-6}
+
+
+def test_paper_values_are_the_papers() -> None:
+    """The numbers the reproduction compares against are Section V's, and its slope is the
+    least-squares slope of log10 rms against log10 sigma: for three equally spaced points
+    that is (y_3 - y_1) / (x_3 - x_1) = log10(5.34e-4 / 2.63e-6) / 2 = 1.1538."""
+    assert PAPER_RMS_DIFF == PAPER_RMS
+    assert PAPER_STEADY_STATE == {"imdob": 2e-5, "chen": 5e-4}  # "about 25x"
+    assert np.log10(5.34e-4 / 2.63e-6) / 2 == pytest.approx(1.1538, abs=1e-4)
 
 
 @pytest.fixture(scope="module")
@@ -31,13 +48,14 @@ def test_runs_and_numbers(rep: PaperReproduction) -> None:
     d = rep.to_dict()
     rms = [r["imdob"] for r in d["rms_diff_q1"]]
     assert rms == sorted(rms, reverse=True)
-    assert [r["paper"] for r in d["rms_diff_q1"]] == list(PAPER_RMS_DIFF.values())
+    assert [r["paper"] for r in d["rms_diff_q1"]] == list(PAPER_RMS.values())
     # Same order of magnitude as the paper's numbers (alpha is not in the paper).
     for r in d["rms_diff_q1"]:
         assert 0.1 < r["imdob"] / r["paper"] < 10
     slope = np.polyfit(np.log10([0.1, 0.01, 0.001]), np.log10(rms), 1)[0]
     assert d["slope"]["imdob"] == pytest.approx(slope)
-    assert d["slope"]["paper"] == pytest.approx(1.154, abs=1e-3)
+    # closed form for three equally spaced log10 sigma (test_paper_values_are_the_papers)
+    assert d["slope"]["paper"] == pytest.approx(np.log10(5.34e-4 / 2.63e-6) / 2, rel=1e-12)
     ss = d["steady_state"]
     assert ss["chen"] == pytest.approx(max(rep.chen.metrics().ss_max_error))
     assert ss["imdob"][0]["ratio"] == pytest.approx(ss["chen"] / ss["imdob"][0]["value"])

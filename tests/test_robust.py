@@ -120,6 +120,49 @@ def test_a_psi_n1_characteristic_polynomial(m, m_bar, mu, poles):
         assert np.linalg.det(s * np.eye(nu + 1) - A) == pytest.approx(expected, rel=1e-10)
 
 
+def _char_poly_n2(M, M_bar, alpha, mu) -> np.ndarray:
+    """Coefficients of det(sI - A_psi) for n = 2, from the block structure of eq. (14).
+
+    The Schur complement of s I - I (x) A_nu, with C_nu (sI - A_nu)^-1 alpha^fl = (p_alpha(s) -
+    s^nu) / s^nu, gives det(sI - A_psi) = det(s^nu (s I + mu M_bar^-1) + mu M^-1 p_alpha(s)):
+    a 2x2 polynomial matrix, expanded here with numpy.polymul (no imdob code).
+    """
+    nu, Mi, Mbi = len(alpha), np.linalg.inv(M), np.linalg.inv(M_bar)
+    p_alpha = np.concatenate(([1.0], np.asarray(alpha, float)[::-1]))
+    s_nu = np.eye(1, nu + 1)[0]
+
+    def entry(i, j):
+        fast = np.polymul(s_nu, [float(i == j), mu * Mbi[i, j]])  # s^nu (s I + mu M_bar^-1)
+        return np.polyadd(fast, mu * Mi[i, j] * p_alpha)
+
+    return np.polysub(np.polymul(entry(0, 0), entry(1, 1)), np.polymul(entry(0, 1), entry(1, 0)))
+
+
+def _max_real_root(coefficients) -> float:
+    """Largest real part of the roots, in 40-digit arithmetic (mpmath.polyroots)."""
+    with mpmath.workdps(40):
+        roots = mpmath.polyroots([mpmath.mpf(c) for c in coefficients], maxsteps=500, extraprec=300)
+        return float(max(mpmath.re(r) for r in roots))
+
+
+def test_a_psi_n2_characteristic_polynomial():
+    """n = 2, non-diagonal M and M_bar: det(sI - A_psi) equals the Schur-complement polynomial.
+
+    |det| is 6e2 to 2e7 at these s; LU determinant and polynomial evaluation agree to <= 3e-15
+    relative (measured), so 1e-10 (the n = 1 test's tolerance) is far above rounding while any
+    wrong block changes the polynomial at O(1)."""
+    rng = np.random.default_rng(5)
+    X = rng.standard_normal((2, 2, 2))
+    M, M_bar = X[0] @ X[0].T + 0.5 * np.eye(2), X[1] @ X[1].T + 0.8 * np.eye(2)
+    alpha, mu = alpha_from_poles([-1, -2, -0.5 + 1j, -0.5 - 1j]), 6.0
+    A = A_psi(M, M_bar, alpha, mu)
+    poly = _char_poly_n2(M, M_bar, alpha, mu)
+    assert len(poly) == A.shape[0] + 1 == 2 * (len(alpha) + 1) + 1
+    for s in (0.3 + 1.0j, -0.5 + 3.0j, 2.0, 1j * 5.0):
+        det = np.linalg.det(s * np.eye(len(A)) - A)
+        assert det == pytest.approx(np.polyval(poly, s), rel=1e-10)
+
+
 def test_a_psi_blocks_n3_explicit():
     """Kronecker layout of eq. (14) for n = 3, entry by entry from the definition."""
     rng = np.random.default_rng(3)
@@ -283,11 +326,26 @@ def test_lyapunov_matches_python_control():
 
 
 def test_hurwitz_scan_paper_configuration_and_box():
-    scan = hurwitz_scan(configuration_set(PAPER, 73), ALPHA, MU)
-    assert scan.hurwitz and scan.value == pytest.approx(-0.4467634519530735, rel=1e-9)
-    assert scan.where["q2"] == pytest.approx(np.pi)
-    box = hurwitz_scan(box_set(PAPER, 6), ALPHA, MU)
+    """max Re eig(A_psi) per sample against the largest real root of the characteristic
+    polynomial (``_char_poly_n2``, 40-digit roots): an independent reference for the module
+    docstring's -0.4468 at q2 = pi and +0.64 for the box. The worst roots are simple (a complex
+    pair 0.05 from the next root), so eig and polynomial roots agree to ~1e-13 (measured 5e-14);
+    1e-9 relative leaves a wide margin and still pins every printed digit."""
+    u = configuration_set(PAPER, 73)
+    scan = hurwitz_scan(u, ALPHA, MU)
+    reference = np.array(
+        [_max_real_root(_char_poly_n2(u.M[k], u.M_bar[k], ALPHA, MU)) for k in range(0, 73, 24)]
+    )
+    np.testing.assert_allclose(scan.max_real[::24], reference, rtol=1e-9)
+    assert scan.worst == 72 and scan.where["q2"] == pytest.approx(np.pi)  # the last sample
+    assert scan.value == pytest.approx(reference[-1], rel=1e-9)
+    assert scan.hurwitz and round(scan.value, 4) == -0.4468  # regression: the docstring value
+    bset = box_set(PAPER, 6)
+    box = hurwitz_scan(bset, ALPHA, MU)
     assert not box.hurwitz and box.value > 0.5  # M = m+ I against the lightest M_bar
+    worst = _max_real_root(_char_poly_n2(bset.M[box.worst], bset.M_bar[box.worst], ALPHA, MU))
+    assert box.value == pytest.approx(worst, rel=1e-9)
+    assert np.allclose(bset.M[box.worst], bset.M[box.worst][0, 0] * np.eye(2))  # M = m I
     assert box.where["theta"] is None and box.to_dict()["hurwitz"] is False
 
 
@@ -430,9 +488,31 @@ def test_paper_configuration_analysis_and_dense_verification():
     d = res.to_dict()
     assert d["hurwitz"] and d["feasible"] and d["verified"]
     assert d["n_samples"] == 72 and d["dense_samples"] == 285
-    assert d["worst_lmi_eig"] == pytest.approx(-res.reserve, abs=1e-9)
-    v = verify_certificate(res.P, configuration_set(PAPER, 401), ALPHA, MU)  # denser still
+    # P was scaled by (1 + reserve) / (smallest margin of the searched P), so this is -reserve
+    # up to eigvalsh rounding of P A + A^T P (|.| ~ 4e7: bound N eps |.| ~ 1.5e-7; measured
+    # 1.3e-11); 2e-6 is above the bound, far below any wrong scaling (O(1))
+    assert d["worst_lmi_eig"] == pytest.approx(-res.reserve, abs=2e-6)
+    denser = configuration_set(PAPER, 401)
+    v = verify_certificate(res.P, denser, ALPHA, MU)  # denser still
     assert v.holds and v.margin < 0 and v.P_min_eig > 0
+    # v.lmi is lambda_max(P A + A^T P + I) = 1 - lambda_min(-(P A + A^T P)), recomputed here.
+    # eigvalsh is backward stable: each eigenvalue to ~N eps |P A + A^T P| (|.| ~ 4e7 here,
+    # so ~1.5e-7); 10x that bound, far below the O(1) distinctions drawn below.
+    A = A_psi(denser.M, denser.M_bar, ALPHA, MU)
+    L = np.einsum("ij,kjl->kil", res.P, A)
+    tol = (
+        10
+        * len(res.P)
+        * np.finfo(float).eps
+        * np.linalg.norm(L + L.swapaxes(1, 2), 2, (1, 2)).max()
+    )
+    np.testing.assert_allclose(v.lmi, 1.0 - _margins(res.P, A), rtol=0, atol=tol)
+    # A P that violates (15) must not pass: P / 4 gives P A + A^T P <= -(1 + reserve) I / 4,
+    # i.e. lambda_max(. + I) ~ 1 - (1 + reserve) / 4 = +0.5 > 0 on the searched samples.
+    weak = verify_certificate(res.P / 4, denser, ALPHA, MU)
+    assert not weak.holds and weak.strict and weak.margin > 0.4
+    assert weak.margin == pytest.approx(1.0 - _margins(res.P / 4, A).min(), abs=tol)
+    assert not verify_certificate(-res.P, denser, ALPHA, MU).holds  # P > 0 is required
     assert d["P_cond"] == pytest.approx(v.P_max_eig / v.P_min_eig)
     for key in ("set", "n_samples", "hurwitz", "max_real_eig", "feasible", "worst_lmi_eig",
                 "P_cond", "seconds", "margin", "max_real_eig_at"):  # fmt: skip
@@ -467,7 +547,19 @@ def test_certificate_file_rechecked_with_numpy_only(tmp_path):
         worst = max(worst, np.linalg.eigvalsh(P @ A + A.T @ P + np.eye(len(P))).max())
     assert np.linalg.eigvalsh(P).min() > 0 and worst <= 0
     check = imdob.certificate.check_certificate(path)
-    assert check["holds"] and check["worst_lmi_eig"] == pytest.approx(worst, abs=1e-9)
+    # the same products and eigvalsh, written twice (bit-identical here); bound as above:
+    # 10 N eps |P A + A^T P| with |.| ~ 4e7, i.e. ~2e-6, far below the +0.5 of the tampered P
+    tol = 10 * len(P) * np.finfo(float).eps * 5e7
+    assert check["holds"] and check["worst_lmi_eig"] == pytest.approx(worst, abs=tol)
+    assert check["P_min_eig"] == pytest.approx(np.linalg.eigvalsh(P).min(), rel=1e-12)
+    assert check["n_samples"] == len(M) == 24
+    # A tampered certificate (P / 4: lambda_max(P A + A^T P + I) ~ +0.5) must fail the re-check.
+    with np.load(path, allow_pickle=False) as data:
+        arrays = {key: data[key] for key in data.files}
+    arrays["P"] = P / 4
+    np.savez(tmp_path / "weak.npz", **arrays)
+    weak = imdob.certificate.check_certificate(tmp_path / "weak.npz")
+    assert not weak["holds"] and weak["worst_lmi_eig"] > 0.4 and weak["P_min_eig"] > 0
 
 
 def test_certificate_without_p(tmp_path):

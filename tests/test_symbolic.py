@@ -49,10 +49,31 @@ def test_paper_certificate_poles_are_exactly_the_disturbance_frequencies() -> No
     assert sp.cancel(cert.one_minus_q - target) == 0
     assert sp.cancel(cert.inverse * target - 1) == 0
     assert sp.cancel(cert.q + target - 1) == 0
+    # |1 - Q(j w_k)| from the scaled float realization; the exact value is 0, so this is the
+    # rounding of Q ~ 1 (measured 1 eps here, <= 2 eps in test_internal_model): 4 eps.
     assert cert.max_abs_one_minus_q_at_frequencies <= 4 * np.finfo(float).eps
 
 
+def test_float_notch_depth_is_read_from_the_scaled_realization(monkeypatch) -> None:
+    """The cross-check number is max_k |1 - Q(j w_k)| of InternalModel.q, not a constant: with
+    a Q that misses by 1e-6 + 1e-7 k at the k-th frequency, it reports the largest miss."""
+    seen = []
+
+    def off_by(self, points):
+        seen.append(np.asarray(points))
+        return 1.0 - 1e-6 - 1e-7 * np.arange(np.size(points))
+
+    monkeypatch.setattr(InternalModel, "q", off_by)
+    cert = certify_poles([0, 2, 3])
+    assert cert.max_abs_one_minus_q_at_frequencies == pytest.approx(1.2e-6, rel=1e-9)
+    np.testing.assert_array_equal(seen[-1], [0j, 2j, 3j])  # evaluated at j w_k
+
+
 def test_exact_polynomials_match_the_floating_point_model() -> None:
+    """Coefficients of the exact Q against InternalModel's float polynomials at sigma = 0.1.
+
+    Each float coefficient is a few roundings of alpha_k sigma^k (numerator: minus sigma^7
+    delta_k, at most 2% of it, so no real cancellation); measured 2 eps both, rtol 1e-14."""
     cert = certify_poles([0, 2, 3, 5], sigma="0.1")
     im = InternalModel.design([0, 2, 3, 5], 0.1)
     np.testing.assert_array_equal(im.disturbance.delta, [float(d) for d in cert.delta])
@@ -62,7 +83,7 @@ def test_exact_polynomials_match_the_floating_point_model() -> None:
         [float(c) / scale for c in sp.Poly(den, s).all_coeffs()], im.denominator, rtol=1e-14
     )
     np.testing.assert_allclose(
-        [float(c) / scale for c in sp.Poly(num, s).all_coeffs()], im.numerator, rtol=1e-12
+        [float(c) / scale for c in sp.Poly(num, s).all_coeffs()], im.numerator, rtol=1e-14
     )
 
 
