@@ -560,6 +560,14 @@ def test_certificate_file_rechecked_with_numpy_only(tmp_path):
     np.savez(tmp_path / "weak.npz", **arrays)
     weak = imdob.certificate.check_certificate(tmp_path / "weak.npz")
     assert not weak["holds"] and weak["worst_lmi_eig"] > 0.4 and weak["P_min_eig"] > 0
+    # An asymmetric P is no certificate of (15), even where x^T P x > 0: eigvalsh would read
+    # one triangle only, so the check must look at the symmetric part and say it is not P.
+    skew = np.triu(np.ones_like(P), 1) * np.abs(P).max()
+    arrays["P"] = P + skew - skew.T  # same symmetric part, same quadratic form
+    np.savez(tmp_path / "skew.npz", **arrays)
+    skewed = imdob.certificate.check_certificate(tmp_path / "skew.npz")
+    assert check["P_symmetric"] and not skewed["P_symmetric"] and not skewed["holds"]
+    assert skewed["P_min_eig"] == pytest.approx(check["P_min_eig"], rel=1e-9)
 
 
 def test_certificate_without_p(tmp_path):

@@ -75,9 +75,10 @@ def check_certificate(path: str | Path) -> dict[str, Any]:
     Returns
     -------
     dict
-        ``P_min_eig``; ``worst_lmi_eig = max_k lambda_max(P A_k + A_k^T P + I)`` over the
-        stored pairs; ``n_samples``; ``holds`` (``P_min_eig > 0`` and ``worst_lmi_eig <= 0``,
-        i.e. condition (15) on every stored pair).
+        ``P_symmetric`` (exactly, as stored); ``P_min_eig`` and ``worst_lmi_eig = max_k
+        lambda_max(P A_k + A_k^T P + I)`` over the stored pairs, both of the symmetric part of
+        ``P``; ``n_samples``; ``holds`` (``P`` symmetric, ``P_min_eig > 0`` and
+        ``worst_lmi_eig <= 0``, i.e. condition (15) on every stored pair).
 
     Raises
     ------
@@ -89,15 +90,19 @@ def check_certificate(path: str | Path) -> dict[str, Any]:
             raise KeyError(f"{str(path)!r} holds no P: the search found no certificate")
         P, M, M_bar = data["P"], data["M"], data["M_bar"]
         alpha, mu = data["alpha"], float(data["mu"])
+    # (15) asks for a symmetric P; eigvalsh would read only one triangle of an asymmetric one.
+    symmetric = bool(np.array_equal(P, P.T))
+    S = 0.5 * (P + P.T)
     eye = np.eye(len(P))
     worst = max(
-        float(np.linalg.eigvalsh(P @ A + A.T @ P + eye)[-1])
+        float(np.linalg.eigvalsh(S @ A + A.T @ S + eye)[-1])
         for A in (a_psi(Mk, Mbk, alpha, mu) for Mk, Mbk in zip(M, M_bar, strict=True))
     )
-    p_min = float(np.linalg.eigvalsh(P)[0])
+    p_min = float(np.linalg.eigvalsh(S)[0])
     return {
+        "P_symmetric": symmetric,
         "P_min_eig": p_min,
         "worst_lmi_eig": worst,
         "n_samples": len(M),
-        "holds": bool(p_min > 0 and worst <= 0),
+        "holds": bool(symmetric and p_min > 0 and worst <= 0),
     }
