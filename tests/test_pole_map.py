@@ -39,6 +39,13 @@ def test_complex_alpha_roots_give_the_zeros_roots_over_sigma():
     np.testing.assert_allclose(zeros, reference, rtol=1e-12)  # CRootOf evaluated to double
 
 
+def test_certificate_plot_is_the_pole_map():
+    fig = certify_poles([0, 2]).plot()
+    assert [ax.get_title() for ax in fig.axes] == [
+        ax.get_title() for ax in pole_map(certify_poles([0, 2])).axes
+    ]
+
+
 def test_symbolic_certificate_has_no_pole_map():
     with pytest.raises(ValueError, match="numeric certificate"):
         pole_map(certify_poles([0, 2], symbolic=True))

@@ -98,7 +98,6 @@ def _complex_text(p: complex) -> str:
 
 def internal_model_section(scenario: Scenario, context: dict[str, Any]) -> SectionOutput:
     """2. Internal model: delta, alpha, nu, Q_chi and 1 - Q_chi in LaTeX, the pole certificate."""
-    from imdob.pole_plot import pole_map
     from imdob.symbolic import certify_poles
 
     cert = certify_poles(
@@ -174,7 +173,7 @@ def internal_model_section(scenario: Scenario, context: dict[str, Any]) -> Secti
             + "."
         ),
     )
-    return SectionOutput(blocks, d, {"internal_model_poles": pole_map(cert)})
+    return SectionOutput(blocks, d, {"internal_model_poles": cert.plot()})
 
 
 def _pretty(lhs: str, expr: Any) -> str:

@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 import sympy as sp
+from matplotlib.figure import Figure
 
 from imdob.errors import InputError, require_open_interval
 from imdob.exact import exact_complex, exact_number
@@ -46,6 +47,7 @@ from imdob.internal_model import (
     validate_frequencies,
 )
 from imdob.pole_check import Pole, PoleCheck, check_poles
+from imdob.pole_plot import pole_map
 from imdob.polynomials import (
     SIGMA,
     alpha_symbols,
@@ -137,6 +139,13 @@ class SymbolicCertificate:
             "inverse_one_minus_Q": sp.latex(1 / self.one_minus_q_factored),
             "poles": r"\{" + poles + r"\}",
         }
+
+    def plot(self) -> Figure:
+        """Pole map: the exact poles against the expected ones, and the filter's zeros.
+
+        See :func:`imdob.pole_plot.pole_map` (numeric certificates only).
+        """
+        return pole_map(self)
 
     def to_dict(self) -> dict[str, Any]:
         """The ``imdob poles --json`` object (DESIGN.md keys plus exact strings and LaTeX).
