@@ -113,6 +113,16 @@ def test_text_output(capsys):
         (["--set", "ratio", "--ratio", "2,1"], ["ratio", "LO <= HI"]),
         (["--ratio", "0.9,1.1"], ["--ratio", "--set ratio", "'configuration'"]),
         (["--certificate", "/nonexistent/dir/c.npz"], ["certificate", "existing directory"]),
+        (["--certificate", ""], ["--certificate", "be a file name, not a directory", "''"]),
+        (["--certificate", "."], ["--certificate", "be a file name, not a directory", "'.'"]),
+        (["--samples", "٣"], ["--samples", "integer", "'٣'"]),
+        (["--set", "box", "--samples", "80"], ["--samples", "<= 79", "100000 inertia", "80"]),
+        (["--set", "box", "--dense", "316"], ["--dense", "<= 315", "100000 inertia", "316"]),
+        (["--samples", "25001"], ["--samples", "<= 25000", "25001"]),
+        (
+            ["--alpha-poles", "-1e308,-1,-1,-1,-1,-1,-1"],
+            ["alpha_poles must give p_alpha finite coefficients", "-1e+308"],
+        ),
     ],
 )
 def test_bad_input_exits_2_with_one_line(capsys, args, words):
@@ -139,3 +149,15 @@ def test_beyond_the_admissible_scale_is_reported_as_not_found(capsys):
     assert d["scale_of_set"] == 8.0 and d["P_cond"] is None and d["verified"] is False
     low, high = d["search"]["trace_margin_lower"], d["search"]["trace_margin_upper"]
     assert low <= 0 <= high and "no certificate" in d["message"]
+
+
+def test_non_finite_result_writes_no_certificate(capsys, monkeypatch, tmp_path):
+    from imdob.robust import RobustResult
+
+    to_dict = RobustResult.to_dict
+    monkeypatch.setattr(RobustResult, "to_dict", lambda self: {**to_dict(self), "rho": np.nan})
+    assert main(["lmi", *FAST, "--certificate", str(tmp_path / "c.npz")]) == 1
+    assert capsys.readouterr().err == (
+        "imdob: error: imdob lmi failed: ValueError: non-finite number nan in JSON output\n"
+    )
+    assert list(tmp_path.iterdir()) == []

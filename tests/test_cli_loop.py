@@ -79,6 +79,7 @@ def test_siso_with_m_bar(capsys):
         (["--alpha-poles=-1,-1"], "alpha_poles must have nu = 7 entries"),
         (["--alpha-poles=1,-1,-1,-1,-1,-1,-1"], "alpha_poles must lie in the open left"),
         (["--frequencies", "0,-2"], "frequencies must be >= 0"),
+        (["--frequencies", "0,1e-400"], "--frequencies must be representable as a double"),
         (["--scenario", "/nonexistent.toml"], "--scenario must be an existing file"),
     ],
 )
@@ -86,3 +87,43 @@ def test_bad_input_is_one_line_exit_2(capsys, argv, message):
     code, out, err = run(capsys, "loop", *argv, "--json")
     assert code == 2 and out == ""
     assert err.count("\n") == 1 and message in err
+
+
+def test_joint_without_m_bar_is_refused(capsys):
+    code, out, err = run(capsys, "loop", "--joint", "2", "--json")
+    assert code == 2 and out == ""
+    assert err == "imdob: error: --joint must be given only together with --m-bar, got '2'\n"
+
+
+def test_a_breakdown_inside_the_analysis_is_one_line_exit_1(capsys, monkeypatch):
+    """Any failure below the CLI (here a made-up one) is one line with exit 1, no traceback."""
+    import imdob.loop_analysis
+
+    def broken(*args, **kwargs):
+        raise ValueError("cannot convert\nfloat NaN to integer")
+
+    monkeypatch.setattr(imdob.loop_analysis, "loop_analysis", broken)
+    code, out, err = run(capsys, "loop", "--json")
+    assert code == 1 and out == ""
+    assert err == (
+        "imdob: error: imdob loop failed: ValueError: cannot convert float NaN to integer\n"
+    )
+    monkeypatch.setenv("IMDOB_DEBUG", "1")  # for whoever chases the bug: the traceback
+    with pytest.raises(ValueError, match="cannot convert"):
+        run(capsys, "loop", "--json")
+
+
+def test_numpy_warnings_stay_off_stderr(capsys, monkeypatch):
+    import warnings
+
+    import imdob.loop_analysis
+
+    analysis = imdob.loop_analysis.loop_analysis
+
+    def noisy(*args, **kwargs):
+        warnings.warn("overflow encountered in multiply", RuntimeWarning, stacklevel=1)
+        return analysis(*args, **kwargs)
+
+    monkeypatch.setattr(imdob.loop_analysis, "loop_analysis", noisy)
+    code, out, err = run(capsys, "loop", "--json")
+    assert code == 0 and err == "" and json.loads(out)["scenario"] == "paper"

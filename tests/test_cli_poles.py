@@ -161,3 +161,34 @@ def test_subprocess_entry_point() -> None:
     )
     assert good.returncode == 0 and good.stderr == ""
     assert json.loads(good.stdout)["verified"] is True
+
+
+NEW_BAD = [
+    (["--frequencies", "٣"], "frequencies must be a number or an arithmetic expression"),
+    (["--sigma", "０.５"], "sigma must be a number or an arithmetic expression"),
+    (["--alpha-poles", "-٣,-1,-1,-1,-1,-1,-1"], "alpha_poles must be a number or an arithmetic"),
+    (["--frequencies", "1e200"], "frequencies must keep prod (1 + w^2) below 1.8e308"),
+    (["--frequencies", "0,1e-200"], "frequencies must be 0 or >= 1.49e-154"),
+    (["--frequencies", "pi/0"], "frequencies must not divide by zero, got 'pi/0'"),
+    (["--sigma", "((9**64)**64)**64"], "sigma must be finite, got '((9**64)**64)**64'"),
+    (
+        ["--alpha-poles", "-1e308,-1,-1,-1,-1,-1,-1"],
+        "alpha_poles must give p_alpha finite coefficients (a root is too large), got -1e+308",
+    ),
+]
+
+
+@pytest.mark.parametrize(("args", "message"), NEW_BAD, ids=[" ".join(a) for a, _ in NEW_BAD])
+def test_unicode_digits_and_unrepresentable_values_exit_2(capsys, args, message) -> None:
+    """Other scripts' digits are not numbers; values a double cannot carry are named."""
+    assert main(["poles", *args, "--json"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1 and err.startswith("imdob: error: ")
+    assert message in err, err
+
+
+def test_unknown_top_level_option_is_named(capsys) -> None:
+    assert main(["--frobnicate"]) == 2
+    assert capsys.readouterr().err == (
+        "imdob: error: unrecognized arguments: --frobnicate (see `imdob --help`)\n"
+    )

@@ -121,6 +121,10 @@ def test_bad_scenario_is_one_line_exit_2(capsys, tmp_path: Path, text: str, mess
         (["--controller", "pid"], "invalid choice"),
         (["--rtol", "2"], "--rtol must be in (0, 1)"),
         (["--atol", "0"], "--atol must be > 0"),
+        (
+            ["--sigma", "1e-308"],
+            "--sigma must be >= 1.1e-44 for nu = 7 (sigma^nu must not underflow)",
+        ),
         (["--scenario", "/nonexistent/paper.toml"], "--scenario must be an existing file"),
         (
             ["--controller", "chen", "--sigma", "0.1"],
@@ -152,3 +156,42 @@ def test_python_dash_m(tmp_path: Path) -> None:
     )
     assert done.returncode == 0, done.stderr
     assert json.loads(done.stdout)["controller"] == "nominal"
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["simulate", "--out", ""], "--out must be a directory path, got ''"),
+        (["loop", "--out", ""], "--out must be a directory path, got ''"),
+        (["report", "--out", ""], "--out must be a directory path, got ''"),
+        (["report", "--out", "."], "--out must name a directory (not '.', '..' or '/'), got '.'"),
+        (["report", "--out", "new/.."], "--out must name a directory (not '.', '..' or '/')"),
+        (["loop", "--out", "o"], "--out must not hold a directory named 'loop.json', got 'o'"),
+    ],
+)
+def test_unusable_out_is_refused_before_any_work(capsys, monkeypatch, tmp_path, argv, message):
+    """Nothing is written (not even into the working directory) and nothing is computed."""
+    (tmp_path / "o" / "loop.json").mkdir(parents=True)
+    monkeypatch.chdir(tmp_path)
+    assert main([*argv, "--json"]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1 and err.startswith("imdob: error: ")
+    assert message in err, err
+    assert sorted(str(p.relative_to(tmp_path)) for p in tmp_path.rglob("*")) == ["o", "o/loop.json"]
+
+
+def test_non_finite_metrics_fail_and_write_nothing(capsys, monkeypatch, tmp_path: Path) -> None:
+    """A NaN in the results is exit 1 in text mode too, before the trajectory is written."""
+    from imdob.simulate import SimulationResult
+
+    to_dict = SimulationResult.to_dict
+    monkeypatch.setattr(
+        SimulationResult, "to_dict", lambda self, *a: {**to_dict(self, *a), "rms_error": [np.nan]}
+    )
+    assert main(["simulate", "--controller", "ct", "--out", str(tmp_path / "out")]) == 1
+    out, err = capsys.readouterr()
+    assert out == ""
+    assert err == (
+        "imdob: error: imdob simulate failed: ValueError: non-finite number nan in JSON output\n"
+    )
+    assert not (tmp_path / "out").exists()

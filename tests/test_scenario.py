@@ -111,3 +111,77 @@ def test_missing_and_non_toml_files(tmp_path: Path) -> None:
     binary.write_bytes(b"\xff\xfe\x00")
     with pytest.raises(InputError, match="UTF-8"):
         load_scenario(binary)
+
+
+NEW_RULES = [
+    ('name = ""\n', "name must be a folder name"),
+    ('name = "../../escaped"\n', "name must be a folder name"),
+    ('name = "a/b"\n', "name must be a folder name"),
+    ('name = ".."\n', "name must be a folder name"),
+    ('name = "a\\nb"\n', "name must be a folder name"),
+    ("[controller]\nfrequencies = [2, 3, 2]\n", "controller.frequencies must not repeat"),
+    ("[controller]\nfrequencies = [1e200]\n", "controller.frequencies must keep prod (1 + w^2)"),
+    (
+        "[controller]\nfrequencies = [0, 1e-200]\n",
+        "controller.frequencies must be 0 or >= 1.49e-154",
+    ),
+    ("[controller]\nalpha_poles = [-1, -1]\n", "controller.alpha_poles must have nu = 7 entries"),
+    (
+        "[controller]\nalpha_poles = [-1e308, -1, -1, -1, -1, -1, -1]\n",
+        "controller.alpha_poles must give p_alpha finite coefficients (a root is too large), "
+        "got -1e+308",
+    ),
+    (
+        "[controller]\nalpha_poles = [-1e-308, -1e-308, -1e-308, -1e-308, -1, -1, -1]\n",
+        "controller.alpha_poles must give a p_alpha that is Hurwitz in double precision",
+    ),
+    (
+        '[[disturbance]]\noffset = 0\nsinusoids = [{amplitude = 1, frequency = "1e200"}]\n'
+        "[[disturbance]]\noffset = 0\n",
+        "controller.frequencies (from the disturbance) must keep prod (1 + w^2)",
+    ),
+    (
+        "[controller]\nsigma = 1e-308\n",
+        "controller.sigma must be >= 1.1e-44 for nu = 7 (sigma^nu must not underflow), got 1e-308",
+    ),
+    ("[simulation]\nsamples = 1000000000\n", "simulation.samples must be <= 1000000"),
+    ('[controller]\nkp = "((9**64)**64)**64"\n', "controller.kp must be finite"),
+    ('[controller]\nkp = "pi/0"\n', "controller.kp must not divide by zero, got 'pi/0'"),
+    ('[simulation]\nt_final = "1e-400"\n', "simulation.t_final must be representable as a double"),
+    ('[controller]\nkp = "ｐｉ"\n', "controller.kp must be a number or an arithmetic expression"),
+]
+
+
+@pytest.mark.parametrize(("text", "message"), NEW_RULES, ids=[t for t, _ in NEW_RULES])
+def test_impossible_values_name_the_key_path(tmp_path: Path, text: str, message: str) -> None:
+    """Values a double cannot carry, path-like names and huge runs are refused up front."""
+    path = tmp_path / "bad.toml"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(InputError) as info:
+        load_scenario(path)
+    assert message in str(info.value)
+    assert "\n" not in str(info.value)
+
+
+def test_large_exponents_evaluate_in_floats(tmp_path: Path) -> None:
+    """``2**100`` is a finite double (it used to be refused: exponent > 64)."""
+    path = tmp_path / "ok.toml"
+    path.write_text('[controller]\nkp = "2**100"\n', encoding="utf-8")
+    assert load_scenario(path).kp == 2.0**100
+
+
+@pytest.mark.skipif(not Path("/proc/self/mem").exists(), reason="needs Linux /proc")
+def test_unreadable_file_is_an_input_error() -> None:
+    with pytest.raises(
+        InputError, match="--scenario must be a readable file, got '/proc/self/mem'"
+    ):
+        load_scenario("/proc/self/mem")
+
+
+def test_deeply_nested_toml_is_an_input_error(tmp_path: Path) -> None:
+    path = tmp_path / "deep.toml"
+    path.write_text("x = " + "[" * 5000 + "]" * 5000, encoding="utf-8")
+    with pytest.raises(
+        InputError, match=r"must be valid TOML, got .*: arrays or tables nested too"
+    ):
+        load_scenario(path)

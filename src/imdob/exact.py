@@ -19,7 +19,7 @@ import sympy as sp
 from imdob.errors import InputError
 from imdob.expressions import parse_expression
 
-_DECIMAL = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?")
+_DECIMAL = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?", re.ASCII)
 
 
 def exact_number(name: str, value: Any) -> sp.Expr:
@@ -90,6 +90,8 @@ def _from_text(name: str, text: str) -> sp.Expr:
             return _representable(name, values[0] / values[1], text)
         return values[0]
     try:  # "nan", "inf", "1_000": Python float syntax that is not plain decimal text
+        if not text.isascii():  # float() would also read "１" or "٣" as digits
+            raise ValueError(text)
         value = float(text)
     except ValueError:
         value = parse_expression(name, text)

@@ -1,8 +1,9 @@
 """A small, safe arithmetic parser for numbers written as text (``"pi/12 + pi/6"``).
 
 Scenario files and command-line lists accept constant expressions: numbers, ``pi``, ``e``,
-``+ - * / **`` and parentheses. The text is parsed with :mod:`ast` and only those nodes are
-evaluated; nothing is passed to ``eval`` or ``sympify``.
+``+ - * / **`` and parentheses, in ASCII. The text is parsed with :mod:`ast` and only those
+nodes are evaluated, in double precision (so ``"((9**64)**64)**64"`` overflows at once instead
+of building a huge integer); nothing is passed to ``eval`` or ``sympify``.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from __future__ import annotations
 import ast
 import math
 import operator
+import re
 
 from imdob.errors import InputError
 
@@ -23,6 +25,8 @@ _BINARY = {
 }
 _UNARY = {ast.UAdd: operator.pos, ast.USub: operator.neg}
 _MAX_LENGTH = 200
+#: A non-zero digit in the mantissa of a number literal.
+_NONZERO_MANTISSA = re.compile(r"^[^eE]*[1-9]")
 
 
 def parse_expression(name: str, text: str | float | int) -> float:
@@ -57,9 +61,19 @@ def parse_expression(name: str, text: str | float | int) -> float:
         if len(text) > _MAX_LENGTH:
             raise InputError.rule(name, f"be at most {_MAX_LENGTH} characters", text[:20] + "...")
         try:
-            tree = ast.parse(text.strip(), mode="eval")
-            value = float(_evaluate(tree.body))
-        except (SyntaxError, ValueError, TypeError, ZeroDivisionError, OverflowError):
+            if not text.isascii():  # Python would read "１" or "٣" as digits, "ｐｉ" as pi
+                raise ValueError(text)
+            source = text.strip()
+            value = _evaluate(ast.parse(source, mode="eval").body, source)
+        except _UnderflowError:
+            raise InputError.rule(
+                name, "be representable as a double-precision number (not 0 by underflow)", text
+            ) from None
+        except ZeroDivisionError:
+            raise InputError.rule(name, "not divide by zero", text) from None
+        except OverflowError:
+            raise InputError.rule(name, "be finite", text) from None
+        except (SyntaxError, ValueError, TypeError):
             raise InputError.rule(
                 name, "be a number or an arithmetic expression of numbers, pi and e", text
             ) from None
@@ -70,16 +84,25 @@ def parse_expression(name: str, text: str | float | int) -> float:
     return value
 
 
-def _evaluate(node: ast.AST) -> float:
+class _UnderflowError(ArithmeticError):
+    """A non-zero number literal that a double rounds to 0 (``1e-400``)."""
+
+
+def _evaluate(node: ast.AST, source: str) -> float:
+    """Evaluate in floats: no operation can build a huge integer, overflow raises at once."""
     if isinstance(node, ast.Constant) and type(node.value) in (int, float):
-        return node.value
+        value = float(node.value)
+        if value == 0.0 and _NONZERO_MANTISSA.match(ast.get_source_segment(source, node) or ""):
+            raise _UnderflowError(node.value)
+        return value
     if isinstance(node, ast.Name) and node.id in _CONSTANTS:
         return _CONSTANTS[node.id]
     if isinstance(node, ast.BinOp) and type(node.op) in _BINARY:
-        left, right = _evaluate(node.left), _evaluate(node.right)
-        if isinstance(node.op, ast.Pow) and abs(right) > 64:
-            raise ValueError("exponent too large")
-        return _BINARY[type(node.op)](left, right)
+        left, right = _evaluate(node.left, source), _evaluate(node.right, source)
+        value = _BINARY[type(node.op)](left, right)
+        if isinstance(value, complex):  # (-8) ** (1/3)
+            raise TypeError("complex result")
+        return value
     if isinstance(node, ast.UnaryOp) and type(node.op) in _UNARY:
-        return _UNARY[type(node.op)](_evaluate(node.operand))
+        return _UNARY[type(node.op)](_evaluate(node.operand, source))
     raise ValueError(f"unsupported syntax: {type(node).__name__}")

@@ -40,6 +40,10 @@ from imdob.errors import InputError, format_value, require_open_interval
 
 #: Relative tolerance for pairing complex roots with their conjugates.
 _CONJUGATE_RTOL = 1e-9
+#: Smallest positive frequency: its square is the smallest normal double.
+_SMALLEST_FREQUENCY = float(np.sqrt(np.finfo(float).tiny))
+#: ``log`` of the largest double.
+_LOG_MAX = float(np.log(np.finfo(float).max))
 
 
 def shift_matrix(nu: int) -> np.ndarray:
@@ -109,27 +113,37 @@ class DisturbanceModel:
         return tuple(poles)
 
 
-def validate_frequencies(frequencies: Sequence[float]) -> list[float]:
-    """Check a frequency set: non-empty, finite, non-negative, no repeats.
+def validate_frequencies(frequencies: Sequence[float], name: str = "frequencies") -> list[float]:
+    """Check a frequency set: non-empty, finite, non-negative, no repeats, ``D(s)`` representable.
 
-    Returns the values as floats (in the given order).
+    Every positive ``w`` must have ``w^2`` above the smallest normal double, and ``prod (1 +
+    w^2)`` (a bound on every coefficient of ``D``) must be finite. Returns the values as floats
+    (in the given order); errors name ``name``.
     """
     values = list(frequencies)
     if not values:
-        raise InputError.rule("frequencies", "be a non-empty set", values)
+        raise InputError.rule(name, "be a non-empty set", values)
     out: list[float] = []
     for w in values:
         try:
             v = float(w)
         except (TypeError, ValueError):
-            raise InputError.rule("frequencies", "contain only real numbers", w) from None
+            raise InputError.rule(name, "contain only real numbers", w) from None
         if not np.isfinite(v):
-            raise InputError.rule("frequencies", "contain only finite numbers", w)
+            raise InputError.rule(name, "contain only finite numbers", w)
         if v < 0:
-            raise InputError.rule("frequencies", "be >= 0 (0 for a constant)", w)
+            raise InputError.rule(name, "be >= 0 (0 for a constant)", w)
+        if 0 < v < _SMALLEST_FREQUENCY:
+            raise InputError.rule(
+                name, f"be 0 or >= {_SMALLEST_FREQUENCY:.3g} (w^2 must not underflow)", w
+            )
         if v in out:
-            raise InputError.rule("frequencies", "not repeat a frequency", w)
+            raise InputError.rule(name, "not repeat a frequency", w)
         out.append(v)
+    if sum(np.logaddexp(0.0, 2.0 * np.log(v)) for v in out if v > 0) >= _LOG_MAX:
+        raise InputError.rule(
+            name, "keep prod (1 + w^2) below 1.8e308 (D(s) in double precision)", out
+        )
     return out
 
 
@@ -147,25 +161,62 @@ def alpha_from_poles(poles: Sequence[complex], nu: int | None = None) -> np.ndar
     Raises
     ------
     InputError
-        Wrong count, a root in the closed right half-plane (named), or an unpaired complex root.
+        See :func:`validate_alpha_poles`.
 
     Examples
     --------
     >>> alpha_from_poles([-1, -1])      # p^2 + 2 p + 1
     array([1., 2.])
     """
+    return _monic_coefficients(validate_alpha_poles(poles, nu))[1:][::-1].copy()
+
+
+def validate_alpha_poles(
+    poles: Sequence[complex], nu: int | None = None, name: str = "alpha_poles"
+) -> np.ndarray:
+    """Check roots of ``p_alpha`` and return them as a complex array.
+
+    Parameters
+    ----------
+    poles : sequence of complex
+        The roots.
+    nu : int, optional
+        Required number of roots (the order of the disturbance model).
+    name : str
+        Parameter or scenario key named in the error message.
+
+    Returns
+    -------
+    numpy.ndarray
+        The roots, complex.
+
+    Raises
+    ------
+    InputError
+        Unless: ``nu`` roots (if given), finite, each in the open left half-plane, each complex
+        root with its conjugate, and ``p_alpha`` built from them finite and Hurwitz in double
+        precision (no root so large that a coefficient overflows, none so close to 0 that the
+        constant coefficient underflows). The message names the offending root.
+
+    Examples
+    --------
+    >>> validate_alpha_poles([-1], nu=2)
+    Traceback (most recent call last):
+    ...
+    imdob.errors.InputError: alpha_poles must have nu = 2 entries, got [-1]
+    """
     roots = np.array([complex(p) for p in poles], dtype=complex)
     if nu is not None and roots.size != nu:
-        raise InputError.rule("alpha_poles", f"have nu = {nu} entries", list(poles))
+        raise InputError.rule(name, f"have nu = {nu} entries", list(poles))
     if roots.size == 0:
-        raise InputError.rule("alpha_poles", "be non-empty", list(poles))
+        raise InputError.rule(name, "be non-empty", list(poles))
     if not np.all(np.isfinite(roots)):
-        raise InputError.rule("alpha_poles", "be finite", list(poles))
+        raise InputError.rule(name, "be finite", list(poles))
     for r in roots:
         if r.real >= 0:
             raise InputError(
-                "alpha_poles must lie in the open left half-plane (p_alpha Hurwitz), "
-                f"got root {format_value(r if r.imag else float(r.real))}"
+                f"{name} must lie in the open left half-plane (p_alpha Hurwitz), "
+                f"got root {format_value(_shown(r))}"
             )
     unmatched = list(roots[np.abs(roots.imag) > 0])
     while unmatched:
@@ -176,33 +227,110 @@ def alpha_from_poles(poles: Sequence[complex], nu: int | None = None) -> np.ndar
         ]
         if not partners:
             raise InputError(
-                "alpha_poles must contain each complex root with its conjugate, "
+                f"{name} must contain each complex root with its conjugate, "
                 f"got {format_value(r)} without {format_value(r.conjugate())}"
             )
         unmatched.pop(partners[0])
-    return np.real(np.poly(roots))[1:][::-1].copy()
+    with np.errstate(over="ignore", invalid="ignore"):
+        coefficients = _monic_coefficients(roots)
+    if not np.all(np.isfinite(coefficients)):
+        largest = roots[np.argmax(np.abs(roots))]
+        raise InputError.rule(
+            name, "give p_alpha finite coefficients (a root is too large)", _shown(largest)
+        )
+    if _hurwitz_violation(coefficients) is not None:
+        smallest = roots[np.argmin(np.abs(roots))]
+        raise InputError.rule(
+            name,
+            "give a p_alpha that is Hurwitz in double precision (a root is too close to 0)",
+            _shown(smallest),
+        )
+    return roots
 
 
-def validate_alpha(alpha: Sequence[float], nu: int | None = None) -> np.ndarray:
-    """Check coefficients ``(alpha_1, ..., alpha_nu)``: right count, finite, ``p_alpha`` Hurwitz."""
+def _shown(root: complex) -> complex | float:
+    """A root as an error message shows it: real roots without ``+0j``."""
+    return complex(root) if root.imag else float(root.real)
+
+
+def _monic_coefficients(roots: np.ndarray) -> np.ndarray:
+    """``[1, alpha_nu, ..., alpha_1]``: the real coefficients of ``prod (p - r)``."""
+    return np.real(np.poly(roots))
+
+
+def validate_sigma(sigma: float, nu: int, name: str = "sigma") -> float:
+    """Check the time scale: ``0 < sigma < 1`` and ``sigma^nu`` a normal double.
+
+    Realization (11) and the simulation tolerances scale with ``sigma^-k`` up to ``k = nu``;
+    below the bound they overflow.
+
+    Parameters
+    ----------
+    sigma : float
+        The time-scale parameter.
+    nu : int
+        Order of the internal model, ``>= 1``.
+    name : str
+        Parameter or scenario key named in the error message.
+
+    Returns
+    -------
+    float
+        ``sigma``.
+
+    Raises
+    ------
+    InputError
+        ``sigma`` outside ``(0, 1)``, or ``sigma^nu`` below the smallest normal double.
+
+    Examples
+    --------
+    >>> validate_sigma(0.001, 7)
+    0.001
+    """
+    value = require_open_interval(name, sigma, 0.0, 1.0)
+    tiny = np.finfo(float).tiny
+    if value**nu < tiny:
+        raise InputError.rule(
+            name,
+            f"be >= {tiny ** (1.0 / nu):.2g} for nu = {nu} (sigma^nu must not underflow)",
+            sigma,
+        )
+    return value
+
+
+def validate_alpha(
+    alpha: Sequence[float], nu: int | None = None, name: str = "alpha"
+) -> np.ndarray:
+    """Check coefficients ``(alpha_1, ..., alpha_nu)``: right count, finite, ``p_alpha`` Hurwitz.
+
+    Errors name ``name``.
+    """
     a = np.array(alpha, dtype=float)
     if a.ndim != 1 or a.size == 0:
-        raise InputError.rule("alpha", "be a non-empty list of numbers", list(alpha))
+        raise InputError.rule(name, "be a non-empty list of numbers", list(alpha))
     if nu is not None and a.size != nu:
-        raise InputError.rule("alpha", f"have nu = {nu} entries", list(alpha))
+        raise InputError.rule(name, f"have nu = {nu} entries", list(alpha))
     if not np.all(np.isfinite(a)):
-        raise InputError.rule("alpha", "be finite", list(alpha))
-    coefficients = np.concatenate(([1.0], a[::-1]))
+        raise InputError.rule(name, "be finite", list(alpha))
+    worst = _hurwitz_violation(np.concatenate(([1.0], a[::-1])))
+    if worst is not None:
+        raise InputError(
+            f"{name} must make p_alpha Hurwitz (all roots in the open left half-plane), "
+            f"got root {format_value(_shown(worst))}"
+        )
+    return a
+
+
+def _hurwitz_violation(coefficients: np.ndarray) -> complex | None:
+    """``None`` if the polynomial (highest power first) is Hurwitz, else its rightmost root."""
     roots = np.roots(coefficients)
     worst = roots[np.argmax(roots.real)]
     # np.roots rounds: roots on the imaginary axis come out with real parts of either sign,
     # so the decision is the exact Routh test; the computed root only names the culprit.
     if worst.real >= 0 or not _routh_hurwitz(coefficients):
-        raise InputError(
-            "alpha must make p_alpha Hurwitz (all roots in the open left half-plane), "
-            f"got root {format_value(worst if worst.imag else float(worst.real))}"
-        )
-    return a
+        return complex(worst)
+    return None
 
 
 def _routh_hurwitz(coefficients: Sequence[float]) -> bool:

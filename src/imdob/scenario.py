@@ -23,9 +23,17 @@ import numpy as np
 
 from imdob.errors import InputError, require_open_interval, require_positive
 from imdob.expressions import parse_expression
-from imdob.internal_model import InternalModel
+from imdob.internal_model import (
+    DisturbanceModel,
+    InternalModel,
+    validate_alpha_poles,
+    validate_frequencies,
+    validate_sigma,
+)
 
 INERTIA_MODELS = ("consistent", "literal")
+#: Most samples a simulation may store (each costs about 1 kB over a run and its nominal twin).
+MAX_SAMPLES = 1_000_000
 
 
 def paper_toml_text() -> str:
@@ -124,6 +132,16 @@ class Scenario:
     atol: float
 
     def __post_init__(self) -> None:
+        if (
+            self.name in ("", ".", "..")
+            or any(c in self.name for c in "/\\")
+            or not self.name.isprintable()
+        ):
+            raise InputError.rule(
+                "name",
+                "be a folder name (not '.' or '..'; no '/', '\\' or control characters)",
+                self.name,
+            )
         require_positive("plant.gravity", self.gravity)
         if self.inertia_model not in INERTIA_MODELS:
             raise InputError.rule(
@@ -147,9 +165,14 @@ class Scenario:
         require_positive("simulation.t_final", self.t_final)
         if self.samples < 2:
             raise InputError.rule("simulation.samples", "be >= 2", self.samples)
+        if self.samples > MAX_SAMPLES:
+            raise InputError.rule(
+                "simulation.samples", f"be <= {MAX_SAMPLES} (memory of a run)", self.samples
+            )
         require_open_interval("simulation.rtol", self.rtol, 0.0, 1.0)
         require_positive("simulation.atol", self.atol)
-        self.internal_model  # noqa: B018 - validates frequencies and alpha_poles now
+        # validates frequencies and alpha_poles now, then sigma against their order
+        validate_sigma(self.sigma, self.internal_model.nu, "controller.sigma")
 
     @property
     def n(self) -> int:
@@ -214,6 +237,14 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
         raise InputError(f"--scenario must be valid TOML, got {str(path)!r}: {exc}") from None
     except UnicodeDecodeError:
         raise InputError.rule("--scenario", "be a UTF-8 text file", str(path)) from None
+    except RecursionError:
+        raise InputError(
+            f"--scenario must be valid TOML, got {str(path)!r}: arrays or tables nested too deeply"
+        ) from None
+    except OSError as exc:
+        raise InputError(
+            f"--scenario must be a readable file, got {str(path)!r}: {exc.strerror}"
+        ) from None
     merged = _overlay(base, user, "")
     if "name" not in user:
         merged["name"] = file.stem
@@ -230,17 +261,20 @@ def scenario_from_mapping(data: Mapping[str, Any]) -> Scenario:
     reference = tuple(_signal(r, f"reference[{i}]") for i, r in enumerate(data["reference"]))
     disturbance = tuple(_signal(r, f"disturbance[{i}]") for i, r in enumerate(data["disturbance"]))
     if "frequencies" in ctrl:
-        frequencies = tuple(_number_list(ctrl["frequencies"], "controller.frequencies"))
+        key = "controller.frequencies"
+        frequencies = tuple(validate_frequencies(_number_list(ctrl["frequencies"], key), key))
     else:
         found = set().union(*(d.frequencies() for d in disturbance))
         if not found:
             raise InputError.rule(
                 "controller.frequencies", "be given when the disturbance is zero", []
             )
-        frequencies = tuple(sorted(found))
-    nu = sum(1 if w == 0 else 2 for w in frequencies)
+        key = "controller.frequencies (from the disturbance)"
+        frequencies = tuple(validate_frequencies(sorted(found), key))
+    nu = DisturbanceModel(frequencies).nu
     if "alpha_poles" in ctrl:
         alpha_poles = tuple(_complex_list(ctrl["alpha_poles"], "controller.alpha_poles"))
+        validate_alpha_poles(alpha_poles, nu, "controller.alpha_poles")
     else:
         alpha_poles = (-1.0 + 0j,) * nu
     return Scenario(

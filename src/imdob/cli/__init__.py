@@ -5,7 +5,12 @@ parents)`` (adds its parser) and ``run(args) -> CommandOutput``. Every subcomman
 ``--scenario FILE`` and ``--json``. Bad input (:class:`~imdob.errors.InputError`, also from
 argparse) prints one line on stderr and exits with code 2; a failed simulation
 (:class:`~imdob.errors.SimulationError`) or report stage
-(:class:`~imdob.errors.ReportError`) exits with code 1.
+(:class:`~imdob.errors.ReportError`) exits with code 1, and so does any other failure (a
+numerical breakdown, a non-finite number in the results): one line naming the command and the
+error, never a traceback. NumPy's RuntimeWarnings (overflow, invalid value) are not printed:
+stderr holds at most the one error line (and ``imdob report``'s progress). With the
+environment variable ``IMDOB_DEBUG=1`` unexpected failures raise with their traceback and the
+warnings are shown, for whoever is chasing a bug.
 """
 
 from __future__ import annotations
@@ -13,9 +18,11 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import os
 import re
 import shlex
 import sys
+import warnings
 from collections.abc import Sequence
 from typing import Any
 
@@ -59,31 +66,49 @@ def build_parser() -> argparse.ArgumentParser:
     common.add_argument(
         "--json", action="store_true", help="print one JSON object on stdout and nothing else"
     )
+    # not ``required``: argparse would report a missing COMMAND before an unknown option
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    subparsers.required = True
     for name in COMMANDS:
         importlib.import_module(f"imdob.cli.{name}").register(subparsers, [common])
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; return the exit code (0 ok, 1 simulation failure, 2 bad input)."""
+    """Run the command line; return the exit code (0 ok, 1 failure, 2 bad input)."""
+    arguments = list(sys.argv[1:] if argv is None else argv)
+    command = "imdob"
+    debug = os.environ.get("IMDOB_DEBUG") == "1"
     try:
-        arguments = list(sys.argv[1:] if argv is None else argv)
-        args = build_parser().parse_args(arguments)
-        args.command_line = "imdob " + shlex.join(arguments)
-        output: CommandOutput = importlib.import_module(f"imdob.cli.{args.command}").run(args)
+        with warnings.catch_warnings():
+            warnings.simplefilter("default" if debug else "ignore", RuntimeWarning)
+            parser = build_parser()
+            args = parser.parse_args(arguments)
+            if args.command is None:
+                parser.error("the following arguments are required: COMMAND")
+            command = f"imdob {args.command}"
+            args.command_line = "imdob " + shlex.join(arguments)
+            output: CommandOutput = importlib.import_module(f"imdob.cli.{args.command}").run(args)
+            # every result is checked for non-finite numbers, the text as well as the JSON
+            data = json.dumps(to_jsonable(output.data), allow_nan=False)
     except InputError as exc:
-        print(f"imdob: error: {exc}", file=sys.stderr)
-        return 2
+        return _fail(str(exc), 2)
     except (SimulationError, ReportError) as exc:
-        print(f"imdob: error: {exc}", file=sys.stderr)
-        return 1
+        return _fail(str(exc), 1)
     except KeyboardInterrupt:
         print("imdob: interrupted", file=sys.stderr)
         return 130
+    except Exception as exc:  # the one-line promise holds for every failure
+        if debug:
+            raise
+        return _fail(f"{command} failed: {type(exc).__name__}: {exc}", 1)
     if args.json:
-        sys.stdout.write(json.dumps(to_jsonable(output.data), allow_nan=False) + "\n")
+        sys.stdout.write(data + "\n")
     elif output.text:
         sys.stdout.write(output.text.rstrip("\n") + "\n")
     return 0
+
+
+def _fail(message: str, code: int) -> int:
+    """Print ``message`` as the single ``imdob: error:`` line on stderr; return ``code``."""
+    print("imdob: error: " + " ".join(message.splitlines()), file=sys.stderr)
+    return code

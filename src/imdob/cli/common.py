@@ -1,13 +1,16 @@
-"""Helpers shared by the subcommand modules: output container and list parsing."""
+"""Helpers shared by the subcommand modules: output container, list parsing, output folders."""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from imdob.errors import InputError, require_open_interval
+from imdob.errors import InputError
 from imdob.expressions import parse_expression
+from imdob.internal_model import DisturbanceModel, validate_sigma
 from imdob.serialize import to_jsonable
 
 if TYPE_CHECKING:
@@ -18,6 +21,7 @@ if TYPE_CHECKING:
 __all__ = [
     "CommandOutput",
     "apply_design_options",
+    "output_folder",
     "parse_complex_list",
     "parse_list",
     "to_jsonable",
@@ -49,6 +53,8 @@ def parse_complex_list(name: str, text: str) -> list[complex]:
     values: list[complex] = []
     for item in items:
         try:
+            if not item.isascii():  # complex() would also read "-٣" as -3
+                raise ValueError(item)
             value = complex(item)
         except ValueError:
             value = complex(parse_expression(name, item))
@@ -62,16 +68,65 @@ def apply_design_options(scenario: Scenario, args: argparse.Namespace) -> Scenar
     """The scenario with ``--sigma``, ``--frequencies`` and ``--alpha-poles`` applied.
 
     Options a command does not define are skipped. A new frequency set without
-    ``--alpha-poles`` puts every root of ``p_alpha`` at -1 (the default), for its ``nu``.
+    ``--alpha-poles`` puts every root of ``p_alpha`` at -1 (the default), for its ``nu``;
+    ``--sigma`` is checked against that ``nu`` (:func:`~imdob.internal_model.validate_sigma`).
     """
     changes: dict[str, Any] = {}
-    if getattr(args, "sigma", None) is not None:
-        value = parse_expression("--sigma", args.sigma)
-        changes["sigma"] = require_open_interval("--sigma", value, 0.0, 1.0)
+    frequencies = scenario.frequencies
     if getattr(args, "frequencies", None) is not None:
-        freqs = tuple(parse_list("--frequencies", args.frequencies))
-        changes["frequencies"] = freqs
-        changes["alpha_poles"] = (-1.0 + 0j,) * sum(1 if w == 0 else 2 for w in freqs)
+        frequencies = tuple(parse_list("--frequencies", args.frequencies))
+        changes["frequencies"] = frequencies
+        changes["alpha_poles"] = (-1.0 + 0j,) * DisturbanceModel(frequencies).nu
     if getattr(args, "alpha_poles", None) is not None:
         changes["alpha_poles"] = tuple(parse_complex_list("--alpha-poles", args.alpha_poles))
+    if getattr(args, "sigma", None) is not None:
+        value = parse_expression("--sigma", args.sigma)
+        changes["sigma"] = validate_sigma(value, DisturbanceModel(frequencies).nu, "--sigma")
     return scenario.replace(**changes) if changes else scenario
+
+
+def output_folder(name: str, text: str | None, contents: Sequence[str] = ()) -> Path | None:
+    """The directory option ``name`` (``--out``) as a path, checked before any work is done.
+
+    Parameters
+    ----------
+    name : str
+        The option, for the error message.
+    text : str or None
+        Its value; ``None`` (not given) gives ``None``.
+    contents : sequence of str
+        Names the command will write in the directory: none of them may be a directory already.
+
+    Returns
+    -------
+    pathlib.Path or None
+        The directory (it may not exist yet), or ``None`` when not given.
+
+    Raises
+    ------
+    InputError
+        An empty value, an existing file, a path through a file, or a directory holding a
+        directory where a file is to be written.
+    """
+    if text is None:
+        return None
+    if not text.strip():
+        raise InputError.rule(name, "be a directory path", text)
+    path = Path(text)
+    try:
+        existing = next(p for p in (path, *path.parents) if p.exists())
+        blocked = [item for item in contents if (path / item).is_dir()]
+    except OSError as exc:
+        raise InputError(
+            f"{name} must be a usable directory path, got {text!r}: {exc.strerror}"
+        ) from None
+    if not existing.is_dir():
+        rule = (
+            "be a directory, not a file"
+            if existing == path
+            else f"be a path of directories ({str(existing)!r} is a file)"
+        )
+        raise InputError.rule(name, rule, text)
+    if blocked:
+        raise InputError.rule(name, f"not hold a directory named {blocked[0]!r}", text)
+    return path

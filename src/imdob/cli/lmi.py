@@ -10,13 +10,18 @@ and, with ``--certificate FILE.npz``, writes ``P`` with the sampled ``M``, ``M_b
 from __future__ import annotations
 
 import argparse
+import math
 import re
+from pathlib import Path
 from typing import Any
 
-from imdob.cli.common import CommandOutput, parse_complex_list, parse_list
+from imdob.cli.common import CommandOutput, parse_complex_list, parse_list, to_jsonable
 from imdob.errors import InputError, require_positive
 from imdob.expressions import parse_expression
 from imdob.uncertainty import DEFAULT_SAMPLES, SET_NAMES
+
+#: Most inertia pairs a grid may hold (about 1 GB for the Hurwitz scan of the dense grid).
+MAX_PAIRS = 100_000
 
 
 def register(subparsers: Any, parents: list[argparse.ArgumentParser]) -> None:
@@ -43,7 +48,10 @@ def register(subparsers: Any, parents: list[argparse.ArgumentParser]) -> None:
         + "; the box pairs N (N + 2) inertias)",
     )
     parser.add_argument(
-        "--dense", metavar="N", help="samples of the verification grid (default 4 (N - 1) + 1)"
+        "--dense",
+        metavar="N",
+        help=f"samples of the verification grid (default 4 (N - 1) + 1); at most {MAX_PAIRS} "
+        "pairs (box: N (N + 2))",
     )
     parser.add_argument(
         "--certificate", metavar="FILE.npz", help="write the certificate (P, M, M_bar, ...)"
@@ -85,6 +93,12 @@ def run(args: argparse.Namespace) -> CommandOutput:
         alpha = alpha_from_poles(parse_complex_list("alpha_poles", args.alpha_poles), nu)
     elif args.alpha is not None:
         alpha = validate_alpha(parse_list("alpha", args.alpha), nu)
+    largest_dense = _largest_grid(args.set_name)
+    dense = _integer("--dense", args.dense, largest_dense)
+    # without --dense, the verification grid has 4 (samples - 1) + 1 samples
+    largest = largest_dense if dense is not None else (largest_dense - 1) // 4 + 1
+    samples = _integer("--samples", args.samples, largest)
+    certificate = None if args.certificate is None else _certificate_path(args.certificate)
     options: dict[str, Any] = {}
     if args.ratio is not None or args.m_bar is not None:
         if args.set_name != "ratio":
@@ -97,8 +111,8 @@ def run(args: argparse.Namespace) -> CommandOutput:
     result = robust_analysis(
         scenario,
         args.set_name,
-        _integer("--samples", args.samples),
-        dense=_integer("--dense", args.dense),
+        samples,
+        dense=dense,
         alpha=alpha,
         mu=None if args.mu is None else require_positive("--mu", parse_expression("--mu", args.mu)),
         scale=not args.no_scale,
@@ -107,25 +121,49 @@ def run(args: argparse.Namespace) -> CommandOutput:
         else parse_expression("--set-scale", args.set_scale),
         **options,
     )
-    data = result.to_dict()
+    data = to_jsonable(result.to_dict())  # a non-finite number fails before the file
     files: tuple[str, ...] = ()
-    if args.certificate is not None:
-        path = result.save_certificate(args.certificate)
+    if certificate is not None:
+        try:
+            path = result.save_certificate(certificate)
+        except OSError as exc:
+            raise InputError(
+                f"--certificate must be a writable file, got {str(certificate)!r}: {exc.strerror}"
+            ) from None
         data["certificate"] = str(path)
         files = (str(path),)
     return CommandOutput(data, format_result(data), files)
 
 
-def _integer(name: str, text: str | None) -> int | None:
+def _largest_grid(set_name: str) -> int:
+    """Most samples a grid of the set may have: at most :data:`MAX_PAIRS` pairs."""
+    return math.isqrt(MAX_PAIRS + 1) - 1 if set_name == "box" else MAX_PAIRS
+
+
+def _integer(name: str, text: str | None, largest: int) -> int | None:
     if text is None:
         return None
     try:
+        if not text.isascii():  # int() would also read "٣" as 3
+            raise ValueError(text)
         value = int(text.strip())
     except ValueError:
         raise InputError.rule(name, "be an integer >= 2", text) from None
     if value < 2:
         raise InputError.rule(name, "be >= 2", value)
+    if value > largest:
+        raise InputError.rule(name, f"be <= {largest} (at most {MAX_PAIRS} inertia pairs)", value)
     return value
+
+
+def _certificate_path(text: str) -> Path:
+    """``--certificate`` as a path to a new or existing file in an existing directory."""
+    path = Path(text)
+    if not text.strip() or path.is_dir():
+        raise InputError.rule("--certificate", "be a file name, not a directory", text)
+    if not path.parent.is_dir():
+        raise InputError.rule("--certificate", "be in an existing directory", text)
+    return path
 
 
 def format_result(d: dict[str, Any]) -> str:

@@ -14,7 +14,13 @@ import argparse
 import json
 from pathlib import Path
 
-from imdob.cli.common import CommandOutput, apply_design_options, parse_list, to_jsonable
+from imdob.cli.common import (
+    CommandOutput,
+    apply_design_options,
+    output_folder,
+    parse_list,
+    to_jsonable,
+)
 from imdob.errors import InputError, require_positive
 from imdob.expressions import parse_expression
 
@@ -43,7 +49,6 @@ def register(
     parser.add_argument(
         "--joint",
         metavar="J",
-        default="1",
         help="joint for --m-bar (its disturbance and default ratio; default 1)",
     )
     parser.add_argument("--sigma", metavar="S", help="override controller.sigma, 0 < S < 1")
@@ -72,6 +77,7 @@ def run(args: argparse.Namespace) -> CommandOutput:
 
     scenario = load_scenario(args.scenario)
     scenario = apply_design_options(scenario, args)
+    out = output_folder("--out", args.out, ["loop.json", "figures"])
     configuration = None
     if args.configuration is not None:
         configuration = validate_configuration(
@@ -81,11 +87,13 @@ def run(args: argparse.Namespace) -> CommandOutput:
     if args.m_bar is not None:
         m_bar = require_positive("--m-bar", parse_expression("--m-bar", args.m_bar))
     m = None if args.m is None else require_positive("--m", parse_expression("--m", args.m))
-    if m is not None and m_bar is None:
-        raise InputError.rule("--m", "be given only together with --m-bar", args.m)
-    if args.joint not in [str(j) for j in range(1, scenario.n + 1)]:
-        raise InputError.rule("--joint", f"be an integer in 1..{scenario.n}", args.joint)
-    joint = int(args.joint)
+    for option, text in (("--m", args.m), ("--joint", args.joint)):
+        if text is not None and m_bar is None:
+            raise InputError.rule(option, "be given only together with --m-bar", text)
+    joint_text = "1" if args.joint is None else args.joint
+    if joint_text not in [str(j) for j in range(1, scenario.n + 1)]:
+        raise InputError.rule("--joint", f"be an integer in 1..{scenario.n}", joint_text)
+    joint = int(joint_text)
     omega = None
     if args.omega is not None:
         omega = validate_omega(parse_list("--omega", args.omega), "--omega")
@@ -98,24 +106,27 @@ def run(args: argparse.Namespace) -> CommandOutput:
         omega=omega,
         time_domain=args.time_domain,
     )
-    data = result.to_dict()
+    data = to_jsonable(result.to_dict())  # a non-finite number fails before any file
     files: list[str] = []
-    if args.out is not None:
-        files = _write(Path(args.out), result, data)
+    if out is not None:
+        files = _write(out, result, data)
     return CommandOutput(data=data, text=_text(data, files), files=tuple(files))
 
 
 def _write(out: Path, result: object, data: dict) -> list[str]:
+    """Write ``loop.json`` and the figures; everything is computed before the first write."""
+    text = json.dumps(data, indent=1, allow_nan=False)
+    figures = result.plot()  # type: ignore[attr-defined]
     try:
         (out / "figures").mkdir(parents=True, exist_ok=True)
+        (out / "loop.json").write_text(text)
+        files = [str(out / "loop.json")]
+        for stem, fig in figures.items():
+            path = out / "figures" / f"{stem}.png"
+            fig.savefig(path, dpi=120)
+            files.append(str(path))
     except OSError as exc:
         raise InputError.rule("--out", "be a writable folder", f"{out} ({exc.strerror})") from None
-    files = [str(out / "loop.json")]
-    (out / "loop.json").write_text(json.dumps(to_jsonable(data), indent=1, allow_nan=False))
-    for stem, fig in result.plot().items():  # type: ignore[attr-defined]
-        path = out / "figures" / f"{stem}.png"
-        fig.savefig(path, dpi=120)
-        files.append(str(path))
     return files
 
 

@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
-from imdob.cli.common import CommandOutput
+from imdob.cli.common import CommandOutput, output_folder
+from imdob.errors import InputError
 
 
 def register(
@@ -34,13 +35,16 @@ def run(args: argparse.Namespace) -> CommandOutput:
     from imdob.scenario import load_scenario
 
     scenario = load_scenario(args.scenario)
+    out = output_folder("--out", args.out)
+    if out is not None and out.name in ("", ".."):  # the report replaces the directory it names
+        raise InputError.rule("--out", "name a directory (not '.', '..' or '/')", args.out)
 
     def progress(line: str) -> None:
         print(line, file=sys.stderr, flush=True)
 
     result = build_report(
         scenario,
-        args.out,
+        out,
         command_line=args.command_line,
         progress=None if args.quiet else progress,
     )

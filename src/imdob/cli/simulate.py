@@ -9,10 +9,9 @@ proposed controller; ``chen`` is Chen's observer [11]. Every controller other th
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 from typing import Any
 
-from imdob.cli.common import CommandOutput, apply_design_options
+from imdob.cli.common import CommandOutput, apply_design_options, output_folder, to_jsonable
 from imdob.controllers import CONTROLLER_KINDS
 from imdob.errors import InputError, require_open_interval, require_positive
 from imdob.expressions import parse_expression
@@ -69,14 +68,14 @@ def run(args: argparse.Namespace) -> CommandOutput:
         )
     if args.atol is not None:
         options["atol"] = require_positive("--atol", parse_expression("--atol", args.atol))
-    out_dir = _output_directory(args.out)
+    out_dir = output_folder("--out", args.out, ["trajectory.csv"])
 
     result = simulate(scenario, args.controller, **options)
     nominal = None
     if args.controller != "nominal":
         tolerances = {k: v for k, v in options.items() if k in ("rtol", "atol", "method")}
         nominal = simulate(scenario, "nominal", **tolerances)
-    data = result.to_dict(nominal)
+    data = to_jsonable(result.to_dict(nominal))  # a non-finite number fails before any file
     files: tuple[str, ...] = ()
     if out_dir is not None:
         try:
@@ -88,15 +87,6 @@ def run(args: argparse.Namespace) -> CommandOutput:
         files = (str(path),)
         data["trajectory"] = str(path)
     return CommandOutput(data=data, text=_text(data), files=files)
-
-
-def _output_directory(out: str | None) -> Path | None:
-    if out is None:
-        return None
-    path = Path(out)
-    if path.exists() and not path.is_dir():
-        raise InputError.rule("--out", "be a directory", out)
-    return path
 
 
 def _text(data: dict[str, Any]) -> str:
