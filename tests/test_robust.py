@@ -621,3 +621,22 @@ def test_ratio_admissible_scale_and_hurwitz_limit():
 def test_docstring_examples(module):
     failures, _ = doctest.testmod(module, optionflags=doctest.NORMALIZE_WHITESPACE)
     assert failures == 0
+
+
+def test_scale_beyond_double_precision_is_a_clear_error_and_stops_the_bisection(monkeypatch):
+    with pytest.raises(InputError, match="scale must keep the scaled inertia well conditioned"):
+        configuration_set(PAPER, 4, scale=1e3)  # ratios r^1000: cond ~ 1e34
+    # Where the doubling reaches a scale whose inertia cannot be represented (rare: the fast
+    # loop usually loses Hurwitz first), that scale counts as not admissible, not as a crash.
+    real = imdob.robust_scale.build_set
+
+    def limited(name, scenario, samples, *, scale=1.0, **options):
+        if scale > 4:
+            raise InputError.rule("scale", "keep the scaled inertia well conditioned", scale)
+        return real(name, scenario, samples, scale=scale, **options)
+
+    monkeypatch.setattr(imdob.robust_scale, "build_set", limited)
+    res = admissible_scale(PAPER, "configuration", 4)
+    statuses = {e["scale"]: e["status"] for e in res.tested}
+    assert statuses[8.0] == "unrepresentable" and res.admissible <= 4 < res.inadmissible <= 8
+    assert res.hurwitz_limit is not None and res.hurwitz_limit <= 4

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
+from imdob.errors import InputError
 from imdob.fast_matrix import A_psi
 from imdob.lyapunov_search import common_lyapunov
 from imdob.robust import alpha_and_mu
@@ -112,7 +113,9 @@ def admissible_scale(
     Starts at ``s = 1`` and doubles while a certificate is found (up to ``s_max``), or tries
     ``s = 0`` if there is none at 1; then bisects to ``rtol``. Assumes the answer changes once
     along ``s`` (not guaranteed: the scaled sets are not nested); every tested point is
-    reported. The Hurwitz limit is bisected the same way.
+    reported. The Hurwitz limit is bisected the same way. A scale whose inertia is not
+    representable (condition number >= 1e12, :mod:`imdob.uncertainty`) counts as neither
+    admissible nor Hurwitz (status ``"unrepresentable"``): nothing can be certified there.
 
     Examples
     --------
@@ -126,9 +129,13 @@ def admissible_scale(
     matrices: dict[float, tuple[np.ndarray, float]] = {}
     tested: dict[float, dict[str, Any]] = {}
 
-    def scaled(s: float) -> tuple[np.ndarray, float]:
+    def scaled(s: float) -> tuple[np.ndarray | None, float]:
         if s not in matrices:
-            u = build_set(set_name, scenario, samples, scale=s, **set_options)
+            try:
+                u = build_set(set_name, scenario, samples, scale=s, **set_options)
+            except InputError:  # inertia ratios r^s beyond double precision: nothing to certify
+                matrices[s] = (None, np.inf)
+                return matrices[s]
             A = A_psi(u.M, u.M_bar, alpha_t, mu_f)
             matrices[s] = (A, float(np.linalg.eigvals(A).real.max()))
         return matrices[s]
@@ -137,7 +144,9 @@ def admissible_scale(
         if s not in tested:
             A, max_real = scaled(s)
             entry: dict[str, Any] = {"scale": s, "max_real_eig": max_real}
-            if max_real < 0:
+            if A is None:
+                entry.update(found=False, status="unrepresentable", rho=None, max_real_eig=None)
+            elif max_real < 0:
                 res = common_lyapunov(A, optimise=False)
                 entry.update(found=res.found, status=res.status, rho=res.rho)
             else:  # not Hurwitz: no P can exist

@@ -270,9 +270,22 @@ def validate_samples(samples: object, name: str = "samples") -> int:
     return int(samples)
 
 
+#: Largest condition number of a scaled inertia: beyond it the ``A_psi`` checks would test
+#: round-off (the ratios ``r^s`` spread over more than twelve decades).
+_MAX_SCALED_CONDITION = 1e12
+
+
 def _arm_inertias(scenario: Scenario, q2: np.ndarray, scale: float):
     actual = TwoLinkArm.from_scenario(scenario, "actual").inertia_q2(q2)
     nominal = TwoLinkArm.from_scenario(scenario, "nominal").inertia_q2(q2)
     if scale != 1.0:
-        actual = geodesic(nominal, actual, scale)
+        with np.errstate(over="ignore", invalid="ignore"):
+            actual = geodesic(nominal, actual, scale)
+            w = np.linalg.eigvalsh(actual) if np.all(np.isfinite(actual)) else np.array([0.0])
+        if not (w.min() > 0 and w.max() / w.min() < _MAX_SCALED_CONDITION):
+            raise InputError.rule(
+                "scale",
+                f"keep the scaled inertia well conditioned (cond < {_MAX_SCALED_CONDITION:.0e})",
+                scale,
+            )
     return actual, nominal
