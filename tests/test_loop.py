@@ -202,6 +202,18 @@ def test_margins_of_the_paper_loops():
     assert all(m.stable and m.phase_margin > 90 for m in chen)
 
 
+@pytest.mark.parametrize("sigma", [1e-6, 1e-8])
+def test_margins_hold_for_small_sigma(sigma):
+    """In p = sigma s the loop hardly changes with sigma, so neither may its verdict; the
+    internal-model poles +-j sigma w_k are then far closer than python-control's default
+    1e-4 detour, which used to enclose several of them and count the loop unstable."""
+    (ref,) = loop_margins(arm(1e-3).joint(0))
+    (m,) = loop_margins(arm(sigma).joint(0))
+    assert m.stable and m.closed_loop_rhp_poles == 0 and not m.notes
+    # the margin moves by O(sigma) towards its sigma -> 0 limit (measured 1.2e-5 relative)
+    assert m.gain_margin_lower == pytest.approx(ref.gain_margin_lower, rel=1e-3)
+
+
 def test_unstable_loop_is_reported_unstable():
     im = PAPER.internal_model
     loop = LinearLoop.siso(3.0, 1.0, kp=45, kd=10, mu=50, internal_model=im, chen_c=1000)

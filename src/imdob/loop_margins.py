@@ -242,11 +242,19 @@ class Margins:
         }
 
 
-def margins(L: control.TransferFunction, *, time_scale: float = 1.0, label: str = "") -> Margins:
+def margins(
+    L: control.TransferFunction,
+    *,
+    time_scale: float = 1.0,
+    label: str = "",
+    indent_radius: float | None = None,
+) -> Margins:
     """Gain, phase and stability margins and the Nyquist count of ``L(p)``, ``p = time_scale s``.
 
-    Python-control's own warnings (encirclement checks) are kept as ``notes``; anything else
-    propagates.
+    ``indent_radius`` is python-control's radius of the contour's detours around imaginary-axis
+    poles (its default ``1e-4`` when ``None``); it must be smaller than the gaps between those
+    poles. Python-control's own warnings (encirclement checks) are kept as ``notes``; anything
+    else propagates.
     """
     notes: list[str] = []
     with warnings.catch_warnings(record=True) as caught:
@@ -254,7 +262,8 @@ def margins(L: control.TransferFunction, *, time_scale: float = 1.0, label: str 
         gms, pms, sms, wpcs, wgcs, wsms = control.stability_margins(
             L, returnall=True, method="poly"
         )
-        nyq = control.nyquist_response(L)
+        options = {} if indent_radius is None else {"indent_radius": indent_radius}
+        nyq = control.nyquist_response(L, **options)
     for w in caught:
         if issubclass(w.category, UserWarning):
             notes.append(f"python-control: {w.message}")
@@ -322,8 +331,24 @@ def loop_margins(
     for j in joints:
         L = loop_transfer_function(loop, observer, joint=j, outer=outer)
         where = loop.label if j is None else f"{loop.label}, loop {j + 1} at a time"
-        out.append(margins(L, time_scale=loop.sigma, label=f"{kind} {observer}: {where}"))
+        out.append(
+            margins(
+                L,
+                time_scale=loop.sigma,
+                label=f"{kind} {observer}: {where}",
+                indent_radius=_indent_radius(loop),
+            )
+        )
     return tuple(out)
+
+
+def _indent_radius(loop: LinearLoop) -> float:
+    """A tenth of the smallest gap between the internal model's poles ``0, +-j sigma w_k`` in
+    ``p = sigma s``, at most python-control's default ``1e-4``: for small ``sigma`` a ``1e-4``
+    detour encloses several of them and the Nyquist count is wrong (``sigma = 1e-6``)."""
+    axis = np.unique([0.0, *(loop.sigma * w for w in loop.internal_model.disturbance.frequencies)])
+    gaps = np.diff(axis)
+    return min(1e-4, 0.1 * float(gaps.min())) if gaps.size else 1e-4
 
 
 __all__ = [
