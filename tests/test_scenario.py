@@ -70,6 +70,7 @@ BAD = [
     ("[controller]\nchen_c = -5\n", "controller.chen_c must be > 0"),
     ("[controller]\nsigma = 1.5\n", "controller.sigma must be in (0, 1)"),
     ("[controller]\nsigma = 0\n", "controller.sigma must be in (0, 1)"),
+    ("[plant]\ngravity = -9.81\n", "plant.gravity must be >= 0"),
     ("[initial]\nq = [0.1]\n", "initial.q must have length n = 2"),
     ("[initial]\ndq = [0, 0, 0]\n", "initial.dq must have length n = 2"),
     ("[simulation]\nt_final = 0\n", "simulation.t_final must be > 0"),
@@ -98,6 +99,12 @@ def test_bad_scenario_names_the_key(tmp_path: Path, text: str, message: str) -> 
         load_scenario(path)
     assert message in str(info.value)
     assert "\n" not in str(info.value)
+
+
+def test_zero_gravity_is_an_arm_in_a_horizontal_plane(tmp_path: Path) -> None:
+    path = tmp_path / "flat.toml"
+    path.write_text("[plant]\ngravity = 0\n")
+    assert load_scenario(path).gravity == 0.0
 
 
 def test_missing_and_non_toml_files(tmp_path: Path) -> None:

@@ -83,6 +83,14 @@ def require_positive(name: str, value: float) -> float:
     return v
 
 
+def require_nonnegative(name: str, value: float) -> float:
+    """Return ``value`` as float if it is finite and ``>= 0``, else raise :class:`InputError`."""
+    v = require_finite(name, value)
+    if not v >= 0:
+        raise InputError.rule(name, "be >= 0", value)
+    return v
+
+
 def require_finite(name: str, value: object) -> float:
     """Return ``value`` as a finite float, else raise :class:`InputError`."""
     try:

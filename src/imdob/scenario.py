@@ -21,7 +21,12 @@ from typing import Any
 
 import numpy as np
 
-from imdob.errors import InputError, require_open_interval, require_positive
+from imdob.errors import (
+    InputError,
+    require_nonnegative,
+    require_open_interval,
+    require_positive,
+)
 from imdob.expressions import parse_expression
 from imdob.internal_model import (
     DisturbanceModel,
@@ -142,7 +147,7 @@ class Scenario:
                 "be a folder name (not '.' or '..'; no '/', '\\' or control characters)",
                 self.name,
             )
-        require_positive("plant.gravity", self.gravity)
+        require_nonnegative("plant.gravity", self.gravity)  # 0: an arm in a horizontal plane
         if self.inertia_model not in INERTIA_MODELS:
             raise InputError.rule(
                 "plant.inertia_model", f"be one of {INERTIA_MODELS}", self.inertia_model
