@@ -119,6 +119,8 @@ def test_text_output(capsys):
         (["--set", "box", "--samples", "80"], ["--samples", "<= 79", "100000 inertia", "80"]),
         (["--set", "box", "--dense", "316"], ["--dense", "<= 315", "100000 inertia", "316"]),
         (["--samples", "25001"], ["--samples", "<= 25000", "25001"]),
+        (["--time-limit", "0"], ["--time-limit", "> 0", "0.0"]),
+        (["--time-limit", "soon"], ["--time-limit", "'soon'"]),
         (
             ["--alpha-poles", "-1e308,-1,-1,-1,-1,-1,-1"],
             ["alpha_poles must give p_alpha finite coefficients", "-1e+308"],

@@ -640,3 +640,18 @@ def test_scale_beyond_double_precision_is_a_clear_error_and_stops_the_bisection(
     statuses = {e["scale"]: e["status"] for e in res.tested}
     assert statuses[8.0] == "unrepresentable" and res.admissible <= 4 < res.inadmissible <= 8
     assert res.hurwitz_limit is not None and res.hurwitz_limit <= 4
+
+
+def test_time_limit_cuts_the_search_short_and_says_so():
+    # [[-1, a], [0, -1]] and its transpose share P = I iff a < 2: feasible, but not at the start
+    pair = np.array([[[-1.0, 1.9], [0.0, -1.0]], [[-1.0, 0.0], [1.9, -1.0]]])
+    assert common_lyapunov(pair).status == "feasible"
+    cut = common_lyapunov(pair, time_limit=1e-9)
+    assert cut.status == "inconclusive" and not cut.found and cut.iterations == 0
+    assert "the time limit of 1e-09 s was reached" in cut.message
+    # robust_analysis passes it on; the bisection counts a cut-short search as no certificate
+    res = robust_analysis(PAPER, "ratio", samples=4, time_limit=1e-9)
+    assert res.search.status in ("feasible", "inconclusive") and res.scale is not None
+    assert all(e["status"] in ("feasible", "inconclusive") for e in res.scale.tested)
+    with pytest.raises(InputError, match="time_limit must be > 0"):
+        robust_analysis(PAPER, "ratio", samples=4, time_limit=0)

@@ -21,6 +21,7 @@ for "trace", ``tr((-G)_+)`` for "norm". So ``lower > 0`` certifies a common ``P`
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -51,7 +52,7 @@ class EVPSolution:
     status : str
         ``"infeasible"`` (``upper < 0``), ``"optimal"`` (``lower > 0`` and ``upper - lower <=
         tol * lower``), ``"feasible"`` (``lower > 0``), ``"stalled"`` (the gap stopped
-        shrinking with ``lower <= 0 <= upper``) or ``"max_iterations"``.
+        shrinking with ``lower <= 0 <= upper``), ``"max_iterations"`` or ``"time_limit"``.
     iterations : int
     Z : ndarray
         Dual iterate ``Z_k >= 0`` with ``sum_k tr Z_k = 1``, shape ``(K, N, N)``.
@@ -73,6 +74,7 @@ def max_margin(
     tol: float = 1e-3,
     decide: bool = False,
     max_iterations: int = 100,
+    deadline: float | None = None,
 ) -> EVPSolution:
     """Maximise the LMI margin ``t`` with ``-(P A_k + A_k^T P) >= t I`` for all ``k``.
 
@@ -100,6 +102,9 @@ def max_margin(
     decide : bool
         Stop as soon as the sign of ``t*`` is certified (``lower > 0`` or ``upper < 0``).
     max_iterations : int
+    deadline : float, optional
+        ``time.perf_counter()`` value after which no further iteration starts (status
+        ``"time_limit"`` unless a bound already decides the sign).
 
     Returns
     -------
@@ -142,6 +147,9 @@ def max_margin(
             status = "stalled"  # the gap stopped shrinking: the floating-point floor
             break
         if iteration == max_iterations:
+            break
+        if deadline is not None and time.perf_counter() > deadline:
+            status = "time_limit"
             break
         try:
             step = evp.step(Xk, Xe, Sk, Se)

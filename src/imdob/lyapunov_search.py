@@ -169,6 +169,7 @@ def common_lyapunov(
     initial: int = 8,
     batch: int = 8,
     max_rounds: int = 30,
+    time_limit: float | None = None,
 ) -> CommonLyapunovResult:
     """Search one ``P > 0`` with ``P A_k + A_k^T P < 0`` for all ``k`` (condition (15)).
 
@@ -189,6 +190,9 @@ def common_lyapunov(
     initial, batch : int
         Samples in the first EVP, and most violated samples added per round.
     max_rounds : int
+    time_limit : float, optional
+        Seconds after which no further interior-point iteration starts; the search then
+        reports what it has proved so far (``"inconclusive"`` if nothing). Default: none.
 
     Returns
     -------
@@ -207,6 +211,7 @@ def common_lyapunov(
     'infeasible'
     """
     start = time.perf_counter()
+    deadline = None if time_limit is None else start + time_limit
     A = np.asarray(A, dtype=float)
     K = A.shape[0]
     # A scalar scaling changes nothing but the units of the margins.
@@ -217,10 +222,12 @@ def common_lyapunov(
     first = _initial_samples(As, real, initial)
     P0 = _mean_lyapunov(As, real)
     budget = 25 if unstable else 100  # t* = 0 exactly for a non-Hurwitz sample: do not insist
-    one = _generate(As, first, batch, max_rounds, "trace", P0, tol, True, budget)
+    one = _generate(As, first, batch, max_rounds, "trace", P0, tol, True, budget, deadline)
     iterations, rounds = one.iterations, one.rounds
     if one.solution.status == "infeasible" and optimise:  # the best (negative) margin too
-        deeper = _generate(As, one.active, batch, max_rounds, "trace", P0, tol, False, 100)
+        deeper = _generate(
+            As, one.active, batch, max_rounds, "trace", P0, tol, False, 100, deadline
+        )
         iterations, rounds = iterations + deeper.iterations, rounds + deeper.rounds
         if deeper.solution.upper < 0:
             one = deeper
@@ -228,7 +235,7 @@ def common_lyapunov(
     trace_lower, trace_upper = one.lower, sol.upper
     rho_upper = np.inf
     if one.lower > 0 and optimise:
-        two = _generate(As, active, batch, max_rounds, "norm", sol.P, tol, False, 100)
+        two = _generate(As, active, batch, max_rounds, "norm", sol.P, tol, False, 100, deadline)
         if two.lower > 0:
             sol, active = two.solution, two.active
             rho_upper = sol.upper * scale
@@ -257,6 +264,8 @@ def common_lyapunov(
             f"no certificate: trace-normalised margin in [{trace_lower:.3g}, {trace_upper:.3g}]"
             f" ({sol.status} after {iterations} iterations)"
         )
+        if sol.status == "time_limit":
+            message += f": the time limit of {time_limit:g} s was reached"
     return CommonLyapunovResult(
         status=status,
         P=P,
@@ -285,7 +294,9 @@ class _Phase:
     rounds: int
 
 
-def _generate(A, active, batch, max_rounds, normalisation, P0, tol, decide, max_iterations):
+def _generate(
+    A, active, batch, max_rounds, normalisation, P0, tol, decide, max_iterations, deadline
+):
     """Constraint generation around :func:`max_margin`: solve on ``active``, check all, add."""
     active = sorted(active)
     iterations = rounds = 0
@@ -293,7 +304,7 @@ def _generate(A, active, batch, max_rounds, normalisation, P0, tol, decide, max_
         rounds += 1
         sol = max_margin(
             A[active], normalisation=normalisation, P0=P0, tol=tol, decide=decide,
-            max_iterations=max_iterations,
+            max_iterations=max_iterations, deadline=deadline,
         )  # fmt: skip
         iterations += sol.iterations
         margins = np.linalg.eigvalsh(-(sol.P @ A + np.swapaxes(A, 1, 2) @ sol.P))[:, 0]
@@ -303,7 +314,8 @@ def _generate(A, active, batch, max_rounds, normalisation, P0, tol, decide, max_
             threshold = sol.lower - tol * abs(sol.lower)
         worse = [int(k) for k in np.argsort(margins) if margins[k] < threshold]
         worse = [k for k in worse if k not in active][:batch]
-        if sol.upper < 0 or not worse or sol.status == "stalled" or rounds >= max_rounds:
+        stop = sol.status in ("stalled", "time_limit") or rounds >= max_rounds
+        if sol.upper < 0 or not worse or stop:
             if normalisation == "norm":
                 margins = margins / np.linalg.eigvalsh(sol.P)[-1]
             return _Phase(sol, active, float(margins.min()), iterations, rounds)

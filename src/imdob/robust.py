@@ -400,6 +400,7 @@ def robust_analysis(
     reserve: float = 1.0,
     scale: bool = True,
     set_scale: float = 1.0,
+    time_limit: float | None = None,
     **set_options: Any,
 ) -> RobustResult:
     """Hurwitz scan, common ``P_psi`` search and dense verification of condition (15).
@@ -425,6 +426,10 @@ def robust_analysis(
         Also bisect the largest admissible scale (:func:`admissible_scale`).
     set_scale : float
         Geodesic scale of the actual inertia in the set (1 = the actual arm).
+    time_limit : float, optional
+        Seconds allowed to each search for ``P_psi`` (the main one and each of the bisection);
+        a search cut short reports ``"inconclusive"``, which the bisection counts as no
+        certificate, so the admissible scale stays a proved lower bound. Default: none.
     **set_options
         Passed to the set builder (``band``, ``m_bar`` for the ratio set).
 
@@ -449,7 +454,10 @@ def robust_analysis(
     dense_count = validate_samples(dense, "dense") if dense is not None else 4 * (count - 1) + 1
     dense_set = build_set(set_name, scenario, dense_count, scale=set_scale, **set_options)
     hurwitz = hurwitz_scan(dense_set, alpha_t, mu_f)
-    search = common_lyapunov(A_psi(uncertainty.M, uncertainty.M_bar, alpha_t, mu_f))
+    if time_limit is not None:
+        time_limit = require_positive("time_limit", time_limit)
+    A = A_psi(uncertainty.M, uncertainty.M_bar, alpha_t, mu_f)
+    search = common_lyapunov(A, time_limit=time_limit)
     P = verification = None
     if search.found:
         P = search.P * (1.0 + reserve) / float(search.margins.min())
@@ -460,8 +468,9 @@ def robust_analysis(
         from imdob.robust_scale import admissible_scale  # imports this module
 
         scale_result = admissible_scale(
-            scenario, set_name, count, alpha=alpha_t, mu=mu_f, **set_options
-        )
+            scenario, set_name, count, alpha=alpha_t, mu=mu_f, time_limit=time_limit,
+            **set_options,
+        )  # fmt: skip
     return RobustResult(
         uncertainty, dense_set, alpha_t, mu_f, hurwitz, search, P, verification,
         scale_result, reserve, seconds,

@@ -106,6 +106,7 @@ def admissible_scale(
     mu: float | None = None,
     s_max: float = 64.0,
     rtol: float = 1e-2,
+    time_limit: float | None = None,
     **set_options: Any,
 ) -> ScaleResult:
     """Bisect the largest scale ``s`` with a common ``P_psi`` on the set scaled by ``s``.
@@ -116,6 +117,8 @@ def admissible_scale(
     reported. The Hurwitz limit is bisected the same way. A scale whose inertia is not
     representable (condition number >= 1e12, :mod:`imdob.uncertainty`) counts as neither
     admissible nor Hurwitz (status ``"unrepresentable"``): nothing can be certified there.
+    ``time_limit`` (seconds, optional) bounds each search for ``P_psi``; one cut short counts
+    as no certificate.
 
     Examples
     --------
@@ -147,7 +150,7 @@ def admissible_scale(
             if A is None:
                 entry.update(found=False, status="unrepresentable", rho=None, max_real_eig=None)
             elif max_real < 0:
-                res = common_lyapunov(A, optimise=False)
+                res = common_lyapunov(A, optimise=False, time_limit=time_limit)
                 entry.update(found=res.found, status=res.status, rho=res.rho)
             else:  # not Hurwitz: no P can exist
                 entry.update(found=False, status="infeasible", rho=None)

@@ -76,6 +76,11 @@ def register(subparsers: Any, parents: list[argparse.ArgumentParser]) -> None:
     parser.add_argument(
         "--no-scale", action="store_true", help="skip the bisection of the admissible scale"
     )
+    parser.add_argument(
+        "--time-limit",
+        metavar="S",
+        help="seconds for each search of P_psi; one cut short is 'inconclusive' (default: none)",
+    )
 
 
 def run(args: argparse.Namespace) -> CommandOutput:
@@ -119,6 +124,9 @@ def run(args: argparse.Namespace) -> CommandOutput:
         set_scale=1.0
         if args.set_scale is None
         else parse_expression("--set-scale", args.set_scale),
+        time_limit=None
+        if args.time_limit is None
+        else require_positive("--time-limit", parse_expression("--time-limit", args.time_limit)),
         **options,
     )
     data = to_jsonable(result.to_dict())  # a non-finite number fails before the file
