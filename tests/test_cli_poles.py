@@ -132,16 +132,6 @@ BAD = [
 ]
 
 
-@pytest.mark.parametrize(("args", "message"), BAD, ids=[" ".join(a) for a, _ in BAD])
-def test_bad_input_is_one_line_exit_2(capsys, args, message) -> None:
-    assert main(["poles", *args]) == 2
-    out, err = capsys.readouterr()
-    assert out == ""
-    assert err.count("\n") == 1 and err.startswith("imdob: error: ")
-    assert message in err, err
-    assert "Traceback" not in err and "np.float64" not in err
-
-
 def test_subprocess_entry_point() -> None:
     bad = subprocess.run(
         [sys.executable, "-m", "imdob", "poles", "--frequencies", "2,2"],
@@ -178,13 +168,17 @@ NEW_BAD = [
 ]
 
 
-@pytest.mark.parametrize(("args", "message"), NEW_BAD, ids=[" ".join(a) for a, _ in NEW_BAD])
-def test_unicode_digits_and_unrepresentable_values_exit_2(capsys, args, message) -> None:
-    """Other scripts' digits are not numbers; values a double cannot carry are named."""
+@pytest.mark.parametrize(
+    ("args", "message"), BAD + NEW_BAD, ids=[" ".join(a) for a, _ in BAD + NEW_BAD]
+)
+def test_bad_input_is_one_line_exit_2(capsys, args, message) -> None:
+    """Including other scripts' digits (not numbers) and values a double cannot carry."""
     assert main(["poles", *args, "--json"]) == 2
     out, err = capsys.readouterr()
-    assert out == "" and err.count("\n") == 1 and err.startswith("imdob: error: ")
+    assert out == ""
+    assert err.count("\n") == 1 and err.startswith("imdob: error: ")
     assert message in err, err
+    assert "Traceback" not in err and "np.float64" not in err
 
 
 def test_unknown_top_level_option_is_named(capsys) -> None:

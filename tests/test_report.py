@@ -86,24 +86,23 @@ def paper_report(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return out
 
 
-@pytest.fixture(scope="module")
-def second_report(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    folder = tmp_path_factory.mktemp("second")
-    scenario = folder / "second.toml"
-    scenario.write_text(SECOND, encoding="utf-8")
+def _scenario_report(factory: pytest.TempPathFactory, name: str, text: str) -> Path:
+    folder = factory.mktemp(name)
+    scenario = folder / f"{name}.toml"
+    scenario.write_text(text, encoding="utf-8")
     out = folder / "report"
     assert main(["report", "--scenario", str(scenario), "--out", str(out), "--quiet"]) == 0
     return out
+
+
+@pytest.fixture(scope="module")
+def second_report(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return _scenario_report(tmp_path_factory, "second", SECOND)
 
 
 @pytest.fixture(scope="module")
 def unstable_report(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    folder = tmp_path_factory.mktemp("unstable")
-    scenario = folder / "unstable.toml"
-    scenario.write_text(UNSTABLE, encoding="utf-8")
-    out = folder / "report"
-    assert main(["report", "--scenario", str(scenario), "--out", str(out), "--quiet"]) == 0
-    return out
+    return _scenario_report(tmp_path_factory, "unstable", UNSTABLE)
 
 
 REPORTS = ["paper_report", "second_report", "unstable_report"]

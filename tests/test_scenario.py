@@ -91,16 +91,6 @@ BAD = [
 ]
 
 
-@pytest.mark.parametrize(("text", "message"), BAD, ids=[m for _, m in BAD])
-def test_bad_scenario_names_the_key(tmp_path: Path, text: str, message: str) -> None:
-    path = tmp_path / "bad.toml"
-    path.write_text(text)
-    with pytest.raises(InputError) as info:
-        load_scenario(path)
-    assert message in str(info.value)
-    assert "\n" not in str(info.value)
-
-
 def test_zero_gravity_is_an_arm_in_a_horizontal_plane(tmp_path: Path) -> None:
     path = tmp_path / "flat.toml"
     path.write_text("[plant]\ngravity = 0\n")
@@ -159,9 +149,12 @@ NEW_RULES = [
 ]
 
 
-@pytest.mark.parametrize(("text", "message"), NEW_RULES, ids=[t for t, _ in NEW_RULES])
-def test_impossible_values_name_the_key_path(tmp_path: Path, text: str, message: str) -> None:
-    """Values a double cannot carry, path-like names and huge runs are refused up front."""
+@pytest.mark.parametrize(
+    ("text", "message"), BAD + NEW_RULES, ids=[m for _, m in BAD] + [t for t, _ in NEW_RULES]
+)
+def test_bad_scenario_names_the_key(tmp_path: Path, text: str, message: str) -> None:
+    """Bad values, values a double cannot carry, path-like names and huge runs are refused
+    up front, naming the key path."""
     path = tmp_path / "bad.toml"
     path.write_text(text, encoding="utf-8")
     with pytest.raises(InputError) as info:

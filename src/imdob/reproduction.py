@@ -197,15 +197,16 @@ class PaperReproduction:
                 ],
                 "paper": PAPER_RMS_DIFF.get(self.alpha_sigma),
             },
-            "runs": {
-                name: r.to_dict() if isinstance(r, FailedRun) else r.to_dict(nominal)
+            "runs": {"nominal": self.nominal.to_dict()}
+            | {
+                name: r.to_dict() if isinstance(r, FailedRun) else r.to_dict(self.nominal)
                 for name, r in self._named_runs().items()
-                for nominal in [None if name == "nominal" else self.nominal]
+                if name != "nominal"
             },
             "wall_seconds": self.wall_seconds,
         }
 
-    def _named_runs(self) -> dict[str, SimulationResult | FailedRun]:
+    def _named_runs(self) -> dict[str, Run]:
         runs: dict[str, Run] = {"nominal": self.nominal, "ct": self.ct, "chen": self.chen}
         runs.update({f"imdob_sigma_{s:g}": r for s, r in self.imdob.items()})
         runs.update({f"imdob_alpha_{a:g}": r for a, r in self.alpha.items()})
@@ -288,9 +289,9 @@ class PaperReproduction:
             "fig7_chen": [main, self.chen],
         }
         return {
-            name: "; ".join(_describe(r) for r in runs)
+            name: "; ".join(_describe(r) for r in runs)  # type: ignore[arg-type]
             for name, runs in needs.items()
-            if not any(_finished(r) for r in runs)
+            if not any(_finished(r) for r in runs)  # so every one is a FailedRun
         }
 
     def _disturbed_runs(self) -> list[Run]:
@@ -370,10 +371,10 @@ def _finished(run: Run | None) -> bool:
     return isinstance(run, SimulationResult)
 
 
-def _describe(run: Run) -> str:
+def _describe(run: FailedRun) -> str:
     """``imdob (sigma = 0.001) failed at t = 0.0312 s``."""
     name = run.controller + ("" if run.sigma is None else f" (sigma = {run.sigma:g})")
-    return f"{name} {run.summary}" if isinstance(run, FailedRun) else name
+    return f"{name} {run.summary}"
 
 
 def _failure(run: Run) -> dict[str, Any] | None:
