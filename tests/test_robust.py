@@ -571,7 +571,10 @@ def test_certificate_file_rechecked_with_numpy_only(tmp_path):
     # 10 N eps |P A + A^T P| with |.| ~ 4e7, i.e. ~2e-6, far below the +0.5 of the tampered P
     tol = 10 * len(P) * np.finfo(float).eps * 5e7
     assert check["holds"] and check["worst_lmi_eig"] == pytest.approx(worst, abs=tol)
-    assert check["P_min_eig"] == pytest.approx(np.linalg.eigvalsh(P).min(), rel=1e-12)
+    # two backward-stable eigensolvers (equilibrated there, plain here) agree to a few
+    # N eps |P| (Weyl)
+    eig_tol = 10 * len(P) * np.finfo(float).eps * np.linalg.norm(P, 2)
+    assert check["P_min_eig"] == pytest.approx(np.linalg.eigvalsh(P).min(), abs=eig_tol)
     assert check["n_samples"] == len(M) == 24
     # A tampered certificate (P / 4: lambda_max(P A + A^T P + I) ~ +0.5) must fail the re-check.
     with np.load(path, allow_pickle=False) as data:

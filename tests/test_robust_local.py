@@ -12,7 +12,7 @@ import pytest
 pytest.importorskip("pinocchio")
 
 from imdob.robust.analysis import hurwitz_scan, local_worst_search
-from imdob.robust.sets import configuration_set
+from imdob.robust.sets import configuration_set, configuration_space
 from imdob.scenario.model import load_scenario
 
 DATA = Path(__file__).parent / "data"
@@ -67,3 +67,70 @@ def test_local_search_reports_a_point_at_least_as_bad_as_the_samples(three_link)
     again = float(np.linalg.eigvals(_a_psi(M, M_bar, alpha, mu)).real.max())
     assert again == pytest.approx(found.max_real, rel=1e-9, abs=1e-12)
     assert found.evaluations > found.starts
+
+
+@pytest.fixture(scope="module")
+def ranged(tmp_path_factory):
+    """The three-link arm with a 3 kg payload (offset centre of mass, an inertia) whose mass
+    ranges over [0, 5] kg in the robustness check."""
+    folder = tmp_path_factory.mktemp("ranged")
+    path = folder / "ranged.toml"
+    entries = "".join(
+        f"[[reference]]\noffset = {0.3 * i}\nsinusoids = [{{amplitude = 0.1, frequency = 1}}]\n"
+        for i in range(3)
+    ) + "".join(f"[[disturbance]]\noffset = {i + 1}\n" for i in range(3))
+    path.write_text(
+        f'[plant]\nrobot = "{DATA / "three_link_planar.urdf"}"\n'
+        '[[plant.actual.payload]]\nlink = "tool"\nmass = 3.0\ncom = [0.05, 0.01, 0.0]\n'
+        "inertia = [1e-3, 0.0, 0.0, 2e-3, 0.0, 2.5e-3]\nmass_range = [0.0, 5.0]\n"
+        f"{entries}[initial]\nq = [0.0, 0.3, 0.6]\ndq = [0, 0, 0]\n",
+        encoding="utf-8",
+    )
+    return load_scenario(path)
+
+
+def _direct_inertia(scenario, q, mass):
+    """M(q) of the actual arm built by Pinocchio with the payload at ``mass`` (inertia scaled
+    with the mass): no use of the affine formula under test."""
+    from imdob.plant.robots import load_arm
+    from imdob.plant.urdf import ArmChanges, Payload
+
+    robot = scenario.robot
+    given = robot.changes.payloads[0]
+    payloads = ()
+    if mass > 0:
+        inertia = tuple(v * mass / given.mass for v in given.inertia)
+        payloads = (Payload(mass, given.link, com=given.com, inertia=inertia),)
+    arm = load_arm(robot.source, gravity=robot.gravity, changes=ArmChanges(payloads))
+    return arm.inertia(q)
+
+
+def test_payload_mass_is_an_exact_affine_axis_of_the_scan(ranged):
+    space = configuration_space(ranged)
+    assert space.names == ("q1", "q2", "q3", "payload[0].mass")
+    assert space.low[3] == 0.0 and space.high[3] == 5.0 and space.masses == (3.0,)
+    rng = np.random.default_rng(3)
+    for mass in (0.0, 1.7, 3.0, 5.0):
+        q = rng.uniform(-2, 2, 3)
+        M, M_bar = space.inertias(np.append(q, mass))
+        # one crba per arm, each O(1) in size: agreement to round-off (1e-12 of |M|)
+        np.testing.assert_allclose(M, _direct_inertia(ranged, q, mass), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(M_bar, ranged.arm("nominal").inertia(q), rtol=0, atol=1e-14)
+    samples = configuration_set(ranged, 64)
+    m = samples.where["payload[0].mass"]
+    assert m.min() >= 0 and m.max() <= 5 and m.max() - m.min() > 4  # the range is covered
+    assert "payload[0].mass in [0, 5] kg" in samples.description
+
+
+def test_local_search_covers_the_payload_range(ranged):
+    dense = configuration_set(ranged, 17)
+    alpha, mu = np.asarray(ranged.internal_model.alpha), ranged.mu
+    scan = hurwitz_scan(dense, alpha, mu)
+    found = local_worst_search(ranged, scan, dense, alpha, mu)
+    assert found.max_real >= float(scan.max_real.max()) - 1e-12
+    (mass,) = found.payload_masses
+    assert 0 <= mass <= 5
+    M = _direct_inertia(ranged, np.array(found.q), mass)
+    M_bar = ranged.arm("nominal").inertia(np.array(found.q))
+    again = float(np.linalg.eigvals(_a_psi(M, M_bar, alpha, mu)).real.max())
+    assert again == pytest.approx(found.max_real, rel=1e-9, abs=1e-12)

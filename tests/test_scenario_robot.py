@@ -120,6 +120,19 @@ def test_reference_outside_the_joint_limits_names_joint_and_time(tmp_path):
             "must satisfy the triangle inequality",
         ),
         ('robot = "panda"\n[plant.actual]\narmature = [0.1, 0.1]', "have one entry per joint (7)"),
+        (
+            'robot = "panda"\n[[plant.actual.payload]]\nmass = 1\nmass_range = [1.5, 2]',
+            "plant.actual.payload[0].mass_range must be [low, high] with 0 <= low <= mass (1) "
+            "<= high and low < high, got [1.5, 2]",
+        ),
+        (
+            'robot = "panda"\n[[plant.actual.payload]]\nmass = 1\nmass_range = [-1, 2]',
+            "mass_range must be [low, high] with 0 <= low",
+        ),
+        (
+            'robot = "panda"\n[[plant.actual.payload]]\nmass = 1\nmass_range = 2',
+            "plant.actual.payload[0].mass_range must be [low, high]",
+        ),
     ],
 )
 def test_bad_robot_keys_are_one_line_naming_the_key(tmp_path, plant, message):

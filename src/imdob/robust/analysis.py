@@ -62,7 +62,7 @@ from imdob.robust.sets import (
     UncertaintySet,
     alpha_and_mu,
     build_set,
-    configuration_box,
+    configuration_space,
     geodesic,
     validate_samples,
 )
@@ -143,11 +143,13 @@ class LocalSearch:
     max_real: float
     starts: int
     evaluations: int
+    payload_masses: tuple[float, ...] = ()
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready."""
         return {
             "q": list(self.q),
+            "payload_masses": list(self.payload_masses),
             "max_real_eig": self.max_real,
             "starts": self.starts,
             "evaluations": self.evaluations,
@@ -166,10 +168,11 @@ def local_worst_search(
 ) -> LocalSearch:
     """Search for the configuration with the largest ``max Re eig(A_psi)`` near the worst samples.
 
-    Bounded L-BFGS-B (finite-difference gradients) in the joint limits, from the ``starts``
-    worst samples of ``scan`` on ``dense`` (a configuration set of a URDF arm), at most
-    ``evaluations`` function evaluations each. A search, not a proof: it finds a worse point
-    than the samples or none.
+    Bounded L-BFGS-B (finite-difference gradients) in the joint limits and payload mass ranges
+    (:class:`~imdob.robust.sets.ConfigurationSpace`), from the ``starts`` worst samples of
+    ``scan`` on ``dense`` (a configuration set of a URDF arm), at most ``evaluations``
+    function evaluations each. A search, not a proof: it finds a worse point than the samples
+    or none.
 
     Parameters
     ----------
@@ -178,7 +181,8 @@ def local_worst_search(
     scan : HurwitzScan
         The scan of ``dense``.
     dense : UncertaintySet
-        A configuration set with coordinates ``q1 ... qn``.
+        A configuration set with the coordinates of
+        :func:`~imdob.robust.sets.configuration_space`.
     alpha : sequence of float
         ``p_alpha``'s coefficients.
     mu : float
@@ -194,33 +198,34 @@ def local_worst_search(
     """
     from scipy.optimize import minimize
 
-    actual, nominal = scenario.arm("actual"), scenario.arm("nominal")
-    low, high = configuration_box(actual)
-    n = actual.n
+    space = configuration_space(scenario)
     count = [0]
 
-    def worst_real(q: np.ndarray) -> float:
+    def worst_real(x: np.ndarray) -> float:
         count[0] += 1
-        M, M_bar = actual.inertia(q), nominal.inertia(q)
+        M, M_bar = space.inertias(x)
         if dense.scale != 1.0:
             M = geodesic(M_bar, M, dense.scale)
         return float(np.linalg.eigvals(A_psi(M, M_bar, alpha, mu)).real.max())
 
     order = np.argsort(scan.max_real)[::-1][:starts]
-    best_q = np.array([dense.where[f"q{j + 1}"][order[0]] for j in range(n)])
-    best = float(scan.max_real[order[0]])
+    points = np.column_stack([dense.where[name] for name in space.names])
+    best_x, best = points[order[0]], float(scan.max_real[order[0]])
     for k in order:
-        q0 = np.array([dense.where[f"q{j + 1}"][k] for j in range(n)])
         found = minimize(
-            lambda q: -worst_real(q),
-            q0,
+            lambda x: -worst_real(x),
+            points[k],
             method="L-BFGS-B",
-            bounds=list(zip(low, high, strict=True)),
+            bounds=list(zip(space.low, space.high, strict=True)),
             options={"maxfun": evaluations},
         )
         if -found.fun > best:
-            best, best_q = float(-found.fun), np.clip(found.x, low, high)
-    return LocalSearch(tuple(float(x) for x in best_q), best, len(order), count[0])
+            best, best_x = float(-found.fun), np.clip(found.x, space.low, space.high)
+    n = space.n
+    return LocalSearch(
+        tuple(float(v) for v in best_x[:n]), best, len(order), count[0],
+        tuple(float(v) for v in best_x[n:]),
+    )  # fmt: skip
 
 
 def hurwitz_scan(uncertainty: UncertaintySet, alpha: Sequence[float], mu: float) -> HurwitzScan:

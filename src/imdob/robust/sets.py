@@ -149,22 +149,117 @@ def configuration_set(
 def _sampled_configurations(
     scenario: Scenario, samples: int, scale: float, seed: int
 ) -> UncertaintySet:
-    """:func:`configuration_set` for an arm other than the paper's: random configurations."""
-    actual, nominal = scenario.arm("actual"), scenario.arm("nominal")
-    n = actual.n
-    low, high = configuration_box(actual)
-    q = low + (high - low) * _sobol(n, samples, seed)
-    M = np.array([actual.inertia(qk) for qk in q])
-    M_bar = np.array([nominal.inertia(qk) for qk in q])
+    """:func:`configuration_set` for an arm other than the paper's: Sobol points of its
+    :class:`ConfigurationSpace`."""
+    space = configuration_space(scenario)
+    x = space.low + (space.high - space.low) * _sobol(space.dimension, samples, seed)
+    M, M_bar = space.inertias(x)
     if scale != 1.0:
         M = _scaled(M_bar, M, scale)
-    where = {"sample": np.arange(samples, dtype=float)} | {f"q{j + 1}": q[:, j] for j in range(n)}
+    where = {"sample": np.arange(samples, dtype=float)}
+    where |= {name: x[:, j] for j, name in enumerate(space.names)}
     description = (
-        f"configuration: the pairs (M(q), M_bar(q)) of the actual and the nominal arm ({n} "
-        f"joints) at the same configuration q; {samples} configurations of a scrambled Sobol "
-        f"sequence (seed {seed}) within the joint limits"
+        f"configuration: the pairs (M(q), M_bar(q)) of the actual and the nominal arm "
+        f"({space.n} joints) at the same configuration q; {samples} points of a scrambled Sobol "
+        f"sequence (seed {seed}) within the joint limits{space.payload_text}"
     )
     return UncertaintySet("configuration", M, M_bar, where, "sample", description, scale, samples)
+
+
+@dataclass(frozen=True)
+class ConfigurationSpace:
+    """The box a URDF arm's configuration set samples: joint limits times payload masses.
+
+    Coordinates ``x = (q1, ..., qn, m_1, ...)``: the configuration inside the joint limits
+    (:func:`configuration_box`) and the mass of each payload with a ``mass_range``
+    (:class:`~imdob.scenario.robot.RobotPlant`). A payload of mass ``m`` keeps its centre of
+    mass and its inertia per kilogram, so the actual inertia is affine in ``m`` (exactly:
+    the joint-space inertia is linear in the links' inertial parameters),
+    ``M(q; m) = M(q) + sum_i (m_i / mass_i - 1) (M(q) - M_0i(q))`` with ``M_0i`` the actual
+    arm without payload ``i``.
+
+    Attributes
+    ----------
+    names : tuple of str
+        ``q1 ... qn``, then ``payload[i].mass`` per ranged payload.
+    low, high : ndarray
+        Bounds of each coordinate [rad, kg].
+    arms : tuple
+        The actual arm, the nominal arm, then the actual arm without each ranged payload.
+    masses : tuple of float
+        The scenario's mass of each ranged payload (the simulated arm).
+    """
+
+    names: tuple[str, ...]
+    low: np.ndarray = field(repr=False)
+    high: np.ndarray = field(repr=False)
+    arms: tuple[Any, ...] = field(repr=False)
+    masses: tuple[float, ...] = ()
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return self.dimension - len(self.masses)
+
+    @property
+    def dimension(self) -> int:
+        """Number of coordinates."""
+        return len(self.names)
+
+    @property
+    def payload_text(self) -> str:
+        """``, times payload masses ...`` for descriptions (empty without ranges)."""
+        if not self.masses:
+            return ""
+        ranges = ", ".join(
+            f"{name} in [{lo:g}, {hi:g}] kg"
+            for name, lo, hi in zip(
+                self.names[self.n :], self.low[self.n :], self.high[self.n :], strict=True
+            )
+        )
+        return (
+            f", times payload masses ({ranges}; centre of mass and inertia per kg kept, the "
+            "inertia affine in the mass)"
+        )
+
+    def inertias(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(M, M_bar)`` at the points ``x`` (shape ``(K, dimension)`` or ``(dimension,)``)."""
+        x = np.asarray(x, dtype=float)
+        points = np.atleast_2d(x)
+        n = self.n
+        actual, nominal, *free = self.arms
+        M = np.array([actual.inertia(p[:n]) for p in points])
+        M_bar = np.array([nominal.inertia(p[:n]) for p in points])
+        for j, (arm, mass) in enumerate(zip(free, self.masses, strict=True)):
+            M_0 = np.array([arm.inertia(p[:n]) for p in points])
+            M = M + (points[:, n + j] / mass - 1.0)[:, None, None] * (M - M_0)
+        M = 0.5 * (M + np.swapaxes(M, 1, 2))
+        return (M, M_bar) if x.ndim == 2 else (M[0], M_bar[0])
+
+
+def configuration_space(scenario: Scenario) -> ConfigurationSpace:
+    """The :class:`ConfigurationSpace` of a scenario's URDF arm.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A scenario with ``[plant] robot`` (its payloads' ``mass_range`` add coordinates).
+
+    Returns
+    -------
+    ConfigurationSpace
+    """
+    actual, nominal = scenario.arm("actual"), scenario.arm("nominal")
+    low, high = configuration_box(actual)
+    names = [f"q{j + 1}" for j in range(actual.n)]
+    arms, masses = [actual, nominal], []
+    robot = scenario.robot
+    for index, lo, hi in () if robot is None else robot.mass_ranges:
+        names.append(f"payload[{index}].mass")
+        low, high = np.append(low, lo), np.append(high, hi)
+        arms.append(robot.payload_free_arm(index))
+        masses.append(robot.changes.payloads[index].mass)
+    return ConfigurationSpace(tuple(names), low, high, tuple(arms), tuple(masses))
 
 
 def configuration_box(arm: Any) -> tuple[np.ndarray, np.ndarray]:

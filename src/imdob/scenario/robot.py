@@ -17,6 +17,12 @@ arm. Its keys (``imdob scenario --robot panda`` prints them with their defaults)
     mass = 1.0
     com = [0.0, 0.0, 0.05]             # in the link's frame [m]
     inertia = [1e-3, 0, 0, 1e-3, 0, 1e-3]   # ixx ixy ixz iyy iyz izz about the com
+    mass_range = [0.0, 2.0]            # masses the robustness check covers (optional)
+
+``mass_range`` makes the payload's mass an axis of the ``A_psi`` scan (``imdob lmi``, the
+report's section 4): the payload keeps its centre of mass and its inertia per kilogram, so
+the arm's inertia is affine in the mass (:meth:`RobotPlant.payload_free_arm`); the simulation
+uses ``mass``, which must lie in the range.
 
 The reference, disturbance and initial state have one entry per joint, as for the paper's arm;
 the template puts the reference ``q0 + a sin(w t + phi)`` around the robot's home posture,
@@ -25,6 +31,7 @@ inside its joint limits.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from collections.abc import Mapping
@@ -45,7 +52,7 @@ DEFAULT_GRAVITY: tuple[float, float, float] = (0.0, 0.0, -9.81)
 #: Keys of ``[plant]`` for a URDF arm, and of its ``[plant.actual]``.
 PLANT_KEYS = {"robot", "gravity", "actual"}
 ACTUAL_KEYS = {"urdf", "armature", "mass_scale", "payload"}
-PAYLOAD_KEYS = {"link", "mass", "com", "inertia"}
+PAYLOAD_KEYS = {"link", "mass", "com", "inertia", "mass_range"}
 #: Template reference: amplitude [rad] (at most; less near a joint limit) and frequency.
 TEMPLATE_AMPLITUDE = 0.3
 TEMPLATE_FREQUENCY = math.pi / 5
@@ -67,16 +74,39 @@ class RobotPlant:
         A second URDF for the actual arm (same joints); default: the model's URDF.
     changes : ArmChanges, optional
         Payloads, mass scales and rotor inertias of the actual arm.
+    mass_ranges : tuple of (int, float, float)
+        ``(payload index, lowest, highest mass [kg])`` for each payload whose mass is an axis of
+        the robustness scan (key ``mass_range``); its ``mass`` lies in the range.
     """
 
     source: str
     gravity: tuple[float, float, float] = DEFAULT_GRAVITY
     actual_source: str | None = None
     changes: ArmChanges | None = None
+    mass_ranges: tuple[tuple[int, float, float], ...] = ()
 
     def arm(self, which: str) -> UrdfArm:
         """The nominal (``M-bar``) or actual (``M``) arm; built once and kept."""
         return _build_arm(self, which)
+
+    def payload_free_arm(self, index: int) -> UrdfArm:
+        """The actual arm without payload ``index``; built once and kept.
+
+        The joint-space inertia is linear in the links' inertial parameters, and a payload of
+        mass ``m`` with its centre of mass and its inertia per kilogram kept has ``m / mass``
+        times the parameters of the given one, so with ``M`` the actual arm's inertia and
+        ``M_0`` this arm's, ``M(q; m) = M_0(q) + (m / mass) (M(q) - M_0(q))`` exactly.
+
+        Parameters
+        ----------
+        index : int
+            Position of the payload in ``[[plant.actual.payload]]``.
+
+        Returns
+        -------
+        UrdfArm
+        """
+        return _build_arm(self, f"without payload {int(index)}")
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dictionary of the keys (the resolved paths)."""
@@ -84,9 +114,11 @@ class RobotPlant:
         if self.actual_source is not None:
             data["actual_urdf"] = self.actual_source
         if self.changes is not None:
+            ranges = {i: [low, high] for i, low, high in self.mass_ranges}
             data["payload"] = [
                 {"link": p.link, "mass": p.mass, "com": list(p.com), "inertia": list(p.inertia)}
-                for p in self.changes.payloads
+                | ({"mass_range": ranges[i]} if i in ranges else {})
+                for i, p in enumerate(self.changes.payloads)
             ]
             data["mass_scale"] = dict(self.changes.mass_scale)
             if self.changes.armature is not None:
@@ -102,7 +134,12 @@ def _build_arm(plant: RobotPlant, which: str) -> UrdfArm:
         return load_arm(plant.source, gravity=plant.gravity, key="plant.robot")
     source = plant.actual_source or plant.source
     key = "plant.actual.urdf" if plant.actual_source else "plant.robot"
-    return load_arm(source, gravity=plant.gravity, changes=plant.changes, key=key)
+    changes = plant.changes
+    if which.startswith("without payload ") and changes is not None:
+        index = int(which.rsplit(" ", 1)[1])
+        kept = tuple(p for i, p in enumerate(changes.payloads) if i != index)
+        changes = dataclasses.replace(changes, payloads=kept)
+    return load_arm(source, gravity=plant.gravity, changes=changes, key=key)
 
 
 def is_robot_plant(plant: Any) -> bool:
@@ -142,6 +179,7 @@ def robot_plant_from_mapping(plant: Mapping[str, Any], base: Path | None) -> Rob
     actual_source = _source(actual["urdf"], "plant.actual.urdf", base) if "urdf" in actual else None
     flange = ROBOTS[source].flange if source in ROBOTS else None
     payloads = []
+    mass_ranges = []
     tables = actual.get("payload", [])
     if not isinstance(tables, list):
         raise InputError.rule("plant.actual.payload", "be an array of tables", tables)
@@ -164,6 +202,9 @@ def robot_plant_from_mapping(plant: Mapping[str, Any], base: Path | None) -> Rob
                 key=key,
             )
         )
+        if "mass_range" in table:
+            low, high = _mass_range(table["mass_range"], payloads[-1].mass, f"{key}.mass_range")
+            mass_ranges.append((i, low, high))
     scales = actual.get("mass_scale", {})
     if not isinstance(scales, Mapping):
         raise InputError.rule("plant.actual.mass_scale", "be a table {link = k}", scales)
@@ -178,7 +219,20 @@ def robot_plant_from_mapping(plant: Mapping[str, Any], base: Path | None) -> Rob
     changes = None
     if payloads or mass_scale or armature is not None:
         changes = ArmChanges(tuple(payloads), mass_scale, armature, key="plant.actual")
-    return RobotPlant(source, gravity, actual_source, changes)  # type: ignore[arg-type]
+    return RobotPlant(
+        source, gravity, actual_source, changes, tuple(mass_ranges)  # type: ignore[arg-type]
+    )
+
+
+def _mass_range(value: Any, mass: float, key: str) -> tuple[float, float]:
+    """``[low, high]`` with ``0 <= low <= mass <= high``, ``low < high``, else one line."""
+    rule = f"be [low, high] with 0 <= low <= mass ({mass:g}) <= high and low < high"
+    if not isinstance(value, list) or len(value) != 2:
+        raise InputError.rule(key, rule, value)
+    low, high = (parse_value(f"{key}[{j}]", v) for j, v in enumerate(value))
+    if not (0 <= low <= mass <= high and low < high):
+        raise InputError.rule(key, rule, value)
+    return float(low), float(high)
 
 
 def robot_template(
@@ -304,6 +358,7 @@ def robot_template_text(source: str, key: str = "plant.robot") -> str:
         "# mass = 1.0",
         "# com = [0.0, 0.0, 0.05]",
         "# inertia = [1e-3, 0.0, 0.0, 1e-3, 0.0, 1e-3]   # ixx ixy ixz iyy iyz izz about the com",
+        "# mass_range = [0.0, 2.0]             # masses the robustness check covers (holds mass)",
         "",
         "# Reference per joint: offset + sum of amplitude * sin(frequency * t + phase); it must",
         "# stay inside the joint limits.",
