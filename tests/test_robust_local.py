@@ -11,9 +11,9 @@ import pytest
 
 pytest.importorskip("pinocchio")
 
-from imdob.robust.analysis import hurwitz_scan, local_worst_search
+from imdob.robust.analysis import hurwitz_scan, local_worst_search, robust_analysis
 from imdob.robust.sets import configuration_set, configuration_space
-from imdob.scenario.model import load_scenario
+from imdob.scenario.model import load_scenario, robot_scenario
 
 DATA = Path(__file__).parent / "data"
 
@@ -58,14 +58,14 @@ def test_local_search_reports_a_point_at_least_as_bad_as_the_samples(three_link)
     alpha, mu = np.asarray(three_link.internal_model.alpha), three_link.mu
     scan = hurwitz_scan(dense, alpha, mu)
     found = local_worst_search(three_link, scan, dense, alpha, mu)
-    assert found.max_real >= float(scan.max_real.max()) - 1e-12
+    assert found.value >= float(scan.max_real.max()) - 1e-12
     q = np.array(found.q)
     low, high = three_link.arm("actual").position_limits
     assert np.all(q >= low - 1e-12) and np.all(q <= high + 1e-12)
     # the reported value re-computed independently at the reported configuration
     M, M_bar = three_link.arm("actual").inertia(q), three_link.arm("nominal").inertia(q)
     again = float(np.linalg.eigvals(_a_psi(M, M_bar, alpha, mu)).real.max())
-    assert again == pytest.approx(found.max_real, rel=1e-9, abs=1e-12)
+    assert again == pytest.approx(found.value, rel=1e-9, abs=1e-12)
     assert found.evaluations > found.starts
 
 
@@ -127,10 +127,61 @@ def test_local_search_covers_the_payload_range(ranged):
     alpha, mu = np.asarray(ranged.internal_model.alpha), ranged.mu
     scan = hurwitz_scan(dense, alpha, mu)
     found = local_worst_search(ranged, scan, dense, alpha, mu)
-    assert found.max_real >= float(scan.max_real.max()) - 1e-12
+    assert found.value >= float(scan.max_real.max()) - 1e-12
     (mass,) = found.payload_masses
     assert 0 <= mass <= 5
     M = _direct_inertia(ranged, np.array(found.q), mass)
     M_bar = ranged.arm("nominal").inertia(np.array(found.q))
     again = float(np.linalg.eigvals(_a_psi(M, M_bar, alpha, mu)).real.max())
-    assert again == pytest.approx(found.max_real, rel=1e-9, abs=1e-12)
+    assert again == pytest.approx(found.value, rel=1e-9, abs=1e-12)
+
+
+@pytest.fixture(scope="module")
+def template():
+    """The three-link arm's template scenario (actual arm = model)."""
+    return robot_scenario(str(DATA / "three_link_planar.urdf"))
+
+
+def test_refinement_adds_violated_samples_until_p_holds_on_the_dense_set(template):
+    """The P found on 72 Sobol configurations violates (15) at one of 285 (measured); the
+    refinement adds it, and the final P holds on all 285, re-checked here with numpy alone."""
+    three_link = template
+    plain = robust_analysis(three_link, samples=72, dense=285, scale=False, refine=False)
+    assert plain.feasible and not plain.verification.holds and plain.refinement is None
+    res = robust_analysis(three_link, samples=72, dense=285, scale=False)
+    r = res.refinement
+    assert r.stopped == "verified" and r.violations[0] > 0 and r.violations[-1] == 0
+    assert r.rounds == len(r.violations) - 1 >= 1
+    added = list(r.added)
+    assert res.uncertainty.n_samples == 72 + len(added)
+    np.testing.assert_array_equal(res.uncertainty.M[72:], res.dense.M[added])
+    alpha, mu = np.asarray(three_link.internal_model.alpha), three_link.mu
+    P = res.P
+    pairs = zip(res.dense.M, res.dense.M_bar, strict=True)
+    worst = max(
+        np.linalg.eigvalsh(P @ A + A.T @ P + np.eye(len(P))).max()
+        for A in (_a_psi(M, Mb, alpha, mu) for M, Mb in pairs)
+    )
+    # |P A| ~ 1e7 here: the rounding of forming P A + A^T P is ~1e-8, far below the -1 reserve
+    assert worst < -0.5
+    assert res.to_dict()["refinement"]["added"] == len(added)
+    assert "constraint generation" in res.uncertainty.description
+    # between the samples: the local search for the least margin ran from the worst samples
+    assert res.lmi_local is not None and res.lmi_local.evaluations > res.lmi_local.starts
+
+
+def test_refined_certificate_is_rechecked_on_the_same_pairs(tmp_path, capsys):
+    import json
+
+    from imdob.cli import main
+
+    cert = tmp_path / "cert.npz"
+    base = ["lmi", "--robot", str(DATA / "three_link_planar.urdf"), "--json"]
+    assert main([*base, "--samples", "72", "--dense", "285", "--no-scale", "--certificate",
+                 str(cert)]) == 0  # fmt: skip
+    capsys.readouterr()
+    with np.load(cert) as data:
+        assert int(data["dense"]) == 285 and len(data["M"]) == 72 + len(data["added"]) > 72
+    assert main([*base, "--check", str(cert)]) == 0
+    checked = json.loads(capsys.readouterr().out)
+    assert checked["holds"] and checked["same_pairs_as_file"]

@@ -32,7 +32,7 @@ from imdob.cli.common import (
 )
 from imdob.errors import InputError, require_positive
 from imdob.robust.certificate import CertificateFormatError, check_arrays, check_certificate
-from imdob.robust.defaults import DEFAULT_TIME_LIMIT, STATEMENT
+from imdob.robust.defaults import DEFAULT_TIME_LIMIT, ROBOT_DENSE, STATEMENT
 from imdob.robust.sets import SETS
 from imdob.scenario.expressions import parse_expression
 
@@ -76,8 +76,8 @@ def register(subparsers: Any, parents: list[argparse.ArgumentParser]) -> None:
     parser.add_argument(
         "--dense",
         metavar="N",
-        help=f"samples of the verification grid (default 4 (N - 1) + 1); at most {MAX_PAIRS} "
-        "pairs (box: N (N + 2))",
+        help="samples of the verification grid (default 4 (N - 1) + 1; a URDF arm: "
+        f"{ROBOT_DENSE} configurations); at most {MAX_PAIRS} pairs (box: N (N + 2))",
     )
     files = parser.add_mutually_exclusive_group()
     files.add_argument(
@@ -314,6 +314,9 @@ def _check(
     own = check_arrays(stored)
     alpha_t, mu_f = alpha_and_mu(scenario, alpha, mu)
     requested = build_set(set_name, scenario, samples, scale=set_scale, **options)
+    if "added" in stored and "dense" in stored:  # searched with samples added by refinement
+        dense = build_set(set_name, scenario, int(stored["dense"]), scale=set_scale, **options)
+        requested = requested.extended(dense, stored["added"])
     arrays = {"M": requested.M, "M_bar": requested.M_bar, "alpha": np.array(alpha_t),
               "mu": np.array(mu_f)}  # fmt: skip
     same = all(
@@ -379,8 +382,8 @@ def format_result(d: dict[str, Any]) -> str:
     if local is not None:
         lines.append(
             f"  local search from the {local['starts']} worst samples ({local['evaluations']} "
-            f"evaluations): worst max Re eig = {local['max_real_eig']:.6g} at q = "
-            f"({', '.join(f'{x:.4g}' for x in local['q'])}); a search, not a proof"
+            f"evaluations): worst max Re eig = {local['value']:.6g} at {_where(local)}; a "
+            "search, not a proof"
         )
     verdict = {"feasible": "yes", "infeasible": "no (proved)", "inconclusive": "inconclusive"}
     lines.append(
@@ -395,8 +398,21 @@ def format_result(d: dict[str, Any]) -> str:
             f"  certificate  P A + A^T P + I <= {d['worst_lmi_eig']:.6g} on the searched pairs;"
             f" P_cond = {d['P_cond']:.4g}",
             f"  verified on {v['n_samples']} denser pairs: margin max lambda_max(P A + A^T P + I)"
-            f" = {v['margin']:.6g} -> (15) {'holds' if v['holds'] else 'FAILS'}",
+            f" = {v['margin']:.6g} -> "
+            + ("(15) holds there" if v["holds"] else "this P violates (15) there: NOT certified"),
         ]
+    refinement = d.get("refinement")
+    if refinement is not None:
+        lines.append(f"  refinement   {refinement['summary']}")
+    between = d.get("lmi_local_search")
+    if between is not None:
+        lines.append(
+            f"  between the samples: local search from the {between['starts']} least-margin "
+            f"samples ({between['evaluations']} evaluations): worst lambda_max(P A + A^T P + I) "
+            f"= {between['value']:.6g} at {_where(between)}; "
+            + ("no violation found (a search, not a proof)" if between["value"] <= 0
+               else "this P violates (15) there: NOT certified")
+        )  # fmt: skip
     elif d["status"] == "inconclusive":
         tried = "; ".join(t["method"] for t in d["search"]["tried"])
         lines.append(f"  tried        {tried}")
@@ -411,6 +427,15 @@ def format_result(d: dict[str, Any]) -> str:
     lines.append(f"  note         {d['statement']}")
     lines.append(f"  {d['seconds']:.2f} s (scan, search, verification)")
     return "\n".join(lines)
+
+
+def _where(local: dict[str, Any]) -> str:
+    """``q = (...)`` and the payload masses of a local search."""
+    text = f"q = ({', '.join(f'{x:.4g}' for x in local['q'])})"
+    masses = local.get("payload_masses") or []
+    if masses:
+        text += f", payload masses ({', '.join(f'{m:.4g}' for m in masses)}) kg"
+    return text
 
 
 def _short(values: list[float]) -> str:

@@ -48,7 +48,7 @@ from matplotlib.figure import Figure
 from imdob._io import write_npz_atomic
 from imdob.errors import InputError, require_positive
 from imdob.observer.fast_matrix import A_psi
-from imdob.robust.defaults import DEFAULT_TIME_LIMIT, STATEMENT
+from imdob.robust.defaults import DEFAULT_TIME_LIMIT, ROBOT_DENSE, STATEMENT
 from imdob.robust.lyapunov import (
     CommonLyapunovResult,
     SearchProgress,
@@ -111,7 +111,7 @@ class HurwitzScan:
     def value(self) -> float:
         """The largest real part over the set (and at the local search's worst point)."""
         sampled = float(self.max_real.max())
-        return sampled if self.local is None else max(sampled, self.local.max_real)
+        return sampled if self.local is None else max(sampled, self.local.value)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary."""
@@ -125,22 +125,27 @@ class HurwitzScan:
 
 @dataclass(frozen=True)
 class LocalSearch:
-    """The worst configuration a local search found, from the worst samples of a scan.
+    """The worst point a local search found, from the worst samples of a set.
 
     Attributes
     ----------
+    quantity : str
+        What was maximised: ``"max Re eig(A_psi)"`` or ``"lambda_max(P A + A^T P + I)"``.
     q : tuple of float
         The configuration [rad] (inside the joint limits).
-    max_real : float
-        ``max Re eig(A_psi)`` there.
+    value : float
+        ``quantity`` there.
     starts : int
         Number of samples the search started from.
     evaluations : int
-        ``A_psi`` eigenvalue evaluations in all.
+        Evaluations of ``quantity`` in all.
+    payload_masses : tuple of float
+        The mass of each payload with a range [kg] (none without ranges).
     """
 
+    quantity: str
     q: tuple[float, ...]
-    max_real: float
+    value: float
     starts: int
     evaluations: int
     payload_masses: tuple[float, ...] = ()
@@ -148,12 +153,17 @@ class LocalSearch:
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready."""
         return {
+            "quantity": self.quantity,
             "q": list(self.q),
             "payload_masses": list(self.payload_masses),
-            "max_real_eig": self.max_real,
+            "value": self.value,
             "starts": self.starts,
             "evaluations": self.evaluations,
         }
+
+
+#: What :func:`local_worst_search` and :func:`local_lmi_search` maximise.
+HURWITZ_QUANTITY, LMI_QUANTITY = "max Re eig(A_psi)", "lambda_max(P A + A^T P + I)"
 
 
 def local_worst_search(
@@ -196,24 +206,94 @@ def local_worst_search(
     -------
     LocalSearch
     """
+
+    def worst_real(A: np.ndarray) -> float:
+        return float(np.linalg.eigvals(A).real.max())
+
+    return _climb(scenario, dense, scan.max_real, worst_real, HURWITZ_QUANTITY, alpha, mu,
+                  starts, evaluations)  # fmt: skip
+
+
+def local_lmi_search(
+    scenario: Scenario,
+    P: np.ndarray,
+    verification: Verification,
+    dense: UncertaintySet,
+    alpha: Sequence[float],
+    mu: float,
+    *,
+    starts: int = 3,
+    evaluations: int = 150,
+) -> LocalSearch:
+    """Search for the configuration with the largest ``lambda_max(P A + A^T P + I)``.
+
+    As :func:`local_worst_search`, for a certificate ``P`` instead of the Hurwitz scan: from
+    the ``starts`` samples of ``dense`` where ``P`` has the least margin
+    (``verification``). A point with a positive value is a configuration between the samples
+    where this ``P`` does not satisfy (15).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Supplies the arms.
+    P : ndarray
+        The certificate.
+    verification : Verification
+        ``P`` checked on ``dense``.
+    dense : UncertaintySet
+        A configuration set with the coordinates of
+        :func:`~imdob.robust.sets.configuration_space`.
+    alpha : sequence of float
+        ``p_alpha``'s coefficients.
+    mu : float
+        Observer gain.
+    starts : int
+        Worst samples to start from.
+    evaluations : int
+        Budget per start.
+
+    Returns
+    -------
+    LocalSearch
+    """
+
+    def lmi(A: np.ndarray) -> float:
+        return float(lmi_eigenvalues(P, A[None])[0] + 1.0)
+
+    return _climb(scenario, dense, verification.lmi, lmi, LMI_QUANTITY, alpha, mu, starts,
+                  evaluations)  # fmt: skip
+
+
+def _climb(
+    scenario: Scenario,
+    dense: UncertaintySet,
+    values: np.ndarray,
+    objective: Callable[[np.ndarray], float],
+    quantity: str,
+    alpha: Sequence[float],
+    mu: float,
+    starts: int,
+    evaluations: int,
+) -> LocalSearch:
+    """Maximise ``objective(A_psi(x))`` by bounded L-BFGS-B from the largest ``values``."""
     from scipy.optimize import minimize
 
     space = configuration_space(scenario)
     count = [0]
 
-    def worst_real(x: np.ndarray) -> float:
+    def value(x: np.ndarray) -> float:
         count[0] += 1
         M, M_bar = space.inertias(x)
         if dense.scale != 1.0:
             M = geodesic(M_bar, M, dense.scale)
-        return float(np.linalg.eigvals(A_psi(M, M_bar, alpha, mu)).real.max())
+        return objective(A_psi(M, M_bar, alpha, mu))
 
-    order = np.argsort(scan.max_real)[::-1][:starts]
+    order = np.argsort(values)[::-1][:starts]
     points = np.column_stack([dense.where[name] for name in space.names])
-    best_x, best = points[order[0]], float(scan.max_real[order[0]])
+    best_x, best = points[order[0]], float(values[order[0]])
     for k in order:
         found = minimize(
-            lambda x: -worst_real(x),
+            lambda x: -value(x),
             points[k],
             method="L-BFGS-B",
             bounds=list(zip(space.low, space.high, strict=True)),
@@ -223,7 +303,7 @@ def local_worst_search(
             best, best_x = float(-found.fun), np.clip(found.x, space.low, space.high)
     n = space.n
     return LocalSearch(
-        tuple(float(v) for v in best_x[:n]), best, len(order), count[0],
+        quantity, tuple(float(v) for v in best_x[:n]), best, len(order), count[0],
         tuple(float(v) for v in best_x[n:]),
     )  # fmt: skip
 
@@ -332,6 +412,72 @@ def _mark_largest(ax, x: np.ndarray, y: np.ndarray, k: int, key: str, name: str)
 
 # -------------------------------------------------------------------------- the analysis
 @dataclass(frozen=True)
+class Refinement:
+    """Constraint generation over the verification set: samples a ``P`` violated, added.
+
+    When the ``P`` found on the searched samples fails on the dense set, the most violated
+    dense samples are added to the searched set and ``P`` searched again (from the previous
+    one), until a ``P`` holds on the whole dense set, the search proves that none exists for
+    the enlarged set, the rounds run out or the time limit is reached.
+
+    Attributes
+    ----------
+    rounds : int
+        Searches after the first.
+    added : tuple of int
+        Indices of the dense samples added, in the order they were added.
+    violations : tuple of int
+        Dense samples violated by the ``P`` of each round, the first search's included
+        (``0`` last: the final ``P`` holds on the dense set).
+    seconds : float
+        Wall time of the rounds.
+    stopped : str
+        Why it stopped: ``"verified"``, ``"infeasible"``, ``"inconclusive"``, ``"rounds"`` or
+        ``"time_limit"``.
+    """
+
+    rounds: int
+    added: tuple[int, ...]
+    violations: tuple[int, ...]
+    seconds: float
+    stopped: str
+
+    @property
+    def summary(self) -> str:
+        """One sentence: rounds, samples added, violations per search, why it stopped."""
+        stopped = {
+            "verified": "the last P holds on every verification sample",
+            "infeasible": "no common P exists for the enlarged set (proved)",
+            "inconclusive": "the search on the enlarged set was inconclusive",
+            "rounds": f"after {REFINE_ROUNDS} rounds",
+            "time_limit": "at the time limit",
+        }[self.stopped]
+        counts = ", ".join(str(v) for v in self.violations)
+        searches = "search" if self.rounds == 1 else "searches"
+        return (
+            f"{self.rounds} more {searches} with {len(self.added)} violated verification "
+            f"sample{'' if len(self.added) == 1 else 's'} added (verification samples violated "
+            f"per search: {counts}); stopped {stopped} ({self.seconds:.1f} s)"
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready."""
+        return {
+            "rounds": self.rounds,
+            "added": len(self.added),
+            "violations": list(self.violations),
+            "seconds": self.seconds,
+            "stopped": self.stopped,
+            "summary": self.summary,
+        }
+
+
+#: Refinement rounds at most (:class:`Refinement`); each adds at most a quarter of the
+#: searched samples (at least 8).
+REFINE_ROUNDS = 6
+
+
+@dataclass(frozen=True)
 class RobustResult:
     """Everything :func:`robust_analysis` found for one uncertainty set.
 
@@ -356,7 +502,13 @@ class RobustResult:
     seconds : float
         Wall time of Hurwitz scan, search and verification (not of the scale bisection).
     time_limit : float or None
-        Seconds allowed to each search for ``P_psi``.
+        Seconds allowed to the search for ``P_psi`` with its refinement (and to each search
+        of the scale bisection).
+    refinement : Refinement or None
+        The constraint generation over the verification set, when the first ``P`` failed it.
+    lmi_local : LocalSearch or None
+        For a URDF arm's configurations with a certificate: the local search for the worst
+        ``lambda_max(P A + A^T P + I)`` between the samples.
     """
 
     uncertainty: UncertaintySet
@@ -371,11 +523,20 @@ class RobustResult:
     reserve: float
     seconds: float
     time_limit: float | None = None
+    refinement: Refinement | None = None
+    lmi_local: LocalSearch | None = None
 
     @property
     def feasible(self) -> bool:
         """Whether a common ``P_psi`` was found for the searched set."""
         return self.search.found
+
+    @property
+    def verified(self) -> bool:
+        """A ``P`` was found, holds on the dense set, and the local search found no violation."""
+        v = self.verification
+        between = self.lmi_local is None or self.lmi_local.value <= 0
+        return bool(v is not None and v.holds and between)
 
     @property
     def worst_lmi_eig(self) -> float | None:
@@ -419,7 +580,9 @@ class RobustResult:
             "reserve": self.reserve,
             "verification": None if v is None else v.to_dict(),
             "margin": None if v is None else v.margin,
-            "verified": bool(v is not None and v.holds),
+            "verified": self.verified,
+            "refinement": None if self.refinement is None else self.refinement.to_dict(),
+            "lmi_local_search": None if self.lmi_local is None else self.lmi_local.to_dict(),
             "dense_samples": self.dense.n_samples,
             "search": search.to_dict(),
             "time_limit": self.time_limit,
@@ -515,6 +678,9 @@ class RobustResult:
             "samples": np.array(u.samples),
             "scale_of_set": np.array(u.scale),
         }
+        if self.refinement is not None:  # the searched set is rebuilt from these
+            arrays["added"] = np.array(self.refinement.added, dtype=int)
+            arrays["dense"] = np.array(self.dense.n_samples)
         if self.P is not None:
             arrays["P"] = self.P
         elif search.proof == "dual":
@@ -542,6 +708,7 @@ def robust_analysis(
     set_scale: float = 1.0,
     time_limit: float | None = DEFAULT_TIME_LIMIT,
     progress: Callable[[SearchProgress], None] | None = None,
+    refine: bool = True,
     **set_options: Any,
 ) -> RobustResult:
     """Hurwitz scan, common ``P_psi`` search and dense verification of condition (15).
@@ -556,7 +723,8 @@ def robust_analysis(
         Samples of the searched set (default per set: 72, 24, 72); ``>= 2``.
     dense : int, optional
         Samples of the verification set; default ``4 (samples - 1) + 1`` (it contains every
-        searched sample and three between each pair).
+        searched sample and three between each pair), for a URDF arm's Sobol configurations
+        :data:`~imdob.robust.defaults.ROBOT_DENSE` (which hold the searched ones).
     alpha : sequence of float, optional
         ``(alpha_1, ..., alpha_nu)``; default the scenario's.
     mu : float, optional
@@ -568,13 +736,16 @@ def robust_analysis(
     set_scale : float
         Geodesic scale of the actual inertia in the set (1 = the actual arm).
     time_limit : float or None
-        Seconds allowed to each search for ``P_psi`` (the main one and each of the bisection,
-        which gets ten times this in all); a search cut short reports ``"inconclusive"``, so
-        the admissible scale stays a proved lower bound. Default :data:`DEFAULT_TIME_LIMIT`;
-        ``None``: no limit.
+        Seconds allowed to the search for ``P_psi`` with its refinement, and to each search
+        of the bisection (which gets ten times this in all); a search cut short reports
+        ``"inconclusive"``, so the admissible scale stays a proved lower bound. Default
+        :data:`DEFAULT_TIME_LIMIT`; ``None``: no limit.
     progress : callable, optional
         Called with a :class:`~imdob.robust.lyapunov.SearchProgress` after every
         interior-point iteration of every search (for a progress display).
+    refine : bool
+        When the ``P`` found fails on the dense set, add the violated samples to the search
+        and search again (:class:`Refinement`), within ``time_limit``.
     **set_options
         Passed to the set builder (``band``, ``m_bar`` for the ratio set).
 
@@ -596,21 +767,34 @@ def robust_analysis(
     samples = validate_samples(samples) if samples is not None else None
     uncertainty = build_set(set_name, scenario, samples, scale=set_scale, **set_options)
     count = uncertainty_count(set_name, samples)
-    dense_count = validate_samples(dense, "dense") if dense is not None else 4 * (count - 1) + 1
+    if dense is not None:
+        dense_count = validate_samples(dense, "dense")
+    else:
+        dense_count = max(ROBOT_DENSE, count) if _sampled_arm(uncertainty) else 4 * (count - 1) + 1
     dense_set = build_set(set_name, scenario, dense_count, scale=set_scale, **set_options)
     hurwitz = hurwitz_scan(dense_set, alpha_t, mu_f)
-    if dense_set.axis == "sample" and "q1" in dense_set.where:  # a URDF arm's configurations
+    if _sampled_arm(dense_set):
         hurwitz = replace(
             hurwitz, local=local_worst_search(scenario, hurwitz, dense_set, alpha_t, mu_f)
         )
     if time_limit is not None:
         time_limit = require_positive("time_limit", time_limit)
+    searched_from = time.perf_counter()
     A = A_psi(uncertainty.M, uncertainty.M_bar, alpha_t, mu_f)
     search = common_lyapunov(A, time_limit=time_limit, progress=progress)
-    P = verification = None
+    P = verification = refinement = lmi_local = None
     if search.found:
         P = search.P * (1.0 + reserve) / float(search.margins.min())
         verification = verify_certificate(P, dense_set, alpha_t, mu_f)
+        if not verification.holds and refine:
+            deadline = None if time_limit is None else searched_from + time_limit
+            searched, search, P, verification, refinement = _refine(
+                uncertainty, dense_set, search, verification, alpha_t, mu_f, reserve, deadline,
+                progress,
+            )  # fmt: skip
+            uncertainty = searched
+        if verification is not None and _sampled_arm(dense_set):
+            lmi_local = local_lmi_search(scenario, P, verification, dense_set, alpha_t, mu_f)
     seconds = time.perf_counter() - start
     scale_result = None
     if scale:
@@ -621,8 +805,60 @@ def robust_analysis(
         )  # fmt: skip
     return RobustResult(
         uncertainty, dense_set, alpha_t, mu_f, hurwitz, search, P, verification,
-        scale_result, reserve, seconds, time_limit,
+        scale_result, reserve, seconds, time_limit, refinement, lmi_local,
     )  # fmt: skip
+
+
+def _refine(
+    searched: UncertaintySet,
+    dense: UncertaintySet,
+    search: CommonLyapunovResult,
+    verification: Verification,
+    alpha: tuple[float, ...],
+    mu: float,
+    reserve: float,
+    deadline: float | None,
+    progress: Callable[[SearchProgress], None] | None,
+) -> tuple[UncertaintySet, CommonLyapunovResult, np.ndarray | None, Verification | None,
+           Refinement]:  # fmt: skip
+    """:class:`Refinement`: add the dense samples the ``P`` violates, search again, repeat."""
+    start = time.perf_counter()
+    batch = max(8, searched.n_samples // 4)
+    added: list[int] = []
+    violations = [int(np.count_nonzero(verification.lmi > 0))]
+    P: np.ndarray | None = None
+    extended, rounds, stopped = searched, 0, "rounds"
+    while rounds < REFINE_ROUNDS:
+        if deadline is not None and time.perf_counter() >= deadline:
+            stopped = "time_limit"
+            break
+        order = np.argsort(verification.lmi)[::-1]
+        fresh = [int(k) for k in order if verification.lmi[k] > 0 and int(k) not in added]
+        added += fresh[:batch]
+        extended = searched.extended(dense, added)
+        rounds += 1
+        A = A_psi(extended.M, extended.M_bar, alpha, mu)
+        left = None if deadline is None else max(deadline - time.perf_counter(), 1e-3)
+        search = common_lyapunov(A, time_limit=left, candidates=(search.P,), progress=progress)
+        if not search.found:
+            P = verification = None
+            stopped = search.status  # "infeasible" (a proof for the enlarged set) or not
+            break
+        P = search.P * (1.0 + reserve) / float(search.margins.min())
+        verification = verify_certificate(P, dense, alpha, mu)
+        violations.append(int(np.count_nonzero(verification.lmi > 0)))
+        if verification.holds:
+            stopped = "verified"
+            break
+    refinement = Refinement(
+        rounds, tuple(added), tuple(violations), time.perf_counter() - start, stopped
+    )
+    return extended, search, P, verification, refinement
+
+
+def _sampled_arm(uncertainty: UncertaintySet) -> bool:
+    """Whether a set holds Sobol configurations of a URDF arm (not the paper's grid)."""
+    return uncertainty.axis == "sample" and "q1" in uncertainty.where
 
 
 def uncertainty_count(set_name: str, samples: int | None) -> int:

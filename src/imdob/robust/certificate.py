@@ -10,6 +10,10 @@ A certificate is an ``.npz`` file (``numpy.load``, no pickle) with
     whether ``P`` is present, the search's verdict and the kind of proof, the set's name and
     the pairs it contains, and the reserve: ``P A + A^T P <= -(1 + reserve) I`` on the
     samples;
+``added``, ``dense`` (optional)
+    when the search was refined (:class:`~imdob.robust.analysis.Refinement`): the indices of
+    the samples of the ``dense``-sample verification set appended to the set's own samples,
+    so that ``imdob lmi --check`` rebuilds the same pairs;
 
 and one proof:
 

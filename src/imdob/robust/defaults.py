@@ -5,11 +5,15 @@ Plain constants (no heavy imports), so that ``imdob --help`` stays fast.
 
 from __future__ import annotations
 
-__all__ = ["DEFAULT_TIME_LIMIT", "STATEMENT"]
+__all__ = ["DEFAULT_TIME_LIMIT", "ROBOT_DENSE", "STATEMENT"]
 
 #: Seconds allowed to each search for ``P_psi`` unless told otherwise (``imdob lmi
 #: --time-limit``); the bisection of the admissible scale gets ten times this in all.
 DEFAULT_TIME_LIMIT = 60.0
+
+#: Verification (and Hurwitz-scan) samples of a URDF arm's configuration set unless told
+#: otherwise (``imdob lmi --dense``): Sobol points, so they hold the searched ones.
+ROBOT_DENSE = 4096
 
 #: What condition (15) on the sampled set means for the closed loop (in every result).
 STATEMENT = (

@@ -89,6 +89,27 @@ class UncertaintySet:
         """Number of joints."""
         return int(self.M.shape[-1])
 
+    def extended(self, other: UncertaintySet, indices: Sequence[int]) -> UncertaintySet:
+        """This set with the samples ``indices`` of ``other`` (same coordinates) appended.
+
+        The description says how many were added; ``samples`` stays the argument this set was
+        built with, so the set can be rebuilt from it, ``other`` and ``indices``.
+        """
+        idx = np.asarray(indices, dtype=int)
+        if idx.size == 0:
+            return self
+        where = {k: np.concatenate([v, other.where[k][idx]]) for k, v in self.where.items()}
+        description = (
+            f"{self.description}; plus {idx.size} sample{'' if idx.size == 1 else 's'} of the "
+            f"{other.n_samples}-sample verification set that an earlier P violated (constraint "
+            "generation)"
+        )
+        return UncertaintySet(
+            self.name, np.concatenate([self.M, other.M[idx]]),
+            np.concatenate([self.M_bar, other.M_bar[idx]]), where, self.axis, description,
+            self.scale, self.samples,
+        )  # fmt: skip
+
     def point(self, k: int) -> dict[str, Any]:
         """JSON-ready coordinates of sample ``k`` (``None`` where one does not apply)."""
         out: dict[str, Any] = {"index": int(k)}

@@ -17,7 +17,10 @@ def robustness_section(scenario: Scenario, context: dict[str, Any]) -> SectionOu
     """4. Robustness: Hurwitz scan and P_psi certificate per uncertainty set, admissible scale.
 
     Condition (15) is a statement about the fast subsystem (``sigma -> 0``); the section pairs
-    it with the closed-loop poles of the linearised loop at the scenario's ``sigma``.
+    it with the closed-loop poles of the linearised loop at the scenario's ``sigma``. For a
+    URDF arm the one set is its configurations (Sobol points inside the joint limits, times
+    the payload mass ranges), searched within :data:`ROBOT_TIME_LIMIT`, without the scale
+    bisection (:func:`robot_analysis`).
 
     Parameters
     ----------
@@ -29,26 +32,20 @@ def robustness_section(scenario: Scenario, context: dict[str, Any]) -> SectionOu
     Returns
     -------
     SectionOutput
-        ``robust_analysis(...).to_dict()`` per set, and a figure per set; for a URDF arm
-        :func:`robot_robustness`.
+        ``robust_analysis(...).to_dict()`` per set, and a figure per set.
     """
     if scenario.robot is not None:
-        return robot_robustness(context)
-    results = {name: robust_analysis(scenario, name) for name in SETS}
+        results = {"configuration": robot_analysis(scenario)}
+        blocks: list[Block] = [Paragraph(ROBOT_INTRO)]
+    else:
+        results = {name: robust_analysis(scenario, name) for name in SETS}
+        blocks = [Paragraph(PAPER_INTRO)]
     rows = tuple(_row(name, r) for name, r in results.items())
-    blocks: list[Block] = [
-        Paragraph(
-            "Condition (15) asks for one P_psi = P_psi^T > 0 with P_psi A_psi + A_psi^T P_psi "
-            "<= -I for every admissible (M, M-bar). A_psi (eq. 14) is scanned for stability, a "
-            "common P_psi is searched on the sampled set (interior-point method, no external "
-            "solver), and the certificate is re-checked on a denser grid than the one searched. "
-            "The admissible scale s moves the actual inertia along the geodesic from M-bar "
-            "(s = 0) to M (s = 1) and beyond (each inertia ratio r becomes r^s)."
-        ),
+    blocks += [
         Table(
             (
                 "set",
-                "samples",
+                "samples searched / scanned",
                 "Hurwitz",
                 "max Re eig(A_psi)",
                 "common P_psi",
@@ -61,21 +58,20 @@ def robustness_section(scenario: Scenario, context: dict[str, Any]) -> SectionOu
             caption="Robustness of the fast subsystem (margin: largest eigenvalue of "
             "P A + A^T P + I on the dense grid; negative means (15) holds there)",
         ),
-        BulletList(
-            tuple(f"{r.uncertainty.description}. {r.search.message}." for r in results.values())
-        ),
+        BulletList(tuple(item for r in results.values() for item in _findings(r))),
     ]
     loop = context.get("loop")
     if loop is not None:
         worst = loop.closed_loop_max_real["proposed"]
         verdict = "stable" if worst < 0 else "**UNSTABLE**"
+        where = "" if scenario.robot is None else f" at q* ({loop.loop.label})"
         blocks.append(
             Paragraph(
                 "Condition (15) is a statement for sigma small enough: it concerns the fast "
                 "subsystem (sigma -> 0) and does not say below which sigma it carries over to "
                 f"the loop. At this scenario's sigma = {fmt(scenario.sigma)} the linearised "
-                "closed loop with the proposed observer (section 3) has its largest pole real "
-                f"part at {fmt(worst)} 1/s: {verdict}."
+                f"closed loop{where} with the proposed observer (section 3) has its largest "
+                f"pole real part at {fmt(worst)} 1/s: {verdict}."
             )
         )
     for name in results:
@@ -91,44 +87,105 @@ def robustness_section(scenario: Scenario, context: dict[str, Any]) -> SectionOu
     return SectionOutput(tuple(blocks), data, figures)
 
 
-#: What section 4 says for a URDF arm until the uncertainty sets of ``imdob.robust`` take one.
-ROBOT_UNAVAILABLE = (
-    "condition (15) for URDF arms: not yet available in this section; see `imdob lmi`"
+PAPER_INTRO = (
+    "Condition (15) asks for one P_psi = P_psi^T > 0 with P_psi A_psi + A_psi^T P_psi "
+    "<= -I for every admissible (M, M-bar). A_psi (eq. 14) is scanned for stability, a "
+    "common P_psi is searched on the sampled set (interior-point method, no external "
+    "solver), and the certificate is re-checked on a denser grid than the one searched. "
+    "The admissible scale s moves the actual inertia along the geodesic from M-bar "
+    "(s = 0) to M (s = 1) and beyond (each inertia ratio r becomes r^s)."
 )
+ROBOT_INTRO = (
+    "Condition (15) asks for one P_psi = P_psi^T > 0 with P_psi A_psi + A_psi^T P_psi <= -I "
+    "for every admissible (M, M-bar); for this arm the admissible pairs are (M(q), M-bar(q)) "
+    "of the actual and the nominal arm at the same configuration q (and every payload mass of "
+    "a payload's mass_range). This is a sampled check: A_psi (eq. 14) is scanned on "
+    "configurations of a seeded Sobol sequence inside the joint limits, and a local search "
+    "looks for a worse configuration from the worst samples; a common P_psi is searched on a "
+    "subset (interior-point method, no external solver), re-checked on all the scanned "
+    "configurations and, where it fails, searched again with the violated ones added; a "
+    "second local search looks for a configuration between the samples where P_psi fails. "
+    "Neither covers every q: what the table says holds at the samples and the points found. "
+    "The admissible scale is not bisected here (`imdob lmi` does, given the time)."
+)
+#: Seconds the report gives the P_psi search of a URDF arm (with its refinement); the Hurwitz
+#: scan of :data:`ROBOT_DENSE` configurations and the local searches come on top (measured
+#: for the Panda: about 5 s).
+ROBOT_TIME_LIMIT = 15.0
 
 
-def robot_robustness(context: dict[str, Any]) -> SectionOutput:
-    """Section 4 for a URDF arm: condition (15) is not checked here; ``A_psi`` at ``q*`` only.
+def robot_analysis(scenario: Scenario) -> RobustResult:
+    """Condition (15) over a URDF arm's configurations, within the report's time budget.
 
     Parameters
     ----------
-    context : dict
-        Reads the :class:`~imdob.loop.analysis.LoopAnalysis` of section 3 under ``"loop"``.
+    scenario : Scenario
+        A scenario with ``[plant] robot``.
 
     Returns
     -------
-    SectionOutput
-        The statement and, with the loop analysis, the largest real eigenvalue of ``A_psi`` at
-        the one configuration ``q*`` (``available: false`` in the data).
+    RobustResult
+        Searched on the default number of configurations, verified (and scanned) on
+        :data:`~imdob.robust.defaults.ROBOT_DENSE`, the search with its refinement cut at
+        :data:`ROBOT_TIME_LIMIT` seconds, no scale bisection.
     """
-    blocks: list[Block] = [Paragraph(ROBOT_UNAVAILABLE[0].upper() + ROBOT_UNAVAILABLE[1:] + ".")]
-    data: dict[str, Any] = {"available": False, "reason": ROBOT_UNAVAILABLE}
-    loop = context.get("loop")
-    if loop is not None:
-        value = loop.a_psi_max_real
-        hurwitz = "Hurwitz" if value < 0 else "**not Hurwitz**"
-        blocks.append(
-            Paragraph(
-                f"What section 3 shows instead, for the {loop.loop.label} only (one "
-                "configuration: not a sampled check, not for all q): A_psi (eq. 14) of (M(q*), "
-                f"M-bar(q*)) is {hurwitz}, largest real eigenvalue {fmt(value)}; the linearised "
-                f"closed loop there is {'stable' if loop.stable['proposed'] else '**UNSTABLE**'} "
-                "with the proposed observer."
-            )
+    return robust_analysis(scenario, "configuration", scale=False, time_limit=ROBOT_TIME_LIMIT)
+
+
+def _findings(r: RobustResult) -> tuple[str, ...]:
+    """The bullet points of one set: what it holds, what the searches found, how it ended."""
+    items = [f"{r.uncertainty.description}. {r.search.message}."]
+    local = r.hurwitz.local
+    if local is not None:
+        sign = "Hurwitz" if r.hurwitz.hurwitz else "**not Hurwitz**"
+        items.append(
+            f"A_psi is {sign} on the {r.dense.n_samples} sampled configurations and at the "
+            f"worst point the local search found ({local.evaluations} evaluations from the "
+            f"{local.starts} worst samples): max Re eig(A_psi) = {fmt(local.value)}. A search, "
+            "not a proof for all q."
         )
-        data["a_psi_max_real_at_q_star"] = value
-        data["configuration"] = list(loop.loop.configuration or ())
-    return SectionOutput(tuple(blocks), data)
+    if r.refinement is not None:
+        items.append(f"Refinement: {r.refinement.summary}.")
+    between = r.lmi_local
+    if between is not None:
+        found = (
+            "no violation found" if between.value <= 0
+            else "**P_psi violates (15) there: not certified**"
+        )  # fmt: skip
+        items.append(
+            f"Between the samples, a local search for the largest lambda_max(P A + A^T P + I) "
+            f"({between.evaluations} evaluations) reached {fmt(between.value)}: {found}."
+        )
+    if r.uncertainty.axis == "sample":
+        items.append(f"Verdict: {_verdict(r)}; {r.seconds:.1f} s.")
+    return tuple(items)
+
+
+def _verdict(r: RobustResult) -> str:
+    """Holds at the samples, fails (with what shows it), or neither, for a sampled arm."""
+    if r.verified:
+        return (
+            "**condition (15) holds at every sampled configuration** and no violation was found "
+            "between them (a sampled check, not a proof for all q)"
+        )
+    if not r.hurwitz.hurwitz:
+        local, sampled = r.hurwitz.local, float(r.hurwitz.max_real.max())
+        where = f"sampled configuration {r.hurwitz.worst}"
+        if local is not None and local.value > sampled:
+            where = "the configuration the local search found"
+        return (
+            f"**condition (15) FAILS**: A_psi is not Hurwitz at {where} (max Re eig = "
+            f"{fmt(r.hurwitz.value)}), so no P_psi exists"
+        )
+    if r.search.status == "infeasible":
+        return (
+            "**condition (15) FAILS**: no common P_psi exists even for the searched "
+            "configurations (dual matrices prove it)"
+        )
+    return (
+        "**not certified**: no P_psi was shown to hold at every sampled configuration, and "
+        "none was shown not to exist"
+    )
 
 
 def _row(name: str, r: RobustResult) -> tuple[str, ...]:
@@ -136,7 +193,7 @@ def _row(name: str, r: RobustResult) -> tuple[str, ...]:
     v, scale = r.verification, r.scale
     return (
         name,
-        str(r.uncertainty.n_samples),
+        f"{r.uncertainty.n_samples} / {r.dense.n_samples}",
         "yes" if r.hurwitz.hurwitz else "**no**",
         fmt(r.hurwitz.value),
         "**yes**" if r.feasible else f"no ({r.search.status})",
