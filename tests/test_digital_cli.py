@@ -1,8 +1,10 @@
-"""``imdob digital``: JSON keys, results for unstable designs, one-line errors with exit 2."""
+"""``imdob digital``: JSON keys, results for unstable designs, one-line errors with exit 2; the
+sampled-data run of a URDF arm (``--robot``) with every simulation option."""
 
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -101,5 +103,75 @@ def test_single_joint_and_a_simulation(capsys):
 )
 def test_bad_input_is_one_line_and_exit_2(capsys, argv, message):
     code, out, err = run(capsys, "digital", *argv)
+    assert code == 2 and out == ""
+    assert message in err and err.count("\n") == 1
+
+
+THREE_LINK = str(Path(__file__).parent / "data" / "three_link_planar.urdf")
+
+
+def test_robot_simulation_takes_every_simulation_option(capsys):
+    pytest.importorskip("pinocchio")
+    argv = [
+        "digital",
+        "--robot",
+        THREE_LINK,
+        "--sample-rate",
+        "10e3",
+        "--sigma",
+        "0.6",
+        "--simulate",
+        "chen",
+        "--chen-c",
+        "100",
+        "--t-final",
+        "0.05",
+        "--delay",
+        "1",
+        "--method",
+        "tustin",
+        "--torque-limits",
+        "60,40,3",
+        "--encoder-resolution",
+        "1e-5",
+        "--velocity",
+        "difference",
+        "--velocity-cutoff",
+        "500",
+        "--angle-noise",
+        "1e-6",
+        "--frequency-mismatch",
+        "0.01",
+        "--json",
+    ]
+    code, out, err = run(capsys, *argv)
+    assert code == 0 and err == ""
+    sim = json.loads(out)["simulation"]
+    assert (sim["status"], sim["samples"], sim["path"], sim["chen_c"]) == (
+        "finished",
+        501,
+        "generic",
+        100.0,
+    )
+    assert len(sim["metrics"]["peak_torque"]) == 3
+    assert sim["metrics"]["peak_torque"][2] == pytest.approx(3.0)
+    code, out, _ = run(capsys, "digital", "--robot", THREE_LINK, "--simulate", "proposed")
+    assert (
+        code == 0
+        and "sampled-data run (proposed, 3 samples): diverged at t = 0.002 s: |tau1|" in out
+    )
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--torque-limits", "40,15"], "--torque-limits must have one limit per joint (3)"),
+        (["--frequency-mismatch", "0.1,0.2"], "--frequency-mismatch must"),
+        (["--chen-c", "0"], "--chen-c must be > 0, got 0.0"),
+    ],
+)
+def test_robot_bad_input_is_one_line_and_exit_2(capsys, argv, message):
+    pytest.importorskip("pinocchio")
+    code, out, err = run(capsys, "digital", "--robot", THREE_LINK, "--simulate", "ct", *argv)
     assert code == 2 and out == ""
     assert message in err and err.count("\n") == 1

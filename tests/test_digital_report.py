@@ -4,6 +4,7 @@ named as the images reference them, JSON-ready data, and the statements it must 
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -52,3 +53,33 @@ def test_section_with_a_stable_design_and_real_sensors():
     assert "torque limits 40, 15 N m" in markdown
     noise = [p["rms_torque_noise"] for p in part.data["sweep"]["points"] if p["rms_torque_noise"]]
     assert noise and all(max(v) > 0 for v in noise)
+
+
+def test_section_for_a_urdf_arm_runs_the_check_and_says_what_it_skipped(tmp_path):
+    """The 3-link planar arm at 20 kHz (its [digital] table): the prediction checked on the
+    nonlinear arm (stable at 0.8 x, diverging at 1.25 x), the sweep and the mismatch study
+    skipped at their estimated cost, with the command to run them."""
+    pytest.importorskip("pinocchio")
+    from imdob.scenario.robot import robot_template_text
+
+    urdf = Path(__file__).parent / "data" / "three_link_planar.urdf"
+    text = robot_template_text(str(urdf)).replace("t_final = 10.0", "t_final = 1.0")
+    path = tmp_path / "three.toml"
+    path.write_text(
+        text.replace("samples = 10001", "samples = 1001") + "[digital]\nsample_rate = 2e4\n"
+    )
+    part = digital_section(load_scenario(path))
+    markdown = document.to_markdown(list(part.blocks))
+    assert "**20000 Hz**" in markdown and "stable for sigma >= **0.3144**" in markdown
+    assert "Check on the nonlinear arm, sigma = 0.48" in markdown
+    assert "at 0.8 x the run finished, at 1.25 x it diverged at t = " in markdown
+    runs = part.data["verification"]["runs"]
+    assert runs["0.8"]["path"] == "generic" and runs["0.8"]["samples"] > 3000
+    assert "The sigma trade-off and the frequency-mismatch study were skipped" in markdown
+    assert "imdob digital --sample-rate 20000 --sigma S --simulate proposed" in markdown
+    # the cost is a fixed estimate (not this machine's speed): runs x 20001 samples x 120 us
+    cost = part.data["study_cost"]
+    assert cost["samples"] == 20001 and cost["seconds_per_sample"] == pytest.approx(120e-6)
+    assert cost["seconds"] == pytest.approx(cost["runs"] * 20001 * 120e-6) and cost["seconds"] > 30
+    assert set(part.figures) == {"digital_limits"} and "sweep" not in part.data
+    json.dumps(to_jsonable(part.data), allow_nan=False)

@@ -1,14 +1,15 @@
-"""The sampled-data simulation on the nonlinear 2-link arm.
+"""The sampled-data simulation on the nonlinear 2-link arm and on a URDF arm (3-link planar).
 
 References: the continuous simulation (:func:`imdob.simulation.simulate.simulate`, LSODA at
 tight tolerances) as ``Ts -> 0``; the linear prediction of :mod:`imdob.digital.linear` (stable
-at 0.8 times the limit, diverging at 1.25 times); SciPy's DOP853 on the arm's own
-``acceleration`` for the integration between samples.
+at 0.8 times the limit, diverging at 1.25 times); SciPy's DOP853 on ``M(q)^-1 (u - N)`` for the
+integration between samples; the generic NumPy path against the 2-link float path.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -167,3 +168,136 @@ def test_true_disturbance_moves_the_model_frequencies_only():
 def test_bad_input_is_one_input_error(settings, kwargs, message):
     with pytest.raises(InputError, match=message):
         simulate_digital(PAPER, settings, **kwargs)
+
+
+# ----------------------------------------------------------------------------- both paths
+@pytest.mark.parametrize(
+    ("controller", "settings", "kwargs"),
+    [
+        ("proposed", DigitalSettings(), {"sigma": 0.3}),
+        (
+            "proposed",
+            DigitalSettings(method="tustin", delay=1, torque_limits=(30.0, 8.0)),
+            {"sigma": 0.3},
+        ),
+        (
+            "proposed",
+            DigitalSettings(
+                method="euler", velocity="difference", velocity_cutoff=200.0, angle_noise=1e-5
+            ),
+            {"sigma": 0.3},
+        ),
+        ("chen", DigitalSettings(method="tustin", torque_limits=(30.0, 8.0)), {"chen_c": 100.0}),
+        ("chen", DigitalSettings(velocity_noise=1e-3), {"chen_c": 100.0}),
+        ("ct", DigitalSettings(), {}),
+        ("proposed", DigitalSettings(), {"sigma": 0.01}),  # diverges at t = 3 ms
+    ],
+)
+def test_generic_path_equals_the_float_path_on_the_paper_arm(controller, settings, kwargs):
+    """The NumPy path of any arm against the 2-link float path: measured 5e-15 rad and 5e-13
+    N m at most (closed-form M^-1 and 2 x 2 exponentials against eigh and aba-free NumPy)."""
+    fast = simulate_digital(SHORT, settings, controller, **kwargs)
+    generic = simulate_digital(SHORT, settings, controller, generic=True, **kwargs)
+    assert (fast.path, generic.path) == ("two-link floats", "generic")
+    assert (fast.status, fast.message) == (generic.status, generic.message)
+    assert fast.t.size == generic.t.size
+    assert np.max(np.abs(fast.q - generic.q)) < 1e-13
+    assert np.max(np.abs(fast.u - generic.u)) < 1e-10 * max(1.0, np.max(np.abs(fast.u)))
+
+
+# ----------------------------------------------------------------------------- URDF arms
+@pytest.fixture(scope="module")
+def three_link():
+    pytest.importorskip("pinocchio")
+    from imdob.scenario.model import robot_scenario
+
+    path = Path(__file__).parent / "data" / "three_link_planar.urdf"
+    return robot_scenario(str(path)).replace(t_final=0.5, samples=501)
+
+
+def test_urdf_arm_runge_kutta_steps_against_dop853(three_link):
+    """Measured 2.6e-13 rad (3-link, 1 kHz, one step per sample); DOP853 on M^-1 (u - N) from
+    crba and nonLinearEffects, independent of the run's aba."""
+    run = simulate_digital(three_link, DigitalSettings(), "ct", t_final=0.1)
+    assert run.path == "generic" and run.substeps == 1
+    assert plant_integration_error(three_link, run, samples=30) < 1e-12
+
+
+def test_urdf_arm_approaches_the_continuous_simulation(three_link):
+    """Exact sensors, zoh: the distance to LSODA (rtol 1e-10) halves with Ts -- the hold's
+    first-order error -- measured 1.04e-4 and 5.2e-5 rad at 1e-4 and 5e-5 s (ratio 2.000)."""
+    reference = simulate(three_link, "ct", rtol=1e-10, atol=1e-12)
+    errors = []
+    for T in (1e-4, 5e-5):
+        run = simulate_digital(three_link, DigitalSettings(sample_period=T), "ct")
+        errors.append(float(np.max(np.abs(run.q[:, :: round(1e-3 / T)] - reference.q))))
+    assert errors[0] / errors[1] == pytest.approx(2.0, rel=0.02)
+    assert errors[1] < 1e-4
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("controller", "kwargs", "periods", "bound"),
+    [
+        ("proposed", {"sigma": 0.5}, (4e-5, 2e-5), 0.02),
+        ("chen", {"chen_c": 100.0}, (1e-4, 5e-5), 3e-3),
+    ],
+)
+def test_urdf_arm_observers_approach_the_continuous_simulation(
+    three_link, controller, kwargs, periods, bound
+):
+    """Measured: proposed 0.0202 -> 0.0103 rad (ratio 1.96), Chen 3.57e-3 -> 1.73e-3 (2.06)."""
+    reference = simulate(three_link.replace(**kwargs), controller, rtol=1e-10, atol=1e-12)
+    errors = []
+    for T in periods:
+        run = simulate_digital(three_link, DigitalSettings(sample_period=T), controller, **kwargs)
+        errors.append(float(np.max(np.abs(run.q[:, :: round(1e-3 / T)] - reference.q))))
+    assert errors[0] / errors[1] == pytest.approx(2.0, rel=0.05)
+    assert errors[1] < bound
+
+
+def test_urdf_arm_sensors_saturation_delay_and_divergence(three_link):
+    limits = (60.0, 40.0, 3.0)
+    settings = DigitalSettings(
+        sample_period=1e-4,
+        delay=1,
+        torque_limits=limits,
+        encoder_resolution=1e-5,
+        velocity="difference",
+        velocity_cutoff=500.0,
+        angle_noise=1e-6,
+    )
+    run = simulate_digital(three_link, settings, "chen", chen_c=100.0, t_final=0.2)
+    assert run.success and run.q.shape == (3, 2001)
+    assert run.joint_names == ("joint1", "joint2", "joint3")
+    np.testing.assert_array_equal(run.u[:, 0], 0.0)
+    clipped = np.clip(run.tau[:, :-1], -np.array(limits)[:, None], np.array(limits)[:, None])
+    np.testing.assert_array_equal(run.u[:, 1:], clipped)
+    assert run.metrics().peak_torque[2] == pytest.approx(3.0) and run.metrics().saturated_share > 0
+    again = simulate_digital(three_link, settings, "chen", chen_c=100.0, t_final=0.2)
+    np.testing.assert_array_equal(run.u, again.u)
+    unstable = simulate_digital(three_link, DigitalSettings(), "proposed", sigma=0.3)
+    assert unstable.status == "diverged" and unstable.t_failure < 0.01
+    assert unstable.message.startswith(f"diverged at t = {unstable.t_failure:.4g} s: |tau")
+    assert np.all(np.isfinite(unstable.q))
+
+
+@pytest.mark.parametrize(
+    ("settings", "message"),
+    [
+        (DigitalSettings(torque_limits=(1.0, 2.0)), "digital.torque_limits must have one limit"),
+        (DigitalSettings(frequency_mismatch=(0.1, 0.2)), "digital.frequency_mismatch must"),
+    ],
+)
+def test_urdf_arm_bad_lengths_are_one_input_error(three_link, settings, message):
+    with pytest.raises(InputError, match=message):
+        simulate_digital(three_link, settings, "ct")
+
+
+def test_run_figure_has_a_panel_per_joint(three_link):
+    run = simulate_digital(three_link, DigitalSettings(), "ct", t_final=0.05)
+    fig = run.plot(kind="torque")
+    titles = [ax.get_title() for ax in fig.axes if ax.get_visible()]
+    assert titles == ["joint1", "joint2", "joint3"]
+    paper = simulate_digital(SHORT, DigitalSettings(), "ct", t_final=0.05)
+    assert len(paper.plot().axes) == 2

@@ -54,7 +54,8 @@ def test_report_sections_for_a_robot(report, capsys) -> None:
     assert "| joint | ct | proposed, sigma = 0.1 | proposed, sigma = 0.01 | Chen |" in text
     assert "Chen's gain** X = c L_7" in text and "d1" not in text.split("## 7.")[1]
     digital = text.split("## 6. Digital implementation")[1].split("## 7.")[0]
-    assert "run on the paper's 2-link arm only so far" in digital or "No sigma is stable" in digital
+    # the template's mu = 50 on the Panda's light wrist: no sigma is stable at 1 kHz
+    assert "No sigma is stable at this rate: nothing to simulate." in digital
     results = json.loads((out / "results.json").read_text())
     configuration = results["robustness"]["configuration"]
     assert configuration["n"] == 7 and configuration["hurwitz_samples"] == 4096

@@ -7,8 +7,9 @@ none -- the paper itself is continuous-time -- and every option overrides one ke
 with ``--m-bar X`` one joint is analysed alone with model inertia X and actual inertia ``--m``
 (default: X times that joint's actual/nominal ratio at q*). A design that is unstable at the
 rate is a result (exit 0) that says so. ``--simulate CONTROLLER`` also runs the sampled-data
-loop on the nonlinear arm; ``--curves`` adds the limit over a sigma grid for every method and
-delay (drawn in the report section).
+loop on the nonlinear arm -- the paper's or a URDF arm (``--robot``), with every option above;
+``--curves`` adds the limit over a sigma grid for every method and delay (drawn in the report
+section).
 """
 
 from __future__ import annotations
@@ -65,6 +66,7 @@ def register(
         target = rate if key in ("sample_rate", "sample_period") else parser
         target.add_argument(key_name("--", key), metavar=metavar, help=text)
     parser.add_argument("--sigma", metavar="S", help="override controller.sigma, 0 < S < 1")
+    parser.add_argument("--chen-c", metavar="C", help="override controller.chen_c, C > 0")
     parser.add_argument("--m-bar", metavar="X", help="analyse one joint with model inertia X")
     parser.add_argument("--m", metavar="Y", help="actual inertia with --m-bar")
     parser.add_argument("--joint", metavar="J", help="joint for --m-bar (default 1)")
@@ -89,6 +91,9 @@ def run(args: argparse.Namespace) -> CommandOutput:
     from imdob.scenario.digital import digital_from_mapping
 
     scenario = apply_design_options(load_scenario_from_args(args), args)
+    if args.chen_c is not None:
+        chen_c = require_positive("--chen-c", parse_expression("--chen-c", args.chen_c))
+        scenario = scenario.replace(chen_c=chen_c)
     base, notes = scenario_settings(scenario)
     settings = digital_from_mapping(_merged(base, args), "--")
     settings.validate_for(scenario.n, scenario.t_final, len(scenario.frequencies), "--")

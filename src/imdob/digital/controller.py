@@ -40,17 +40,38 @@ at zero torque). With ``v = qd'' + kp (qd - q) + kd (qd' - q')`` and ``M-bar = M
   low-pass with ``S = Ts X M-bar(q_k)^-1``) fed with the saturated torque ``u = sat(tau)``,
   ``d-hat = z + X q'``, ``tau = M-bar v + N-bar - d-hat``. With ``tustin`` the low-pass has a
   direct feedthrough, and ``tau_k`` solves ``tau = a + D sat(tau)`` (:func:`solve_saturated`).
+
+:func:`digital_law` writes these difference equations for any arm model
+(:class:`~imdob.plant.base.Manipulator`) with ``(n,)`` vectors: ``M-bar(q_k)`` and
+``N-bar(q_k, q'_k)`` from the model, the zeta filter's ``Psi`` and ``Phi`` from the eigenvalues
+of the symmetric ``S = Ts (mu / sigma) M-bar^-1`` (:func:`spectral_lowpass`), Chen's from
+:meth:`~imdob.digital.methods.Discretization.lowpass`. The sampled-data simulation runs it for
+every arm; for the paper's 2-link arm it has the same equations written on floats
+(:mod:`imdob.digital.simulate`), which agree with these to round-off (tested).
 """
 
 from __future__ import annotations
 
 import itertools
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from imdob._registry import Registry
+from imdob.controllers import chen_gain
+from imdob.digital.methods import DISCRETIZATIONS, Discretization
 from imdob.observer.internal_model import InternalModel, output_row, shift_matrix
+
+if TYPE_CHECKING:  # pragma: no cover
+    from imdob.plant.base import Manipulator
+    from imdob.scenario.digital import DigitalSettings
+    from imdob.scenario.model import Scenario
+
+#: A joint vector of floats: a tuple on the 2-link float path, an ndarray on the generic one.
+Vector = Sequence[float]
+#: ``law(k, q_k, q'_k) -> (tau_k, sat(tau_k))`` from the measured angles and rates.
+Law = Callable[[int, Vector, Vector], tuple[Vector, Vector]]
 
 #: The controllers a digital study can implement.
 CONTROLLERS: Registry[str] = Registry(
@@ -140,3 +161,214 @@ def solve_saturated(
         if inside and beyond:
             return tau
     raise ArithmeticError("tau = a + D sat(tau) has no solution for these limits")
+
+
+def saturation(limits: Sequence[float] | None) -> Callable[[Vector], Vector]:
+    """``sat(tau)``: joint ``i`` clipped to ``+-limits[i]`` (the identity without limits).
+
+    Parameters
+    ----------
+    limits : sequence of float or None
+        ``(n,)``, each ``> 0``.
+
+    Returns
+    -------
+    callable
+        ``sat(tau) -> tuple of float`` (``tau`` itself without limits).
+
+    Examples
+    --------
+    >>> saturation([1.0, 2.0])((3.0, -3.0))
+    (1.0, -2.0)
+    """
+    if limits is None:
+        return lambda tau: tau
+    highs = tuple(float(b) for b in limits)
+    lows = tuple(-b for b in highs)
+
+    def sat(tau: Vector) -> Vector:
+        return tuple(map(min, highs, map(max, lows, tau)))
+
+    return sat
+
+
+def internal_model_recursion(
+    scenario: Scenario, method: Discretization, sample_period: float
+) -> tuple[np.ndarray, float]:
+    """The discrete ``C(s)`` of every joint as one row update (module docstring).
+
+    A joint's row ``[eta_k, w_k]`` (``w_k = r_k + (sat(tau_k) - tau_k) / Dd``, the conditioned
+    input) times ``E = [[Ad^T, Ad^T Cd^T], [Bd^T, Bd^T Cd^T]]`` is ``[eta_k+1, Cd eta_k+1]``:
+    the state and the next output's part without feedthrough, ``tau_k+1 = Cd eta_k+1 + Dd r``.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Its internal model (frequencies, ``alpha``, ``sigma``).
+    method : Discretization
+    sample_period : float
+        [s].
+
+    Returns
+    -------
+    E : ndarray, shape (nu + 1, nu + 1)
+    Dd : float
+        The feedthrough.
+    """
+    nu = scenario.internal_model.nu
+    Ad, Bd, Cd, Dd = method.lti(*internal_model_controller(scenario.internal_model), sample_period)
+    ext = np.zeros((nu + 1, nu + 1))
+    ext[:nu, :nu], ext[nu, :nu] = Ad.T, Bd[:, 0]
+    ext[:, nu] = ext[:, :nu] @ Cd[0]
+    return ext, float(Dd[0, 0])
+
+
+def spectral_lowpass(
+    method: Discretization, gain: float, M: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(Psi, Phi)`` of the low-pass with ``S = gain M^-1``, ``M`` symmetric positive definite.
+
+    ``S`` is symmetric with the eigenvectors ``V`` of ``M`` and eigenvalues ``gain / lambda_i``,
+    so ``Psi = V psi(S_i) V^T`` and ``Phi = V phi(S_i) V^T`` with each mode's scalar
+    ``psi, phi`` from :attr:`Discretization.lowpass_2x2` of diagonal pairs: for ``zoh`` the
+    exponential of an ``n x n`` matrix costs one ``eigh`` instead of 18 products (7 joints:
+    about 15 us instead of 80).
+
+    Parameters
+    ----------
+    method : Discretization
+    gain : float
+        ``Ts mu / sigma`` for the zeta filter.
+    M : ndarray, shape (n, n)
+
+    Returns
+    -------
+    tuple of ndarray
+        ``Psi`` and ``Phi``, each ``(n, n)``.
+    """
+    lam, V = np.linalg.eigh(M)
+    s = (gain / lam).tolist()
+    s += s[-1:] * (len(s) % 2)  # an even count: the last mode twice
+    psi, phi = [], []
+    for a, d in zip(s[::2], s[1::2], strict=True):
+        (p1, _, _, p2), (f1, _, _, f2) = method.lowpass_2x2(a, 0.0, 0.0, d)
+        psi += [p1, p2]
+        phi += [f1, f2]
+    n = lam.size
+    return (V * psi[:n]) @ V.T, (V * phi[:n]) @ V.T
+
+
+def digital_law(
+    scenario: Scenario,
+    settings: DigitalSettings,
+    controller: str,
+    references: np.ndarray,
+    model: Manipulator | None = None,
+) -> Law:
+    """The controller's difference equations (module docstring) for any arm model.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Gains, ``mu``, ``sigma``, Chen's ``c``, internal model.
+    settings : DigitalSettings
+        Sample period, method, torque limits.
+    controller : {"proposed", "chen", "ct"}
+    references : ndarray, shape (3, n, K)
+        ``qd``, ``qd'``, ``qd''`` at the samples.
+    model : Manipulator, optional
+        The controller's model (default the scenario's nominal arm).
+
+    Returns
+    -------
+    callable
+        ``law(k, q, q') -> (tau, sat(tau))``, ``(n,)`` arrays; it keeps the controller's
+        state, so call it once per sample, ``k = 0, 1, ...``.
+
+    Examples
+    --------
+    >>> from imdob.scenario.digital import DigitalSettings
+    >>> from imdob.scenario.model import load_scenario
+    >>> paper = load_scenario()
+    >>> refs = np.zeros((3, 2, 1))
+    >>> law = digital_law(paper, DigitalSettings(), "ct", refs)
+    >>> tau, u = law(0, np.zeros(2), np.zeros(2))
+    >>> bool(np.allclose(tau, paper.arm("nominal").gravity(np.zeros(2))))
+    True
+    """
+    model = scenario.arm("nominal") if model is None else model
+    method = DISCRETIZATIONS[settings.method]
+    T = settings.sample_period
+    refs = np.ascontiguousarray(np.moveaxis(references, 2, 0))  # (K, 3, n)
+    n = references.shape[1]
+    kp, kd = scenario.kp, scenario.kd
+    sat = saturation(settings.torque_limits)
+    inertia, bias = model.inertia, model.bias
+
+    def outer(k: int, q: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``M-bar(q)`` and ``v = qd'' + kp (qd - q) + kd (qd' - q')``."""
+        qd, dqd, ddqd = refs[k]
+        return inertia(q), ddqd + kp * (qd - q) + kd * (dqd - w)
+
+    if controller == "ct":
+
+        def computed_torque(k: int, q: Vector, w: Vector) -> tuple[np.ndarray, np.ndarray]:
+            q, w = np.asarray(q, dtype=float), np.asarray(w, dtype=float)
+            M, v = outer(k, q, w)
+            tau = M @ v + bias(q, w)
+            return tau, np.asarray(sat(tau), dtype=float)
+
+        return computed_torque
+    state: dict[str, np.ndarray] = {}  # zeta, or Chen's z, carried to the next sample
+
+    if controller == "proposed":
+        g = scenario.mu / scenario.sigma
+        ext, dd = internal_model_recursion(scenario, method, T)
+        nu = ext.shape[0] - 1
+        state["row"] = np.zeros((n, nu + 1))  # eta(0) = 0
+
+        def proposed(k: int, q: Vector, w: Vector) -> tuple[np.ndarray, np.ndarray]:
+            q, w = np.asarray(q, dtype=float), np.asarray(w, dtype=float)
+            M, v = outer(k, q, w)
+            psi, phi = spectral_lowpass(method, T * g, M)
+            xi = w if k == 0 else state["xi"]  # zeta(0) = q'(0): the filter starts at rest
+            x = psi @ (xi - w)  # zeta - q'
+            state["xi"] = w + phi @ x
+            r = M @ v + g * x  # r = tau_r - tau_p-hat
+            row = state["row"]
+            tau = row[:, nu] + dd * r
+            u = np.asarray(sat(tau), dtype=float)
+            row[:, nu] = r + (u - tau) / dd
+            state["row"] = row @ ext
+            return tau, u
+
+        return proposed
+
+    X = chen_gain(scenario.chen_c, n)
+    implicit = method.name == "tustin"
+    limits = settings.torque_limits
+
+    def chen(k: int, q: Vector, w: Vector) -> tuple[np.ndarray, np.ndarray]:
+        q, w = np.asarray(q, dtype=float), np.asarray(w, dtype=float)
+        M, v = outer(k, q, w)
+        n_bar = bias(q, w)
+        tau_r, xw = M @ v + n_bar, X @ w
+        S = T * np.linalg.solve(M.T, X.T).T  # Ts X M-bar^-1
+        psi, phi = method.lowpass(S)
+        if k == 0 or not implicit:
+            z = -xw if k == 0 else state["xi"]  # d-hat(0) = 0
+            tau = tau_r - z - xw
+            u = np.asarray(sat(tau), dtype=float)
+        else:  # z = c + Psi (xi - c), c = N-bar - sat(tau) - X q': tau = a + (I - Psi) sat(tau)
+            a = tau_r - n_bar - psi @ (state["xi"] - n_bar + xw)
+            tau = a + S @ a / 2  # (I - (I - Psi))^-1 = I + S / 2
+            u = np.asarray(sat(tau), dtype=float)
+            if np.any(u != tau):
+                tau = solve_saturated(a, np.eye(n) - psi, limits)
+                u = np.asarray(sat(tau), dtype=float)
+            z = tau_r - xw - tau
+        c = n_bar - u - xw
+        state["xi"] = c + phi @ (z - c)
+        return tau, u
+
+    return chen

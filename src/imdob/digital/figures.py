@@ -245,6 +245,10 @@ def mismatch_figure(study: MismatchStudy) -> Figure:
 def plot_run(run: DigitalRun, ax: Axes | None = None, kind: str = "error") -> Figure:
     """The tracking error (``kind="error"``) or applied torque (``"torque"``) of a run.
 
+    Given ``ax``, every joint is a line on it; otherwise each joint gets its own panel (two
+    columns from four joints on, shared time axis), titled with the joint's name: the scales
+    of a robot's joints differ by orders of magnitude (shoulder and wrist torques).
+
     Parameters
     ----------
     run : DigitalRun
@@ -257,14 +261,33 @@ def plot_run(run: DigitalRun, ax: Axes | None = None, kind: str = "error") -> Fi
     """
     if kind not in ("error", "torque"):
         raise InputError.rule("kind", "be 'error' or 'torque'", kind)
-    fig, ax = _axes(ax, (7.0, 4.0))
     values, label = (run.e, "qd - q [rad]") if kind == "error" else (run.u, "applied torque [N m]")
-    for i, row in enumerate(values):
-        ax.plot(run.t, row, lw=1.0, label=f"joint {i + 1}")
+    names = run.joint_names or tuple(f"joint {i + 1}" for i in range(values.shape[0]))
     s = run.settings
-    ax.set_xlabel("Time [s]")
-    ax.set_ylabel(label)
-    ax.set_title(f"{run.controller}, {s.sample_rate:g} Hz {s.method}: {run.summary}", fontsize=10)
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="best", **LEGEND)
+    title = f"{run.controller}, {s.sample_rate:g} Hz {s.method}: {run.summary}"
+    if ax is not None:
+        fig = ax.get_figure()
+        for name, row in zip(names, values, strict=True):
+            ax.plot(run.t, row, lw=1.0, label=name)
+        ax.set_xlabel("Time [s]")
+        ax.set_ylabel(label)
+        ax.set_title(title, fontsize=10)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", **LEGEND)
+        return fig
+    n = values.shape[0]
+    cols = 1 if n < 4 else 2
+    rows = -(-n // cols)
+    fig = Figure(figsize=(7.0 if cols == 1 else 10.0, 1.2 + 1.6 * rows), layout="constrained")
+    axes = fig.subplots(rows, cols, sharex=True, squeeze=False).ravel()
+    for i, (panel, name, row) in enumerate(zip(axes, names, values, strict=False)):
+        panel.plot(run.t, row, lw=1.0, color=f"C{i % 10}")
+        panel.set_title(name, fontsize=9)
+        panel.grid(True, alpha=0.3)
+    for panel in axes[n:]:
+        panel.set_visible(False)
+    for panel in axes[max(0, n - cols) : n]:
+        panel.set_xlabel("Time [s]")
+    fig.supylabel(label, fontsize=10)
+    fig.suptitle(title, fontsize=10)
     return fig

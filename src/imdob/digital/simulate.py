@@ -1,10 +1,10 @@
-"""Sampled-data simulation: the digital controller on the full nonlinear 2-link arm.
+"""Sampled-data simulation: the digital controller on the full nonlinear arm (any serial arm).
 
 At ``t_k = k Ts`` (``k = 0 .. floor(t_final / Ts)``) the controller of
 :mod:`imdob.digital.controller` reads the sensors and computes ``tau_k`` with its difference
 equations; the torque it commands is held until the next sample (zero-order hold, after the
 saturation and the computation delay). Between samples the arm (``M(q) q'' + N(q, q') = u +
-tau_d(t)``, the scenario's actual parameters, ``tau_d`` with its true -- possibly mismatched --
+tau_d(t)``, the scenario's actual arm, ``tau_d`` with its true -- possibly mismatched --
 frequencies) is integrated with the classical 4th-order Runge-Kutta method, ``substeps`` steps
 per sample (default: steps of at most :data:`MAX_STEP`). The torque is constant over a sample,
 so the arm's right-hand side is smooth there and RK4 converges at 4th order: at 1 kHz with one
@@ -16,14 +16,26 @@ Sensors (:class:`~imdob.scenario.digital.DigitalSettings`): ``q`` plus white noi
 the encoder resolution (rounded to the nearest count); ``q'`` exact (plus its own noise) or the
 backward difference of the measured ``q`` (the arm assumed to have moved at ``q'(0)`` before
 ``t = 0``), optionally low-passed. The noise is drawn up front from
-``numpy.random.default_rng(noise_seed)``.
+``numpy.random.default_rng(noise_seed)``, an ``(n, K)`` array per noise.
 
-The hot loop is plain Python on floats (NumPy only for the ``2 x nu`` internal-model update):
-about 10-15 us per sample on the 2-core machine, so 10 s at 1 kHz take about 0.15 s and at
-20 kHz about 3 s. A run whose errors or commanded torque leave their bounds
+Two paths share the sample loop (:func:`_run`: sensors, law, delay, divergence check) and
+differ in the arithmetic per sample:
+
+* ``generic`` -- any :class:`~imdob.plant.base.Manipulator` (a URDF arm on Pinocchio): the law
+  is :func:`~imdob.digital.controller.digital_law` on ``(n,)`` arrays, the RK4 steps call the
+  arm's forward dynamics (``aba``). Measured 120-220 us per sample for the 6-joint UR5 on the
+  shared 2-core machine (four ``aba`` calls, ``M-bar``, an ``eigh`` and some 40 NumPy
+  operations on 6-vectors), so 10 s at 1 kHz take 1-2 s.
+* ``two-link floats`` -- the paper's :class:`~imdob.plant.two_link.TwoLinkArm`: the same
+  equations written on Python floats (``M``, ``M^-1``, ``N`` and the 2 x 2 low-passes in closed
+  form; NumPy only for the ``2 x nu`` internal-model update), about 10-15 us per sample,
+  10 to 25 times less than the generic path on this arm (whose NumPy forward dynamics cost
+  30 us a call). The two agree to round-off (tested: 5e-15 rad).
+
+A run whose errors or commanded torque leave their bounds
 (:class:`~imdob.simulation.closed_loop.RunLimits`; the torque bound is 100 times the largest
 torque the task needs, :func:`task_torque`) is stopped and returned as ``diverged`` with the
-time and the quantity (never raised).
+time and the quantity (never raised; a NaN fails every bound).
 """
 
 from __future__ import annotations
@@ -32,6 +44,7 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from operator import add, sub
 from typing import Any
 
 import numpy as np
@@ -40,9 +53,18 @@ from matplotlib.figure import Figure
 
 from imdob.controllers import chen_gain
 from imdob.digital import figures
-from imdob.digital.controller import CONTROLLERS, internal_model_controller, solve_saturated
+from imdob.digital.controller import (
+    CONTROLLERS,
+    Law,
+    Vector,
+    digital_law,
+    internal_model_recursion,
+    saturation,
+    solve_saturated,
+)
 from imdob.digital.methods import DISCRETIZATIONS
 from imdob.errors import InputError
+from imdob.plant.base import Manipulator
 from imdob.plant.two_link import TwoLinkArm
 from imdob.scenario.digital import DigitalSettings
 from imdob.scenario.model import MAX_SAMPLES, Scenario, Signal, Sinusoid, signals_at
@@ -52,8 +74,6 @@ from imdob.simulation.closed_loop import RunLimits
 MAX_STEP = 1e-3
 #: Default divergence bound on the commanded torque, in units of :func:`task_torque`.
 DIVERGENCE_FACTOR = 100.0
-
-Law = Callable[[int, float, float, float, float], tuple[float, float, float, float]]
 
 
 @dataclass(frozen=True)
@@ -107,6 +127,10 @@ class DigitalRun:
     substeps : int
         Runge-Kutta steps per sample.
     wall_seconds : float
+    joint_names : tuple of str
+        The arm's, for tables and figures.
+    path : {"generic", "two-link floats"}
+        Which arithmetic ran (module docstring).
     """
 
     controller: str
@@ -126,6 +150,8 @@ class DigitalRun:
     t_failure: float | None
     substeps: int
     wall_seconds: float
+    joint_names: tuple[str, ...] = ()
+    path: str = "generic"
 
     @property
     def success(self) -> bool:
@@ -174,6 +200,7 @@ class DigitalRun:
                 "ss_max": "second half of the horizon",
             },
             "substeps": self.substeps,
+            "path": self.path,
             "wall_seconds": self.wall_seconds,
         }
 
@@ -224,8 +251,9 @@ def simulate_digital(
     t_final: float | None = None,
     substeps: int | None = None,
     limits: RunLimits | None = None,
+    generic: bool = False,
 ) -> DigitalRun:
-    """Simulate the sampled-data loop of the scenario's 2-link arm (module docstring).
+    """Simulate the sampled-data loop of the scenario's arm (module docstring).
 
     Parameters
     ----------
@@ -245,6 +273,9 @@ def simulate_digital(
         :data:`DIVERGENCE_FACTOR` times :func:`task_torque` on the commanded torque (a sampled
         loop past its limit can swing the arm around for seconds with errors of several rad
         and 1e4 N m before any looser bound trips).
+    generic : bool
+        Run the NumPy path of any arm even for the paper's 2-link arm (to check the float
+        path against it; about ten times slower there).
 
     Returns
     -------
@@ -254,16 +285,15 @@ def simulate_digital(
     ------
     InputError
         Bad settings for this scenario (limits of the wrong length, a sample period longer
-        than the horizon, a mismatch of the wrong length), too many samples, or an arm that is
-        not a :class:`TwoLinkArm`.
+        than the horizon, a mismatch of the wrong length) or too many samples.
 
     Examples
     --------
     >>> from imdob.scenario.model import load_scenario
     >>> run = simulate_digital(load_scenario(), DigitalSettings(), "proposed", sigma=0.3,
     ...                        t_final=1.0)
-    >>> run.status, run.t.size
-    ('finished', 1001)
+    >>> run.status, run.t.size, run.path
+    ('finished', 1001, 'two-link floats')
     """
     settings = DigitalSettings() if settings is None else settings
     CONTROLLERS.check(controller)
@@ -288,128 +318,132 @@ def simulate_digital(
     elif not (isinstance(substeps, int) and substeps >= 1):
         raise InputError.rule("substeps", "be an integer >= 1", substeps)
     plant, model = scenario.arm("actual"), scenario.arm("nominal")
-    if not (isinstance(plant, TwoLinkArm) and isinstance(model, TwoLinkArm)):
-        raise InputError.rule("arm", "be a TwoLinkArm for the sampled-data simulation", plant)
+    floats = not generic and isinstance(plant, TwoLinkArm) and isinstance(model, TwoLinkArm)
     if limits is None:
         limits = RunLimits(torque=DIVERGENCE_FACTOR * task_torque(scenario))
     start = time.perf_counter()
     t = np.arange(count + 1) * T
     fine = np.arange(2 * substeps * count + 1) * (T / (2 * substeps))
     disturbance = signals_at(true_disturbance(scenario, settings), fine)
-    references = np.vstack([signals_at(scenario.reference, t, order) for order in (0, 1, 2)])
-    law = _law(scenario, settings, controller, model, references)
+    references = np.stack([signals_at(scenario.reference, t, order) for order in (0, 1, 2)])
+    if floats:
+        law = _two_link_law(scenario, settings, controller, model, references)
+        step = _two_link_step(plant, disturbance, T, substeps)
+        within = _two_link_within(references, limits)
+    else:
+        law = digital_law(scenario, settings, controller, references, model)
+        step = _rk4_step(plant, disturbance, T, substeps)
+        within = _within(references, limits)
     data, status, message, failure = _run(
-        scenario, settings, plant, law, references, disturbance, count, substeps, limits
+        scenario, settings, law, step, within, references, count, limits
     )
     q, dq, tau, u = data
-    qd = references[0:2, : q.shape[1]]
+    size = q.shape[1]
+    qd = references[0, :, :size]
     return DigitalRun(
         controller=controller,
         settings=settings,
         sigma=scenario.sigma,
         chen_c=scenario.chen_c,
-        t=t[: q.shape[1]],
+        t=t[:size],
         q=q,
         dq=dq,
         qd=qd,
         e=qd - q,
         tau=tau,
         u=u,
-        tau_d=disturbance[:, : 2 * substeps * q.shape[1] : 2 * substeps],
+        tau_d=disturbance[:, : 2 * substeps * size : 2 * substeps],
         status=status,
         message=message,
         t_failure=failure,
         substeps=substeps,
         wall_seconds=time.perf_counter() - start,
+        joint_names=tuple(plant.joint_names),
+        path="two-link floats" if floats else "generic",
     )
+
+
+#: ``step(k, q_k, q'_k, u_k) -> (q_k+1, q'_k+1)``: the arm over one sample, the torque held.
+Step = Callable[[int, Vector, Vector, Vector], tuple[Vector, Vector]]
+#: ``within(k, q_k, q'_k, tau_k)``: whether the errors and the torque are inside their bounds.
+Within = Callable[[int, Vector, Vector, Vector], bool]
 
 
 def _run(
     scenario: Scenario,
     settings: DigitalSettings,
-    arm: TwoLinkArm,
     law: Law,
+    step: Step,
+    within: Within,
     references: np.ndarray,
-    disturbance: np.ndarray,
     count: int,
-    substeps: int,
     limits: RunLimits,
 ) -> tuple[tuple[np.ndarray, ...], str, str, float | None]:
-    """The sample loop: sensors, law, hold, RK4 between samples, divergence check."""
-    T = settings.sample_period
-    h = T / substeps
-    d1, d3, hh, k1, k2 = arm.d1, arm.d3, arm.h, arm.k1, arm.k2
-    cos, sin = math.cos, math.sin
+    """The sample loop of both paths: sensors, law, delay, record, divergence check, step.
 
-    def acc(q1: float, q2: float, w1: float, w2: float, f1: float, f2: float):
-        """``q'' = M(q)^-1 (f - N(q, q'))`` of the actual arm (``f = u + tau_d``)."""
-        c2 = hh * cos(q2)
-        hs = hh * sin(q2)
-        g2 = k2 * cos(q1 + q2)
-        b1 = f1 + hs * (2 * w1 * w2 + w2 * w2) - k1 * cos(q1) - g2
-        b2 = f2 - hs * w1 * w1 - g2
-        m12 = c2 + d3
-        m11 = d1 + c2 + m12
-        det = m11 * d3 - m12 * m12
-        return (d3 * b1 - m12 * b2) / det, (m11 * b2 - m12 * b1) / det
-
-    dist1, dist2 = disturbance[0].tolist(), disturbance[1].tolist()
-    qd1s, qd2s, dqd1s, dqd2s = (references[i].tolist() for i in range(4))
-    measure = None if settings.exact_sensors else _sensors(settings, count)
-    q1, q2 = scenario.q0
-    w1, w2 = scenario.dq0
-    qm1, qm2, wm1, wm2 = q1, q2, w1, w2
-    held1 = held2 = 0.0
+    Vectors are tuples of floats on the 2-link path and ``(n,)`` arrays on the generic one.
+    """
+    T, n = settings.sample_period, scenario.n
+    measure = None if settings.exact_sensors else _sensors(settings, n, count)
+    q = tuple(float(x) for x in scenario.q0)
+    w = tuple(float(x) for x in scenario.dq0)
+    held: Vector = (0.0,) * n
     delay = settings.delay
-    bound_e, bound_de, bound_tau = limits.angle_error, limits.rate_error, limits.torque
-    half, sixth = h / 2, h / 6
     out: list[tuple[float, ...]] = []
     record = out.append
     status, message, failure = "finished", "finished", None
     for k in range(count + 1):
-        if measure is None:
-            qm1, qm2, wm1, wm2 = q1, q2, w1, w2
-        else:
-            qm1, qm2, wm1, wm2 = measure(k, q1, q2, w1, w2)
-        tau1, tau2, u1, u2 = law(k, qm1, qm2, wm1, wm2)
+        qm, wm = (q, w) if measure is None else measure(k, q, w)
+        tau, u = law(k, qm, wm)
         if delay:
-            u1, held1 = held1, u1
-            u2, held2 = held2, u2
-        record((q1, q2, w1, w2, tau1, tau2, u1, u2))
-        e1, e2 = qd1s[k] - q1, qd2s[k] - q2
-        de1, de2 = dqd1s[k] - w1, dqd2s[k] - w2
-        if not (
-            abs(e1) < bound_e
-            and abs(e2) < bound_e
-            and abs(de1) < bound_de
-            and abs(de2) < bound_de
-            and abs(tau1) < bound_tau
-            and abs(tau2) < bound_tau
-        ):
+            u, held = held, u
+        record((*q, *w, *tau, *u))
+        if not within(k, q, w, tau):
             status, failure = "diverged", k * T
-            message = f"diverged at t = {failure:.4g} s: " + _violation(
-                (e1, e2), (de1, de2), (tau1, tau2), limits
-            )
+            e, de = references[0, :, k] - q, references[1, :, k] - w
+            message = f"diverged at t = {failure:.4g} s: " + _violation(e, de, tau, limits)
             break
         if k == count:
             break
-        j = 2 * substeps * k
-        for _ in range(substeps):  # classical RK4 on (q, q'), torque held
-            a1, a2 = acc(q1, q2, w1, w2, u1 + dist1[j], u2 + dist2[j])
-            f1, f2 = u1 + dist1[j + 1], u2 + dist2[j + 1]
-            v1, v2 = w1 + half * a1, w2 + half * a2
-            b1, b2 = acc(q1 + half * w1, q2 + half * w2, v1, v2, f1, f2)
-            p1, p2 = w1 + half * b1, w2 + half * b2
-            c1, c2 = acc(q1 + half * v1, q2 + half * v2, p1, p2, f1, f2)
-            r1, r2 = w1 + h * c1, w2 + h * c2
-            g1, g2 = acc(q1 + h * p1, q2 + h * p2, r1, r2, u1 + dist1[j + 2], u2 + dist2[j + 2])
-            q1 += sixth * (w1 + 2 * v1 + 2 * p1 + r1)
-            q2 += sixth * (w2 + 2 * v2 + 2 * p2 + r2)
-            w1 += sixth * (a1 + 2 * b1 + 2 * c1 + g1)
-            w2 += sixth * (a2 + 2 * b2 + 2 * c2 + g2)
-            j += 2
-    rows = np.array(out).T
-    return (rows[0:2], rows[2:4], rows[4:6], rows[6:8]), status, message, failure
+        q, w = step(k, q, w, u)
+    rows = np.array(out, dtype=float).T.reshape(4, n, -1)  # q, q', tau, u
+    return (rows[0], rows[1], rows[2], rows[3]), status, message, failure
+
+
+def _within(references: np.ndarray, limits: RunLimits) -> Within:
+    """The divergence check of any arm: ``bound > |x|`` per joint (false for NaN)."""
+    qds, dqds = (references[i].T.tolist() for i in (0, 1))
+    below_e = float(limits.angle_error).__gt__
+    below_de = float(limits.rate_error).__gt__
+    below_tau = float(limits.torque).__gt__
+
+    def within(k: int, q: Vector, w: Vector, tau: Vector) -> bool:
+        return (
+            all(map(below_e, map(abs, map(sub, qds[k], q))))
+            and all(map(below_de, map(abs, map(sub, dqds[k], w))))
+            and all(map(below_tau, map(abs, tau)))
+        )
+
+    return within
+
+
+def _two_link_within(references: np.ndarray, limits: RunLimits) -> Within:
+    """:func:`_within` of two joints on floats (a fifth of its time, a sixth of a sample's)."""
+    qd1s, qd2s, dqd1s, dqd2s = references[:2].reshape(4, -1).tolist()
+    bound_e, bound_de, bound_tau = limits.angle_error, limits.rate_error, limits.torque
+
+    def within(k: int, q: Vector, w: Vector, tau: Vector) -> bool:
+        (q1, q2), (w1, w2), (tau1, tau2) = q, w, tau
+        return (
+            abs(qd1s[k] - q1) < bound_e
+            and abs(qd2s[k] - q2) < bound_e
+            and abs(dqd1s[k] - w1) < bound_de
+            and abs(dqd2s[k] - w2) < bound_de
+            and abs(tau1) < bound_tau
+            and abs(tau2) < bound_tau
+        )
+
+    return within
 
 
 def _violation(
@@ -427,18 +461,87 @@ def _violation(
     return "within bounds"
 
 
+def _rk4_step(arm: Manipulator, disturbance: np.ndarray, T: float, substeps: int) -> Step:
+    """Classical RK4 on ``(q, q')`` of any arm (its forward dynamics), the torque held."""
+    h = T / substeps
+    half, sixth = h / 2, h / 6
+    dist = np.ascontiguousarray(disturbance.T)  # (fine, n)
+    acc = arm.acceleration
+
+    def step(k: int, q: Vector, w: Vector, u: Vector) -> tuple[np.ndarray, np.ndarray]:
+        q, w, u = (np.asarray(x, dtype=float) for x in (q, w, u))
+        j = 2 * substeps * k
+        for _ in range(substeps):
+            a = acc(q, w, u + dist[j])
+            f = u + dist[j + 1]
+            v = w + half * a
+            b = acc(q + half * w, v, f)
+            p = w + half * b
+            c = acc(q + half * v, p, f)
+            r = w + h * c
+            g = acc(q + h * p, r, u + dist[j + 2])
+            q = q + sixth * (w + 2 * v + 2 * p + r)
+            w = w + sixth * (a + 2 * b + 2 * c + g)
+            j += 2
+        return q, w
+
+    return step
+
+
+def _two_link_step(arm: TwoLinkArm, disturbance: np.ndarray, T: float, substeps: int) -> Step:
+    """:func:`_rk4_step` of the 2-link arm on floats: ``M(q)^-1 (f - N)`` in closed form."""
+    h = T / substeps
+    half, sixth = h / 2, h / 6
+    d1, d3, hh, k1, k2 = arm.d1, arm.d3, arm.h, arm.k1, arm.k2
+    cos, sin = math.cos, math.sin
+    dist1, dist2 = disturbance[0].tolist(), disturbance[1].tolist()
+
+    def acc(q1: float, q2: float, w1: float, w2: float, f1: float, f2: float):
+        """``q'' = M(q)^-1 (f - N(q, q'))`` of the actual arm (``f = u + tau_d``)."""
+        c2 = hh * cos(q2)
+        hs = hh * sin(q2)
+        g2 = k2 * cos(q1 + q2)
+        b1 = f1 + hs * (2 * w1 * w2 + w2 * w2) - k1 * cos(q1) - g2
+        b2 = f2 - hs * w1 * w1 - g2
+        m12 = c2 + d3
+        m11 = d1 + c2 + m12
+        det = m11 * d3 - m12 * m12
+        return (d3 * b1 - m12 * b2) / det, (m11 * b2 - m12 * b1) / det
+
+    def step(k: int, q: Vector, w: Vector, u: Vector) -> tuple[Vector, Vector]:
+        (q1, q2), (w1, w2), (u1, u2) = q, w, u
+        j = 2 * substeps * k
+        for _ in range(substeps):
+            a1, a2 = acc(q1, q2, w1, w2, u1 + dist1[j], u2 + dist2[j])
+            f1, f2 = u1 + dist1[j + 1], u2 + dist2[j + 1]
+            v1, v2 = w1 + half * a1, w2 + half * a2
+            b1, b2 = acc(q1 + half * w1, q2 + half * w2, v1, v2, f1, f2)
+            p1, p2 = w1 + half * b1, w2 + half * b2
+            c1, c2 = acc(q1 + half * v1, q2 + half * v2, p1, p2, f1, f2)
+            r1, r2 = w1 + h * c1, w2 + h * c2
+            g1, g2 = acc(q1 + h * p1, q2 + h * p2, r1, r2, u1 + dist1[j + 2], u2 + dist2[j + 2])
+            q1 += sixth * (w1 + 2 * v1 + 2 * p1 + r1)
+            q2 += sixth * (w2 + 2 * v2 + 2 * p2 + r2)
+            w1 += sixth * (a1 + 2 * b1 + 2 * c1 + g1)
+            w2 += sixth * (a2 + 2 * b2 + 2 * c2 + g2)
+            j += 2
+        return (q1, q2), (w1, w2)
+
+    return step
+
+
 def _sensors(
-    settings: DigitalSettings, count: int
-) -> Callable[[int, float, float, float, float], tuple[float, float, float, float]]:
-    """``measure(k, q1, q2, w1, w2) -> (q1, q2, q1', q2')`` as the controller sees them."""
+    settings: DigitalSettings, n: int, count: int
+) -> Callable[[int, Vector, Vector], tuple[Vector, Vector]]:
+    """``measure(k, q, q') -> (q, q')`` as the controller sees them, per joint on floats."""
     T = settings.sample_period
     rng = np.random.default_rng(settings.noise_seed)
-    shape = (2, count + 1)
-    na = nv = None
+    shape = (n, count + 1)
+    na = nv = None  # per sample, a tuple per joint
     if settings.angle_noise:
-        na = (rng.standard_normal(shape) * settings.angle_noise).tolist()
+        na = (rng.standard_normal(shape) * settings.angle_noise).T.tolist()
     if settings.velocity_noise:
-        nv = (rng.standard_normal(shape) * settings.velocity_noise).tolist()
+        nv = (rng.standard_normal(shape) * settings.velocity_noise).T.tolist()
     res = settings.encoder_resolution
     difference = settings.velocity == "difference"
     cutoff = settings.velocity_cutoff
@@ -448,62 +551,46 @@ def _sensors(
             np.array([[2 * math.pi * cutoff * T]])
         )
         psi, phi = float(psi_m[0, 0]), float(phi_m[0, 0])
-    previous = [0.0, 0.0]  # the measured q of the last sample
-    state = [0.0, 0.0]  # the velocity filter's
+    memory: dict[str, Vector] = {}  # the last measured q, the velocity filter's state
     floor = math.floor
 
-    def measure(k: int, q1: float, q2: float, w1: float, w2: float):
+    def measure(k: int, q: Vector, w: Vector) -> tuple[Vector, Vector]:
         if na is not None:
-            q1, q2 = q1 + na[0][k], q2 + na[1][k]
+            q = tuple(map(add, q, na[k]))
         if res:
-            q1, q2 = res * floor(q1 / res + 0.5), res * floor(q2 / res + 0.5)
+            q = tuple(res * floor(x / res + 0.5) for x in q)
         if difference:
             if k == 0:  # as if the arm had moved at q'(0) before t = 0
-                previous[:] = [q1 - T * w1, q2 - T * w2]
-            w1, w2 = (q1 - previous[0]) / T, (q2 - previous[1]) / T
-            previous[:] = [q1, q2]
+                memory["q"] = tuple(x - T * v for x, v in zip(q, w, strict=True))
+            w = tuple((x - p) / T for x, p in zip(q, memory["q"], strict=True))
+            memory["q"] = q
         elif nv is not None:
-            w1, w2 = w1 + nv[0][k], w2 + nv[1][k]
+            w = tuple(map(add, w, nv[k]))
         if cutoff > 0:
-            if k == 0:  # the filter starts at rest
-                state[:] = [w1, w2]
-            x1, x2 = w1 + psi * (state[0] - w1), w2 + psi * (state[1] - w2)
-            state[:] = [w1 + phi * (x1 - w1), w2 + phi * (x2 - w2)]
-            w1, w2 = x1, x2
-        return q1, q2, w1, w2
+            state = w if k == 0 else memory["filter"]  # the filter starts at rest
+            x = tuple(v + psi * (s - v) for v, s in zip(w, state, strict=True))
+            memory["filter"] = tuple(v + phi * (y - v) for v, y in zip(w, x, strict=True))
+            w = x
+        return q, w
 
     return measure
 
 
-def _saturation(settings: DigitalSettings) -> Callable[[float, float], tuple[float, float]]:
-    """``sat(tau1, tau2)``: each joint clipped to its torque limit (identity without limits)."""
-    if settings.torque_limits is None:
-        return lambda a, b: (a, b)
-    l1, l2 = settings.torque_limits
-
-    def sat(a: float, b: float) -> tuple[float, float]:
-        return max(-l1, min(l1, a)), max(-l2, min(l2, b))
-
-    return sat
-
-
-def _law(
+def _two_link_law(
     scenario: Scenario,
     settings: DigitalSettings,
     controller: str,
     model: TwoLinkArm,
     references: np.ndarray,
 ) -> Law:
-    """``law(k, q1, q2, w1, w2) -> (tau1, tau2, u1, u2)``: commanded and saturated torque.
-
-    The laws of :mod:`imdob.digital.controller` written on floats.
-    """
+    """:func:`~imdob.digital.controller.digital_law` of the 2-link arm on floats: ``M-bar``,
+    ``N-bar`` and the 2 x 2 low-passes in closed form (:meth:`Discretization.lowpass_2x2`)."""
     method = DISCRETIZATIONS[settings.method]
     T = settings.sample_period
-    refs = list(zip(*references.tolist(), strict=True))
+    refs = list(zip(*references.reshape(6, -1).tolist(), strict=True))
     d1, d3, hb, k1, k2 = model.d1, model.d3, model.h, model.k1, model.k2
     kp, kd = scenario.kp, scenario.kd
-    sat = _saturation(settings)
+    sat = saturation(settings.torque_limits)
     cos, sin = math.cos, math.sin
     lowpass = method.lowpass_2x2
     xi = [0.0, 0.0]  # the state of the zeta filter or of Chen's z
@@ -525,26 +612,22 @@ def _law(
 
     if controller == "ct":
 
-        def computed_torque(k: int, q1: float, q2: float, w1: float, w2: float):
-            tau1, tau2 = reference_torque(k, q1, q2, w1, w2)[4:]
-            return (tau1, tau2, *sat(tau1, tau2))
+        def computed_torque(k: int, q: Vector, w: Vector) -> tuple[Vector, Vector]:
+            tau = reference_torque(k, *q, *w)[4:]
+            return tau, sat(tau)
 
         return computed_torque
 
     if controller == "proposed":
         g = scenario.mu / scenario.sigma
         Tg = T * g
-        nu = scenario.internal_model.nu
-        Ad, Bd, Cd, Dd = method.lti(*internal_model_controller(scenario.internal_model), T)
-        dd = float(Dd[0, 0])
-        # [eta_i, input_i] @ [[Ad^T, Ad^T Cd^T], [Bd^T, Bd^T Cd^T]] = [eta_i+, Cd eta_i+]
-        ext = np.zeros((nu + 1, nu + 1))
-        ext[:nu, :nu], ext[nu, :nu] = Ad.T, Bd[:, 0]
-        ext[:, nu] = ext[:, :nu] @ Cd[0]
+        ext, dd = internal_model_recursion(scenario, method, T)
+        nu = ext.shape[0] - 1
         row = np.zeros((2, nu + 1))  # eta(0) = 0
 
-        def proposed(k: int, q1: float, q2: float, w1: float, w2: float):
+        def proposed(k: int, q: Vector, w: Vector) -> tuple[Vector, Vector]:
             nonlocal row
+            (q1, q2), (w1, w2) = q, w
             m11, m12, v1, v2 = outer(k, q1, q2, w1, w2)
             s = Tg / (m11 * d3 - m12 * m12)  # S = Ts (mu / sigma) M-bar^-1
             (p11, p12, p21, p22), (f11, f12, f21, f22) = lowpass(
@@ -558,10 +641,10 @@ def _law(
             r1 = m11 * v1 + m12 * v2 + g * x1  # r = tau_r - tau_p-hat
             r2 = m12 * v1 + d3 * v2 + g * x2
             tau1, tau2 = row.item(0, nu) + dd * r1, row.item(1, nu) + dd * r2
-            u1, u2 = sat(tau1, tau2)
+            u1, u2 = sat((tau1, tau2))
             row[0, nu], row[1, nu] = r1 + (u1 - tau1) / dd, r2 + (u2 - tau2) / dd
             row = row @ ext
-            return tau1, tau2, u1, u2
+            return (tau1, tau2), (u1, u2)
 
         return proposed
 
@@ -569,7 +652,8 @@ def _law(
     implicit = method.name == "tustin"
     limits = settings.torque_limits
 
-    def chen(k: int, q1: float, q2: float, w1: float, w2: float):
+    def chen(k: int, q: Vector, w: Vector) -> tuple[Vector, Vector]:
+        (q1, q2), (w1, w2) = q, w
         m11, m12, n1, n2, tr1, tr2 = reference_torque(k, q1, q2, w1, w2)
         xw1, xw2 = x11 * w1 + x12 * w2, x21 * w1 + x22 * w2
         det = m11 * d3 - m12 * m12  # S = Ts X M-bar^-1
@@ -579,7 +663,7 @@ def _law(
         if k == 0 or not implicit:
             z1, z2 = (-xw1, -xw2) if k == 0 else (xi[0], xi[1])  # d-hat(0) = 0
             tau1, tau2 = tr1 - z1 - xw1, tr2 - z2 - xw2
-            u1, u2 = sat(tau1, tau2)
+            u1, u2 = sat((tau1, tau2))
         else:  # z = c + Psi (xi - c), c = N-bar - sat(tau) - X q': tau = a + (I - Psi) sat(tau)
             b1, b2 = n1 - xw1, n2 - xw2
             e1, e2 = xi[0] - b1, xi[1] - b2
@@ -587,16 +671,16 @@ def _law(
             a2 = tr2 - xw2 - b2 - p21 * e1 - p22 * e2
             tau1 = a1 + s11 / 2 * a1 + s12 / 2 * a2  # (I - (I - Psi))^-1 = I + S / 2
             tau2 = a2 + s21 / 2 * a1 + s22 / 2 * a2
-            u1, u2 = sat(tau1, tau2)
+            u1, u2 = sat((tau1, tau2))
             if (u1, u2) != (tau1, tau2):
                 D = np.eye(2) - np.array([[p11, p12], [p21, p22]])
                 tau1, tau2 = solve_saturated((a1, a2), D, limits).tolist()
-                u1, u2 = sat(tau1, tau2)
+                u1, u2 = sat((tau1, tau2))
             z1, z2 = tr1 - xw1 - tau1, tr2 - xw2 - tau2
         c1, c2 = n1 - u1 - xw1, n2 - u2 - xw2
         y1, y2 = z1 - c1, z2 - c2
         xi[:] = [c1 + f11 * y1 + f12 * y2, c2 + f21 * y1 + f22 * y2]
-        return tau1, tau2, u1, u2
+        return (tau1, tau2), (u1, u2)
 
     return chen
 
@@ -608,9 +692,11 @@ def plant_integration_error(
 
     Each sample interval is integrated again from the run's own ``(q_k, q'_k)`` with the torque
     ``u_k`` it applied, by :func:`scipy.integrate.solve_ivp` (DOP853, ``rtol``, ``atol = rtol *
-    1e-2``) on :meth:`TwoLinkArm.acceleration` -- an independent right-hand side -- and compared
-    with the run's ``q_k+1``. (A comparison over the whole horizon in open loop would measure
-    the arm's own instability instead: tiny differences grow like ``e^{3.6 t}`` under gravity.)
+    1e-2``) on ``q'' = M(q)^-1 (u + tau_d - N(q, q'))`` from the arm's ``inertia`` and ``bias``
+    -- a right-hand side independent of both paths' (closed-form floats, ``aba``) -- and
+    compared with the run's ``q_k+1``. (A comparison over the whole horizon in open loop would
+    measure the arm's own instability instead: tiny differences grow like ``e^{3.6 t}`` under
+    gravity on the paper's arm.)
 
     Parameters
     ----------
@@ -630,6 +716,7 @@ def plant_integration_error(
     from scipy.integrate import solve_ivp
 
     arm = scenario.arm("actual")
+    n = arm.n
     disturbance = true_disturbance(scenario, run.settings)
     T = run.settings.sample_period
     count = run.t.size - 1 if samples is None else min(samples, run.t.size - 1)
@@ -638,12 +725,13 @@ def plant_integration_error(
         u = run.u[:, k]
 
         def f(t: float, x: np.ndarray, u: np.ndarray = u) -> np.ndarray:
-            torque = u + signals_at(disturbance, t)
-            return np.concatenate([x[2:], arm.acceleration(x[:2], x[2:], torque)])
+            q, dq = x[:n], x[n:]
+            torque = u + signals_at(disturbance, t) - arm.bias(q, dq)
+            return np.concatenate([dq, np.linalg.solve(arm.inertia(q), torque)])
 
         y0 = np.concatenate([run.q[:, k], run.dq[:, k]])
         sol = solve_ivp(f, (k * T, (k + 1) * T), y0, method="DOP853", rtol=rtol, atol=rtol / 100)
-        worst = max(worst, float(np.max(np.abs(sol.y[:2, -1] - run.q[:, k + 1]))))
+        worst = max(worst, float(np.max(np.abs(sol.y[:n, -1] - run.q[:, k + 1]))))
     return worst
 
 

@@ -2,8 +2,14 @@
 
 The scenario's ``[digital]`` table, or a 1 kHz zero-order-hold default for a scenario without
 one (the paper's controller is continuous-time, and the section says so): stability limits of
-the sampled loop, a check of the prediction by the nonlinear sampled-data simulation, the sigma
-trade-off and the frequency-mismatch study. Figures are ``figures/digital_*.png``.
+the sampled loop, a check of the prediction by the nonlinear sampled-data simulation (any arm,
+over at most :data:`VERIFY_SAMPLES` samples), the sigma trade-off and the frequency-mismatch
+study. The last two run when their estimated cost -- runs x samples x the seconds per sample
+measured in the check -- is within :data:`STUDY_BUDGET`: always for the paper's 2-link arm
+(about 3 s at 1 kHz), rarely for a URDF arm (a 6-joint arm costs about ten times more per
+sample, and the rates where it is stable are ten times higher); otherwise the text says what
+was skipped, why, and the ``imdob digital`` command of each run. Figures are
+``figures/digital_*.png``.
 """
 
 from __future__ import annotations
@@ -17,6 +23,8 @@ from imdob.digital.analysis import DigitalAnalysis, digital_analysis, scenario_s
 from imdob.digital.linear import sample_period_limit, with_sigma
 from imdob.digital.simulate import MAX_STEP, simulate_digital
 from imdob.digital.tradeoff import (
+    DEFAULT_MISMATCHES,
+    OBSERVERS,
     MismatchStudy,
     SigmaSweep,
     mismatch_study,
@@ -32,6 +40,10 @@ from imdob.scenario.model import Scenario
 #: ``sigma`` of the simulated studies when the scenario's is unstable at the rate, in units of
 #: ``sigma_min`` (rounded up to two significant digits).
 DESIGN_MARGIN = 1.5
+#: Most samples of a verification run (its horizon is cut to this many sample periods).
+VERIFY_SAMPLES = 10_000
+#: The sigma sweep and the mismatch study run when their estimated cost is at most this [s].
+STUDY_BUDGET = 30.0
 
 
 def design_sigma(analysis: DigitalAnalysis) -> float | None:
@@ -95,26 +107,24 @@ def digital_section(
     if sigma is None:
         blocks.append(Paragraph("No sigma is stable at this rate: nothing to simulate."))
         return SectionOutput(tuple(blocks), data, out)
-    if scenario.robot is not None:
-        blocks.append(
-            Paragraph(
-                "The sampled-data simulation, the sigma trade-off and the mismatch study run on "
-                "the paper's 2-link arm only so far; for this URDF arm the section gives the "
-                "linear analysis above."
-            )
-        )
-        return SectionOutput(tuple(blocks), data, out)
     check = _verification(scenario, settings, sigma)
     data["verification"] = check
-    blocks.append(Paragraph(_verification_text(check, sigma, analysis)))
-    sweep = sigma_sweep(scenario, settings, sweep_sigmas(analysis.sigma_min))
-    data["sweep"] = sweep.to_dict()
-    out["digital_sweep"] = figures.sweep_figure(sweep)
-    blocks += _sweep_blocks(sweep)
-    study = mismatch_study(scenario, settings, sigma)
-    data["mismatch"] = study.to_dict()
-    out["digital_mismatch"] = figures.mismatch_figure(study)
-    blocks += _mismatch_blocks(study)
+    text = _verification_text(check, sigma, analysis, scenario.t_final)
+    sigmas = sweep_sigmas(analysis.sigma_min)
+    cost = _study_cost(scenario, settings, check, len(sigmas))
+    data["study_cost"] = cost
+    if cost["seconds"] is not None and cost["seconds"] > STUDY_BUDGET:
+        blocks += [Paragraph(text), Paragraph(_skipped_text(scenario, settings, sigma, cost))]
+    else:
+        blocks.append(Paragraph(text + " The simulated studies below use this sigma."))
+        sweep = sigma_sweep(scenario, settings, sigmas)
+        data["sweep"] = sweep.to_dict()
+        out["digital_sweep"] = figures.sweep_figure(sweep)
+        blocks += _sweep_blocks(sweep)
+        study = mismatch_study(scenario, settings, sigma)
+        data["mismatch"] = study.to_dict()
+        out["digital_mismatch"] = figures.mismatch_figure(study)
+        blocks += _mismatch_blocks(study)
     blocks += [
         Paragraph(
             "Every setting is a key of the scenario's `[digital]` table (defaults shown); "
@@ -216,21 +226,36 @@ def _stability_blocks(a: DigitalAnalysis) -> list[Any]:
 
 
 def _verification(scenario: Scenario, settings: DigitalSettings, sigma: float) -> dict[str, Any]:
-    """The nonlinear arm at 0.8 and 1.25 times the predicted limit for ``sigma``."""
+    """The nonlinear arm at 0.8 and 1.25 times the predicted limit for ``sigma``, over the
+    horizon or :data:`VERIFY_SAMPLES` sample periods, whichever is shorter."""
     loop = with_sigma(LinearLoop.from_scenario(scenario), sigma)
     limit = sample_period_limit(loop, settings).value
     out: dict[str, Any] = {"sigma": sigma, "sample_period_limit": limit, "runs": {}}
     if not limit:
         return out
+    horizon = min(scenario.t_final, VERIFY_SAMPLES * 0.8 * limit)
+    out["t_final"] = horizon
     for factor in (0.8, 1.25):
         run = simulate_digital(
-            scenario, replace(settings, sample_period=factor * limit), "proposed", sigma=sigma
+            scenario,
+            replace(settings, sample_period=factor * limit),
+            "proposed",
+            sigma=sigma,
+            t_final=horizon,
         )
-        out["runs"][str(factor)] = {"summary": run.summary, "message": run.message}
+        out["runs"][str(factor)] = {
+            "summary": run.summary,
+            "message": run.message,
+            "samples": int(run.t.size),
+            "wall_seconds": run.wall_seconds,
+            "path": run.path,
+        }
     return out
 
 
-def _verification_text(check: dict[str, Any], sigma: float, a: DigitalAnalysis) -> str:
+def _verification_text(
+    check: dict[str, Any], sigma: float, a: DigitalAnalysis, t_final: float
+) -> str:
     runs = check["runs"]
     if not runs:
         return f"No period limit was found for sigma = {sigma:g} to check against a simulation."
@@ -240,10 +265,60 @@ def _verification_text(check: dict[str, Any], sigma: float, a: DigitalAnalysis) 
         else f"sigma = {sigma:g} (the scenario's {a.sigma:g} is unstable at this rate: "
         f"{DESIGN_MARGIN:g} x sigma_min, rounded up)"
     )
+    horizon = check["t_final"]
+    span = (
+        ""
+        if horizon == t_final
+        else f" (over {horizon:.3g} s, {VERIFY_SAMPLES} samples of the stable run, instead of "
+        f"the scenario's {t_final:g} s)"
+    )
     return (
         f"Check on the nonlinear arm, {chosen}: predicted limit "
         f"{check['sample_period_limit']:.4g} s; at 0.8 x the run {runs['0.8']['summary']}, "
-        f"at 1.25 x it {runs['1.25']['message']}. The simulated studies below use this sigma."
+        f"at 1.25 x it {runs['1.25']['message']}{span}."
+    )
+
+
+#: Seconds per sample the study budget assumes, by simulation path: fixed numbers (measured
+#: on the shared 2-core machine: 10-25 us on the 2-link float path, 15-60 us per joint on the
+#: generic one), so that what the report contains does not depend on the machine's load.
+NOMINAL_SECONDS_PER_SAMPLE = {"two-link floats": 25e-6, "generic per joint": 40e-6}
+
+
+def _study_cost(
+    scenario: Scenario, settings: DigitalSettings, check: dict[str, Any], points: int
+) -> dict[str, Any]:
+    """Estimated seconds of the sigma sweep and the mismatch study at the rate of ``settings``:
+    their runs times the samples of the horizon times :data:`NOMINAL_SECONDS_PER_SAMPLE` of the
+    path the check ran on (``None`` without a check run)."""
+    runs = points * len(OBSERVERS) * (1 if settings.exact_sensors else 2)
+    runs += len(DEFAULT_MISMATCHES) * len(OBSERVERS)
+    samples = math.floor(scenario.t_final / settings.sample_period) + 1
+    stable = check["runs"].get("0.8")
+    per_sample = None
+    if stable is not None:
+        per_sample = NOMINAL_SECONDS_PER_SAMPLE["two-link floats"]
+        if stable["path"] == "generic":
+            per_sample = NOMINAL_SECONDS_PER_SAMPLE["generic per joint"] * scenario.n
+    seconds = None if per_sample is None else runs * samples * per_sample
+    return {"runs": runs, "samples": samples, "seconds_per_sample": per_sample, "seconds": seconds}
+
+
+def _skipped_text(
+    scenario: Scenario, settings: DigitalSettings, sigma: float, cost: dict[str, Any]
+) -> str:
+    source = "--scenario FILE" + (" (or --robot NAME)" if scenario.robot is not None else "")
+    command = f"imdob digital --sample-rate {settings.sample_rate:g} --sigma S --simulate proposed"
+    return (
+        "The sigma trade-off and the frequency-mismatch study were skipped: their "
+        f"{cost['runs']} runs of {cost['samples']} samples at about "
+        f"{1e6 * cost['seconds_per_sample']:.0f} us per sample ({scenario.n} joints, "
+        f"{NOMINAL_SECONDS_PER_SAMPLE['generic per joint'] * 1e6:.0f} us per joint as measured "
+        f"on a 2-core machine) would take about {cost['seconds']:.0f} s, more than the "
+        f"section's budget of {STUDY_BUDGET:g} s. Run any point of them with `{command}` and "
+        f"{source} (or `--simulate chen --chen-c C` with C = {scenario.mu:g} / S), adding "
+        "`--frequency-mismatch M` for a mismatch and `--t-final T` for a shorter horizon; "
+        f"the check's sigma is {sigma:g}."
     )
 
 
