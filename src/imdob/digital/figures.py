@@ -60,8 +60,10 @@ def plot_limit_curves(curves: LimitCurves, ax: Axes | None = None) -> Figure:
     """
     fig, ax = _axes(ax, (7.0, 4.4))
     sig = np.array(curves.sigmas)
+    levels = [1 / curves.sample_period] + ([1 / curves.chen_limit] if curves.chen_limit else [])
     for method, delay, values in curves.curves:
         rate = np.array([1 / v if v else np.nan for v in values])
+        levels += rate[np.isfinite(rate)].tolist()
         ax.loglog(
             sig,
             rate,
@@ -71,6 +73,9 @@ def plot_limit_curves(curves: LimitCurves, ax: Axes | None = None) -> Figure:
             ms=3,
             label=f"proposed, {method}, delay {delay}",
         )
+    # the range from the data, before the lines: with every curve unstable (no finite rate)
+    # autoscaling would see one level only and collapse the log axis (a UserWarning)
+    ax.set_ylim(min(levels) / 3, max(levels) * 3)
     ax.axhline(1 / curves.sample_period, color="k", lw=1.2, label="this sample rate")
     if curves.chen_limit:
         ax.axhline(1 / curves.chen_limit, color="C3", ls=":", lw=1.2, label="Chen's observer")
