@@ -120,6 +120,7 @@ def test_payload_mass_is_an_exact_affine_axis_of_the_scan(ranged):
     m = samples.where["payload[0].mass"]
     assert m.min() >= 0 and m.max() <= 5 and m.max() - m.min() > 4  # the range is covered
     assert "payload[0].mass in [0, 5] kg" in samples.description
+    assert samples.axis == "payload[0].mass"  # the plots' abscissa
 
 
 def test_local_search_covers_the_payload_range(ranged):
@@ -148,6 +149,7 @@ def test_refinement_adds_violated_samples_until_p_holds_on_the_dense_set(templat
     three_link = template
     plain = robust_analysis(three_link, samples=72, dense=285, scale=False, refine=False)
     assert plain.feasible and not plain.verification.holds and plain.refinement is None
+    assert "fails on the dense grid: not certified" in plain.plot().axes[0].get_title()
     res = robust_analysis(three_link, samples=72, dense=285, scale=False)
     r = res.refinement
     assert r.stopped == "verified" and r.violations[0] > 0 and r.violations[-1] == 0

@@ -616,7 +616,13 @@ class RobustResult:
         ax.set_ylabel("max Re eig(A_ψ)")
         name = f"{self.uncertainty.name} set"
         if certified:
-            ax.set_title(f"{name}: common P_ψ found and verified on the dense grid")
+            if self.verified:
+                title = "common P_ψ found and verified on the dense grid"
+            elif self.verification.holds:
+                title = "P_ψ holds on the dense grid, fails where the local search looked"
+            else:
+                title = "P_ψ of the searched samples fails on the dense grid: not certified"
+            ax.set_title(f"{name}: {title}", fontsize=10)
             lmi = axes[1]
             v = self.verification
             lmi.plot(x, v.lmi, ".", color="C0", ms=2.5, alpha=0.6)
@@ -635,12 +641,18 @@ class RobustResult:
             lmi.set_ylabel("λmax(P A_ψ + A_ψᵀ P + I)\n(15) holds where ≤ 0")
         elif not self.hurwitz.hurwitz:
             bad = int(np.count_nonzero(y >= 0))
-            ax.set_title(f"{name}: no certificate, A_ψ is not Hurwitz on {bad} of {y.size} samples")
+            ax.set_title(
+                f"{name}: no certificate, A_ψ is not Hurwitz on {bad} of {y.size} samples",
+                fontsize=10,
+            )
         else:
-            ax.set_title(f"{name}: no certificate, the search for P_ψ is {self.search.status}")
+            ax.set_title(
+                f"{name}: no certificate, the search for P_ψ is {self.search.status}",
+                fontsize=10,
+            )
         for a in axes:
             a.grid(True, alpha=0.3)
-        axes[-1].set_xlabel(_AXIS_LABELS.get(key, key))
+        axes[-1].set_xlabel(_AXIS_LABELS.get(key, f"{key} [kg]" if key.endswith("mass") else key))
         handles = [h for a in axes for h in a.get_legend_handles_labels()[0]]
         fig.legend(
             handles=handles,
@@ -858,7 +870,7 @@ def _refine(
 
 def _sampled_arm(uncertainty: UncertaintySet) -> bool:
     """Whether a set holds Sobol configurations of a URDF arm (not the paper's grid)."""
-    return uncertainty.axis == "sample" and "q1" in uncertainty.where
+    return "q1" in uncertainty.where
 
 
 def uncertainty_count(set_name: str, samples: int | None) -> int:

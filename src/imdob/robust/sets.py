@@ -184,7 +184,10 @@ def _sampled_configurations(
         f"({space.n} joints) at the same configuration q; {samples} points of a scrambled Sobol "
         f"sequence (seed {seed}) within the joint limits{space.payload_text}"
     )
-    return UncertaintySet("configuration", M, M_bar, where, "sample", description, scale, samples)
+    # with a payload mass range its mass is the informative abscissa (the order of Sobol
+    # points is not)
+    axis = space.names[space.n] if space.masses else "sample"
+    return UncertaintySet("configuration", M, M_bar, where, axis, description, scale, samples)
 
 
 @dataclass(frozen=True)

@@ -156,7 +156,7 @@ def _findings(r: RobustResult) -> tuple[str, ...]:
             f"Between the samples, a local search for the largest lambda_max(P A + A^T P + I) "
             f"({between.evaluations} evaluations) reached {fmt(between.value)}: {found}."
         )
-    if r.uncertainty.axis == "sample":
+    if "q1" in r.uncertainty.where:  # a URDF arm's sampled configurations
         items.append(f"Verdict: {_verdict(r)}; {r.seconds:.1f} s.")
     return tuple(items)
 
