@@ -27,9 +27,8 @@ def _a_psi(M, M_bar, alpha, mu):
     return np.vstack([top, np.hstack([-np.kron(Mi, np.eye(1, nu)), -mu * (Mi + Mbi)])])
 
 
-@pytest.fixture(scope="module")
-def three_link(tmp_path_factory):
-    folder = tmp_path_factory.mktemp("three")
+def three_link_scenario(folder: Path, payload: str):
+    """The three-link planar arm with ``payload`` (the keys of one [[plant.actual.payload]])."""
     path = folder / "three.toml"
     entries = "".join(
         f"[[reference]]\noffset = {0.3 * i}\nsinusoids = [{{amplitude = 0.1, frequency = 1}}]\n"
@@ -37,11 +36,16 @@ def three_link(tmp_path_factory):
     ) + "".join(f"[[disturbance]]\noffset = {i + 1}\n" for i in range(3))
     path.write_text(
         f'[plant]\nrobot = "{DATA / "three_link_planar.urdf"}"\n'
-        "[[plant.actual.payload]]\nlink = \"tool\"\nmass = 3.0\n"
+        f"[[plant.actual.payload]]\n{payload}"
         f"{entries}[initial]\nq = [0.0, 0.3, 0.6]\ndq = [0, 0, 0]\n",
         encoding="utf-8",
     )
     return load_scenario(path)
+
+
+@pytest.fixture(scope="module")
+def three_link(tmp_path_factory):
+    return three_link_scenario(tmp_path_factory.mktemp("three"), 'link = "tool"\nmass = 3.0\n')
 
 
 def test_configurations_are_a_seeded_sobol_prefix_inside_the_limits(three_link):
@@ -73,20 +77,11 @@ def test_local_search_reports_a_point_at_least_as_bad_as_the_samples(three_link)
 def ranged(tmp_path_factory):
     """The three-link arm with a 3 kg payload (offset centre of mass, an inertia) whose mass
     ranges over [0, 5] kg in the robustness check."""
-    folder = tmp_path_factory.mktemp("ranged")
-    path = folder / "ranged.toml"
-    entries = "".join(
-        f"[[reference]]\noffset = {0.3 * i}\nsinusoids = [{{amplitude = 0.1, frequency = 1}}]\n"
-        for i in range(3)
-    ) + "".join(f"[[disturbance]]\noffset = {i + 1}\n" for i in range(3))
-    path.write_text(
-        f'[plant]\nrobot = "{DATA / "three_link_planar.urdf"}"\n'
-        '[[plant.actual.payload]]\nlink = "tool"\nmass = 3.0\ncom = [0.05, 0.01, 0.0]\n'
-        "inertia = [1e-3, 0.0, 0.0, 2e-3, 0.0, 2.5e-3]\nmass_range = [0.0, 5.0]\n"
-        f"{entries}[initial]\nq = [0.0, 0.3, 0.6]\ndq = [0, 0, 0]\n",
-        encoding="utf-8",
+    return three_link_scenario(
+        tmp_path_factory.mktemp("ranged"),
+        'link = "tool"\nmass = 3.0\ncom = [0.05, 0.01, 0.0]\n'
+        "inertia = [1e-3, 0.0, 0.0, 2e-3, 0.0, 2.5e-3]\nmass_range = [0.0, 5.0]\n",
     )
-    return load_scenario(path)
 
 
 def _direct_inertia(scenario, q, mass):
