@@ -234,23 +234,12 @@ def local_lmi_search(
 
     Parameters
     ----------
-    scenario : Scenario
-        Supplies the arms.
+    scenario, dense, alpha, mu, starts, evaluations
+        As for :func:`local_worst_search`.
     P : ndarray
         The certificate.
     verification : Verification
         ``P`` checked on ``dense``.
-    dense : UncertaintySet
-        A configuration set with the coordinates of
-        :func:`~imdob.robust.sets.configuration_space`.
-    alpha : sequence of float
-        ``p_alpha``'s coefficients.
-    mu : float
-        Observer gain.
-    starts : int
-        Worst samples to start from.
-    evaluations : int
-        Budget per start.
 
     Returns
     -------
