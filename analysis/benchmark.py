@@ -762,16 +762,16 @@ def _worker_usage() -> tuple[int, float]:
 # ------------------------------------------------------------------------- digital (issue 11)
 def section_digital(options: Options) -> list[Row]:
     """Sampled-data runs of the paper's arm (1 kHz < 0.5 s, 20 kHz < 5 s), their integration
-    accuracy, and the linear digital analysis."""
-    from imdob.digital.report_section import digital_section
-
+    accuracy, the generic path on the paper's arm and on the UR5, and the linear digital
+    analysis."""
     from imdob.digital.analysis import digital_analysis
     from imdob.digital.linear import sample_period_limit, sigma_min, with_sigma
     from imdob.digital.simulate import plant_integration_error, simulate_digital
     from imdob.loop.linear import LinearLoop
     from imdob.observer.internal_model import InternalModel
-    from imdob.report import document
+    from imdob.report.sections.digital import digital_section
     from imdob.scenario.digital import DigitalSettings
+    from imdob.scenario.model import robot_scenario
 
     scenario = load_scenario()
     rows: list[Row] = []
@@ -804,6 +804,50 @@ def section_digital(options: Options) -> list[Row]:
                     (sec < target and run.success) if controller == "proposed" else None,
                 )
             )
+    fast = simulate_digital(scenario, DigitalSettings(), sigma=0.3)
+    sec, generic = median_time(
+        lambda: simulate_digital(scenario, DigitalSettings(), sigma=0.3, generic=True), 1
+    )
+    rows.append(
+        Row(
+            "digital",
+            "sampled-data proposed 1 kHz 10 s, generic NumPy path on the paper's arm",
+            sec,
+            f"{sec / fast.wall_seconds:.0f} x the float path; |q - q(float path)| <= "
+            f"{np.max(np.abs(generic.q - fast.q)):.1e} rad",
+        )
+    )
+    ur5 = robot_scenario("ur5")
+    for controller, rate, kwargs in (("ct", 1e3, {}), ("proposed", 1e4, {"sigma": 0.5})):
+        settings = DigitalSettings(sample_period=1 / rate)
+        horizon = 10.0 if rate == 1e3 else 1.0
+        sec, run = median_time(
+            lambda c=controller, s=settings, k=kwargs, h=horizon: simulate_digital(
+                ur5, s, c, t_final=h, **k
+            ),
+            1,
+        )
+        label = ", ".join(f"{k} {v:g}" for k, v in kwargs.items()) or controller
+        rows.append(
+            Row(
+                "digital",
+                f"sampled-data {controller} UR5 {rate / 1e3:g} kHz {horizon:g} s "
+                f"({run.t.size} samples)",
+                sec,
+                f"{label}: {run.summary}; {1e6 * sec / run.t.size:.0f} us per sample",
+            )
+        )
+    run = simulate_digital(ur5, DigitalSettings(), "ct", t_final=0.1)
+    sec, local = median_time(lambda: plant_integration_error(ur5, run), 1)
+    rows.append(
+        Row(
+            "digital",
+            "RK4 sample steps vs DOP853 rtol 1e-12 (UR5, 1 kHz, 100 samples)",
+            sec,
+            f"largest one-sample error {local:.1e} rad",
+            local < 1e-12,
+        )
+    )
     run = simulate_digital(scenario, DigitalSettings(), sigma=0.3, t_final=1.0)
     sec, local = median_time(lambda: plant_integration_error(scenario, run), 1)
     rows.append(
@@ -850,7 +894,7 @@ def section_digital(options: Options) -> list[Row]:
     )
     sec, _ = median_time(lambda: digital_analysis(scenario, DigitalSettings()), options.repeat)
     rows.append(Row("digital", "digital_analysis with limit curves (paper, 1 kHz)", sec, ""))
-    sec, _ = median_time(lambda: digital_section(scenario, document), 1)
+    sec, _ = median_time(lambda: digital_section(scenario), 1)
     rows.append(Row("digital", "report section 'Digital implementation' (paper, 1 kHz)", sec, ""))
     return rows
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import itertools
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -17,7 +18,7 @@ from imdob.observer.internal_model import InternalModel
 from imdob.plant.base import Manipulator
 from imdob.scenario.model import Signal, Sinusoid, load_scenario, signals_at
 from imdob.simulation.closed_loop import DivergenceError, FusedClosedLoop, reference_rhs
-from imdob.simulation.generic_loop import GenericClosedLoop, SignalBank
+from imdob.simulation.generic_loop import GenericClosedLoop, SignalBank, acceleration_jacobian
 from imdob.simulation.simulate import TORQUE_SCALE, simulate
 
 DATA = Path(__file__).parent / "data"
@@ -187,7 +188,7 @@ def test_urdf_loop_equals_the_readable_controllers(urdf_cases, arm, kind) -> Non
 @pytest.mark.parametrize("kind", KINDS)
 def test_urdf_jacobian_against_central_differences(urdf_cases, arm, kind) -> None:
     """Central differences with h = 1e-6 max(1, |y_i|): error ~h^2 f''' + eps f / h, so 1e-6 of
-    each row's largest entry (measured ~1e-8)."""
+    each row's largest entry (measured <= 3e-9)."""
     plant, model, home = urdf_cases[arm]
     law = controller(model, kind, sigma=0.01)
     reference, disturbance = signals(home, plant.effort)
@@ -204,6 +205,28 @@ def test_urdf_jacobian_against_central_differences(urdf_cases, arm, kind) -> Non
         fd[:, i] = (loop.rhs(t, y + step) - loop.rhs(t, y - step)) / (2 * h)
     scale = np.abs(J).max(axis=1, keepdims=True)
     np.testing.assert_allclose(J / scale, fd / scale, atol=1e-6)
+
+
+@pytest.mark.parametrize("arm", ["rig", "panda"])
+def test_acceleration_jacobian_paths_agree(urdf_cases, arm) -> None:
+    """The plant's own computeABADerivatives (UrdfArm) and the protocol's chain rule (any
+    Manipulator) give the same d q''/dq, d q''/dq' and M^-1, to 1e-9 of each one's largest
+    entry (two Cholesky solves against ABA's recursion: measured ~1e-14)."""
+    plant, _, home = urdf_cases[arm]
+    protocol_only = SimpleNamespace(
+        n=plant.n,
+        inertia=plant.inertia,
+        acceleration=plant.acceleration,
+        bias_jacobian=plant.bias_jacobian,
+        inertia_jacobian=plant.inertia_jacobian,
+    )
+    rng = np.random.default_rng(3)
+    q = home + 0.3 * rng.standard_normal(plant.n)
+    dq, tau = rng.standard_normal((2, plant.n))
+    fast = acceleration_jacobian(plant, q, dq, tau, 0.0)
+    slow = acceleration_jacobian(protocol_only, q, dq, tau, 0.0)  # type: ignore[arg-type]
+    for got, want in zip(fast, slow, strict=True):
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * np.abs(want).max())
 
 
 def test_paper_arm_urdf_loop_equals_the_two_link_loop() -> None:
@@ -286,7 +309,7 @@ def _rms(x: np.ndarray) -> float:
 def test_paper_arm_through_urdf_reproduces_the_rms() -> None:
     """rms(q1 - q-bar1) of the proposed controller, the paper's arm written as two URDFs on
     Pinocchio, against simulate() on TwoLinkArm: 1e-3 relative at sigma = 0.1, 0.01, 0.001
-    (measured 3e-9, 1e-6, 8e-5)."""
+    (measured 4.4e-9, 1.3e-6, 1.2e-4)."""
     pytest.importorskip("pinocchio")
     from imdob.plant.urdf import UrdfArm
 

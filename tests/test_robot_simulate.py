@@ -85,8 +85,9 @@ def test_short_scenario_trajectory_text_and_peak(capsys, short_panda: Path, tmp_
 def test_panda_run_against_an_independent_integration(short_panda, controller, sigma) -> None:
     """simulate() (error coordinates, analytic Jacobian, LSODA in odeint) against the readable
     controllers in the paper's variables (reference_rhs) under SciPy's solve_ivp LSODA with a
-    finite-difference Jacobian, 100x tighter: the angles agree to 1e-8 rad (measured 2.5e-10
-    over 1 s; the reference takes 5 s for the proposed controller there, so it covers 0.3 s)."""
+    finite-difference Jacobian, 100x tighter: the angles agree to 1e-8 rad (measured 2.8e-9
+    for the proposed controller, 5.6e-11 for Chen's; the reference takes 5 s for the proposed
+    controller over 1 s, so it covers 0.3 s)."""
     scenario = load_scenario(short_panda)
     run = simulate(scenario, controller, sigma=sigma)
     if sigma is not None:
@@ -117,7 +118,7 @@ def paper_arm_scenario(folder: Path) -> Path:
 def test_paper_arm_as_urdfs_through_simulate(tmp_path) -> None:
     """rms(q1 - q-bar1) of the proposed controller through simulate() on the URDF scenario
     (GenericClosedLoop on Pinocchio) against the built-in arm (FusedClosedLoop on TwoLinkArm):
-    1e-3 relative at sigma = 0.1, 0.01, 0.001 (measured 6e-9, 9e-7, 2.6e-4)."""
+    1e-3 relative at sigma = 0.1, 0.01, 0.001 (measured 4.4e-9, 1.3e-6, 1.2e-4)."""
     urdf = load_scenario(paper_arm_scenario(tmp_path))
     paper = load_scenario()
     assert urdf.robot is not None and urdf.n == 2 and urdf.nominal is None

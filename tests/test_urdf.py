@@ -179,6 +179,18 @@ def test_derivatives_against_finite_differences(arm: UrdfArm) -> None:
         close(dn_ddq, _central(lambda x, q=q: arm.bias(q, x), dq), 1e-7)
 
 
+def test_acceleration_jacobian(arm: UrdfArm) -> None:
+    """computeABADerivatives' d q''/dq, d q''/dq' against central differences of aba (as
+    above: asserted 1e-7 of the entries' scale) and its M^-1 against the inverse of crba's M
+    (1e-10), payload, mass scale and armature included."""
+    for q, dq, a in states(arm, 6):
+        tau = arm.inertia(q) @ a + arm.bias(q, dq)
+        da_dq, da_ddq, M_inv = arm.acceleration_jacobian(q, dq, tau)
+        close(da_dq, _central(lambda x, dq=dq, tau=tau: arm.acceleration(x, dq, tau), q), 1e-7)
+        close(da_ddq, _central(lambda x, q=q, tau=tau: arm.acceleration(q, x, tau), dq), 1e-7)
+        close(M_inv, np.linalg.inv(arm.inertia(q)), 1e-10)
+
+
 def test_lagrangian_identities(arm: UrdfArm) -> None:
     """Independent of how Pinocchio computes each quantity: M symmetric positive definite;
     C q' = M' q' - 1/2 d(q'^T M q')/dq with M' a = d(M a)/dq q'; M' - 2 C skew-symmetric; G the
@@ -201,19 +213,29 @@ def test_lagrangian_identities(arm: UrdfArm) -> None:
 
 
 def test_returned_arrays_are_copies(arm: UrdfArm) -> None:
-    """Pinocchio's derivative functions return views into ``data``: the arm copies them, so an
-    earlier result survives later calls and editing a result changes nothing."""
+    """Pinocchio's derivative functions return views into ``data``: the arm copies them; the
+    other bindings return new arrays, not copied again. Either way every earlier result
+    survives later calls, editing a result changes nothing, and ``M`` is exactly symmetric."""
     (q, dq, a), (q2, dq2, a2) = states(arm, 2)
-    first = arm.bias_jacobian(q, dq)
-    saved = [x.copy() for x in first]
-    inertia_jacobian = arm.inertia_jacobian(q, a)
-    saved_ij = inertia_jacobian.copy()
-    arm.bias_jacobian(q2, dq2)
-    arm.inertia_jacobian(q2, a2)
-    np.testing.assert_array_equal(first[0], saved[0])
-    np.testing.assert_array_equal(first[1], saved[1])
-    np.testing.assert_array_equal(inertia_jacobian, saved_ij)
+    calls = {
+        "bias_jacobian": lambda q, dq, a: arm.bias_jacobian(q, dq),
+        "inertia_jacobian": lambda q, dq, a: (arm.inertia_jacobian(q, a),),
+        "inertia": lambda q, dq, a: (arm.inertia(q),),
+        "coriolis": lambda q, dq, a: (arm.coriolis(q, dq),),
+        "gravity": lambda q, dq, a: (arm.gravity(q),),
+        "bias": lambda q, dq, a: (arm.bias(q, dq),),
+        "acceleration": lambda q, dq, a: (arm.acceleration(q, dq, a),),
+        "acceleration_jacobian": lambda q, dq, a: arm.acceleration_jacobian(q, dq, a),
+    }
+    first = {name: call(q, dq, a) for name, call in calls.items()}
+    saved = {name: [x.copy() for x in arrays] for name, arrays in first.items()}
+    for call in calls.values():
+        call(q2, dq2, a2)
+    for name, arrays in first.items():
+        for x, kept in zip(arrays, saved[name], strict=True):
+            np.testing.assert_array_equal(x, kept, err_msg=name)
     M = arm.inertia(q)
+    np.testing.assert_array_equal(M, M.T)
     M[:] = 0.0
     assert np.all(np.diag(arm.inertia(q)) > 0)
     limits = arm.position_limits

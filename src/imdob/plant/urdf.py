@@ -21,7 +21,10 @@ Conventions and pitfalls handled here:
   is refused, naming it. Joints can be locked at a position (``locked``) with
   ``pin.buildReducedModel``; the fingers of a gripper, for instance.
 * Pinocchio's derivative functions return views into its ``data``, which the next call
-  overwrites: every array is copied before it is returned. Each thread gets its own ``data``.
+  overwrites: those arrays are copied before they are returned. ``crba``, ``aba``,
+  ``nonLinearEffects``, ``computeGeneralizedGravity`` and ``computeCoriolisMatrix`` return new
+  arrays (pin 4.1's bindings return by value), which are not copied again (measured: ``aba``
+  27.0k -> 25.1k instructions per call for the Panda). Each thread gets its own ``data``.
 * Pinocchio is imported only when an arm is built, so ``import imdob`` and the paper's arm do
   not need it.
 """
@@ -372,7 +375,7 @@ class UrdfArm:
     Build it with :meth:`from_urdf` (a file) or :meth:`from_xml` (URDF text); the built-in
     robots are in :mod:`imdob.plant.robots`. The arm owns a copy of the model and does not
     change after construction; the Pinocchio ``data`` it computes in is per thread, and every
-    array it returns is a fresh copy.
+    array it returns is the caller's own.
 
     Parameters
     ----------
@@ -411,10 +414,6 @@ class UrdfArm:
         self._model0 = pin.Model(self._model)
         self._model0.gravity = pin.Motion.Zero()
         self._local = _PerThreadData(self._model, self._model0)
-        lower, upper = np.tril_indices(self._model.nv, -1)
-        # flat positions of the strict lower triangle and of their mirrors above the diagonal
-        self._lower = lower * self._model.nv + upper
-        self._upper = upper * self._model.nv + lower
         self._zero = np.zeros(self._model.nv)
         self._check_positive_definite(key)
 
@@ -568,32 +567,34 @@ got 'no/such/arm.urdf'
 
     # ------------------------------------------------------------------ dynamics
     def inertia(self, q: np.ndarray) -> np.ndarray:
-        """``M(q)`` by ``crba``: its upper triangle, mirrored."""
-        M = self._pin.crba(self._model, self._local.data, np.asarray(q, dtype=float)).copy()
-        flat = M.reshape(-1)
-        flat[self._lower] = flat[self._upper]
-        return M
+        """``M(q)`` by ``crba`` (armature included).
+
+        Pinocchio's binding mirrors the upper triangle ``crba`` computes and returns a new
+        array, so neither is done again here (measured: 20.7k -> 12.9k instructions per call
+        for the Panda).
+        """
+        return self._pin.crba(self._model, self._local.data, np.asarray(q, dtype=float))
 
     def coriolis(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """``C(q, q')`` by ``computeCoriolisMatrix`` (``M' - 2 C`` skew-symmetric)."""
         q, dq = np.asarray(q, dtype=float), np.asarray(dq, dtype=float)
-        return self._pin.computeCoriolisMatrix(self._model, self._local.data, q, dq).copy()
+        return self._pin.computeCoriolisMatrix(self._model, self._local.data, q, dq)
 
     def gravity(self, q: np.ndarray) -> np.ndarray:
         """``G(q)`` by ``computeGeneralizedGravity``."""
         q = np.asarray(q, dtype=float)
-        return self._pin.computeGeneralizedGravity(self._model, self._local.data, q).copy()
+        return self._pin.computeGeneralizedGravity(self._model, self._local.data, q)
 
     def bias(self, q: np.ndarray, dq: np.ndarray) -> np.ndarray:
         """``N(q, q') = C q' + G`` by ``nonLinearEffects``."""
         q, dq = np.asarray(q, dtype=float), np.asarray(dq, dtype=float)
-        return self._pin.nonLinearEffects(self._model, self._local.data, q, dq).copy()
+        return self._pin.nonLinearEffects(self._model, self._local.data, q, dq)
 
     def acceleration(self, q: np.ndarray, dq: np.ndarray, torque: np.ndarray) -> np.ndarray:
         """Forward dynamics ``q'' = M^-1 (torque - N)`` by ``aba`` (armature included)."""
         q, dq = np.asarray(q, dtype=float), np.asarray(dq, dtype=float)
         tau = np.asarray(torque, dtype=float)
-        return self._pin.aba(self._model, self._local.data, q, dq, tau).copy()
+        return self._pin.aba(self._model, self._local.data, q, dq, tau)
 
     def inertia_jacobian(self, q: np.ndarray, a: np.ndarray) -> np.ndarray:
         """``d(M(q) a)/dq``: ``d tau/dq`` of RNEA at ``q' = 0``, ``q'' = a`` without gravity."""
@@ -608,6 +609,22 @@ got 'no/such/arm.urdf'
             self._model, self._local.data, q, dq, self._zero
         )
         return d_dq.copy(), d_ddq.copy()
+
+    def acceleration_jacobian(
+        self, q: np.ndarray, dq: np.ndarray, torque: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(d q''/dq, d q''/dq', M^-1)`` of :meth:`acceleration` by ``computeABADerivatives``.
+
+        Not part of the :class:`~imdob.plant.base.Manipulator` protocol: the closed loop's
+        Jacobian uses it when the plant has it (one call where the protocol takes two
+        derivative calls, ``crba`` and a solve).
+        """
+        q, dq = np.asarray(q, dtype=float), np.asarray(dq, dtype=float)
+        tau = np.asarray(torque, dtype=float)
+        d_dq, d_ddq, M_inv = self._pin.computeABADerivatives(
+            self._model, self._local.data, q, dq, tau
+        )
+        return d_dq.copy(), d_ddq.copy(), M_inv.copy()
 
     def potential_energy(self, q: np.ndarray) -> float:
         """``P(q)`` with ``G = dP/dq`` (zero at the base frame's origin)."""
