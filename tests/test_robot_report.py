@@ -15,6 +15,8 @@ from imdob.report.sections.robustness import ROBOT_TIME_LIMIT
 
 pytest.importorskip("pinocchio")
 
+pytestmark = pytest.mark.slow  # one Panda report: about 40 s (section 4's search takes 15)
+
 PAYLOAD = "[[plant.actual.payload]]\nmass = 1.0\ncom = [0.0, 0.0, 0.05]\n"
 
 
