@@ -768,7 +768,7 @@ def section_digital(options: Options) -> list[Row]:
     from imdob.digital.linear import sample_period_limit, sigma_min, with_sigma
     from imdob.digital.simulate import plant_integration_error, simulate_digital
     from imdob.loop.linear import LinearLoop
-    from imdob.observer.internal_model import InternalModel
+    from imdob.observer.filter import InternalModel
     from imdob.report.sections.digital import digital_section
     from imdob.scenario.digital import DigitalSettings
     from imdob.scenario.model import robot_scenario

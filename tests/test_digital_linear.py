@@ -21,7 +21,7 @@ from scipy.linalg import expm
 from imdob.digital.linear import DigitalLoop, sample_period_limit, sigma_min, with_sigma
 from imdob.errors import InputError
 from imdob.loop.linear import LinearLoop
-from imdob.observer.internal_model import InternalModel
+from imdob.observer.filter import InternalModel
 from imdob.scenario.digital import DigitalSettings
 from imdob.scenario.model import load_scenario
 

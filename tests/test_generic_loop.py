@@ -14,7 +14,7 @@ from scipy.integrate import odeint
 
 from imdob.controllers import ChenNDOB, ComputedTorque, InternalModelDOB, chen_gain
 from imdob.errors import InputError
-from imdob.observer.internal_model import InternalModel
+from imdob.observer.filter import InternalModel
 from imdob.plant.base import Manipulator
 from imdob.scenario.model import Signal, Sinusoid, load_scenario, signals_at
 from imdob.simulation.closed_loop import DivergenceError, FusedClosedLoop, reference_rhs

@@ -16,7 +16,7 @@ import sympy as sp
 from sympy.polys.matrices import DomainMatrix
 
 from imdob.errors import InputError
-from imdob.observer.internal_model import DisturbanceModel, InternalModel, alpha_from_poles
+from imdob.observer.filter import DisturbanceModel, InternalModel, alpha_from_poles
 
 PAPER = (0.0, 2.0, 3.0, 5.0)
 #: Generic test points [rad/s] from 0.05 to 2000, avoiding the disturbance frequencies.

@@ -278,7 +278,7 @@ def _phase_crossings(a: float, alpha) -> list[tuple[float, float]]:
         (50 / 3.852291554575202, BINOMIAL),
         (76.19, BINOMIAL),
         (1000.0, BINOMIAL),
-        (20.0, tuple(imdob.observer.internal_model.alpha_from_poles([-2, -1 + 1j, -1 - 1j]))),
+        (20.0, tuple(imdob.observer.filter.alpha_from_poles([-2, -1 + 1j, -1 - 1j]))),
     ],
 )
 def test_inertia_ratio_limit_two_ways(mu_over_m_bar, alpha):

@@ -30,7 +30,7 @@ from imdob.loop.linear import OBSERVERS, LinearLoop
 from imdob.loop.margins import loop_margins
 from imdob.loop.poles import DECOUPLED, EIGENVALUES, closed_loop_poles, inertia_scale
 from imdob.observer.fast_matrix import A_psi
-from imdob.observer.internal_model import alpha_from_poles
+from imdob.observer.filter import alpha_from_poles
 from imdob.scenario.model import load_scenario
 
 PAPER = load_scenario()

@@ -33,7 +33,7 @@ import imdob.robust.scale
 import imdob.robust.sets
 from imdob.errors import InputError
 from imdob.observer.fast_matrix import A_psi
-from imdob.observer.internal_model import InternalModel, alpha_from_poles
+from imdob.observer.filter import InternalModel, alpha_from_poles
 from imdob.robust.analysis import hurwitz_scan, robust_analysis, verify_certificate
 from imdob.robust.evp import max_margin
 from imdob.robust.lyapunov import common_lyapunov, lyapunov

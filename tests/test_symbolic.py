@@ -23,7 +23,7 @@ from imdob.exact.polynomials import (
     s,
     transfer_polynomials,
 )
-from imdob.observer.internal_model import InternalModel
+from imdob.observer.filter import InternalModel
 
 J = sp.I  # the imaginary unit
 

@@ -29,7 +29,7 @@ import numpy as np
 
 from imdob._registry import Registry
 from imdob.errors import InputError, require_positive
-from imdob.observer.internal_model import InternalModel
+from imdob.observer.filter import InternalModel
 from imdob.plant.base import Manipulator
 from imdob.scenario.model import Scenario
 

@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Any
 from imdob._io import write_text_atomic
 from imdob._json import to_jsonable
 from imdob.errors import InputError
-from imdob.observer.internal_model import DisturbanceModel, validate_sigma
+from imdob.observer.filter import DisturbanceModel, validate_sigma
 from imdob.scenario.expressions import parse_expression
 
 if TYPE_CHECKING:
@@ -88,7 +88,7 @@ def apply_design_options(scenario: Scenario, args: argparse.Namespace) -> Scenar
     Options a command does not define are skipped. A new frequency set without
     ``--alpha-poles`` puts every root of ``p_alpha`` at -1 (the default), for its ``nu``;
     ``--sigma`` is checked against that ``nu``
-    (:func:`~imdob.observer.internal_model.validate_sigma`).
+    (:func:`~imdob.observer.filter.validate_sigma`).
     """
     changes: dict[str, Any] = {}
     frequencies = scenario.frequencies

@@ -194,7 +194,7 @@ class _Progress:
 
 
 def _alpha(args: argparse.Namespace, nu: int) -> np.ndarray | None:
-    from imdob.observer.internal_model import alpha_from_poles, validate_alpha
+    from imdob.observer.filter import alpha_from_poles, validate_alpha
 
     if args.alpha_poles is not None:
         return alpha_from_poles(parse_complex_list("alpha_poles", args.alpha_poles), nu)

@@ -42,7 +42,7 @@ from imdob.digital.controller import CONTROLLERS, internal_model_controller
 from imdob.digital.methods import DISCRETIZATIONS, Discretization
 from imdob.errors import InputError, require_positive
 from imdob.loop.linear import LinearLoop
-from imdob.observer.internal_model import InternalModel, signal_names, validate_sigma
+from imdob.observer.filter import InternalModel, signal_names, validate_sigma
 from imdob.scenario.digital import VELOCITY_SOURCES, DigitalSettings
 
 #: Scan factor between trial values of ``Ts`` or ``sigma``.

@@ -51,7 +51,7 @@ from imdob.exact.polynomials import (
     realization_matrices,
     transfer_polynomials,
 )
-from imdob.observer.internal_model import (
+from imdob.observer.filter import (
     DisturbanceModel,
     InternalModel,
     alpha_from_poles,
@@ -332,7 +332,7 @@ def _alpha_from_exact_poles(poles: Sequence[Any], nu: int) -> tuple[sp.Expr, ...
 
 def _exact_sigma(sigma: Any, nu: int) -> sp.Expr:
     """``sigma`` exactly; a number must pass the rule every command applies
-    (:func:`~imdob.observer.internal_model.validate_sigma`: ``0 < sigma < 1`` and ``sigma^nu``
+    (:func:`~imdob.observer.filter.validate_sigma`: ``0 < sigma < 1`` and ``sigma^nu``
     a normal double), since the certificate also evaluates ``1 - Q`` in double precision."""
     if isinstance(sigma, sp.Symbol):
         if not sigma.is_positive:

@@ -18,7 +18,7 @@ import numpy as np
 
 from imdob.errors import require_positive
 from imdob.loop.linear import OBSERVERS
-from imdob.observer.internal_model import signal_names
+from imdob.observer.filter import signal_names
 
 if TYPE_CHECKING:  # pragma: no cover
     from imdob.loop.linear import LinearLoop, Observer

@@ -35,7 +35,7 @@ from imdob.loop.linear import LinearLoop
 from imdob.loop.margins import LoopFunction, Margins, margins
 from imdob.loop.poles import EIGENVALUES, ClosedLoopPoles
 from imdob.observer.fast_matrix import A_psi
-from imdob.observer.internal_model import output_row, shift_matrix, signal_names, validate_alpha
+from imdob.observer.filter import output_row, shift_matrix, signal_names, validate_alpha
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes

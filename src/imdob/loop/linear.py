@@ -61,7 +61,7 @@ import numpy as np
 from imdob._registry import Registry
 from imdob.controllers import chen_gain
 from imdob.errors import InputError, require_finite, require_positive
-from imdob.observer.internal_model import InternalModel
+from imdob.observer.filter import InternalModel
 
 if TYPE_CHECKING:  # pragma: no cover
     from imdob.scenario.model import Scenario
@@ -194,7 +194,7 @@ class LinearLoop:
 
     Examples
     --------
-    >>> from imdob.observer.internal_model import InternalModel
+    >>> from imdob.observer.filter import InternalModel
     >>> im = InternalModel.design([0, 2, 3, 5], sigma=1e-3)
     >>> loop = LinearLoop.siso(3.4, 3.85, kp=45, kd=10, mu=50, internal_model=im, chen_c=1000)
     >>> r = loop.response(np.array([2j]))

@@ -174,7 +174,7 @@ def loop_transfer_function(
 
     Examples
     --------
-    >>> from imdob.observer.internal_model import InternalModel
+    >>> from imdob.observer.filter import InternalModel
     >>> im = InternalModel.design([0, 2, 3, 5], sigma=1e-3)
     >>> loop = LinearLoop.siso(1.0, 1.0, kp=45, kd=10, mu=50, internal_model=im, chen_c=1000)
     >>> L = loop_transfer_function(loop)            # p_alpha(p) / (D_sigma(p) (1 + p / 50))

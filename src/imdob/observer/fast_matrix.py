@@ -18,7 +18,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from imdob.errors import InputError, require_positive
-from imdob.observer.internal_model import output_row, shift_matrix, validate_alpha
+from imdob.observer.filter import output_row, shift_matrix, validate_alpha
 
 #: Relative asymmetry tolerated in an inertia matrix.
 _SYMMETRY_RTOL = 1e-10

@@ -1,533 +1,498 @@
-"""The internal model of the disturbance and the observer filter Q_chi (paper, eq. 11).
+"""The paper's observer with the internal model ``Q_chi`` (Fig. 1, eq. 11) as an observer plug-in.
 
-Notation follows ``docs/theory.md`` (sections 1, 4-6). For a frequency set ``W`` (``0`` allowed,
-for a
-constant) the disturbance's minimal polynomial is
+The controller ``tau = tau_r - d-hat`` with (docs/theory.md, sections 4-9)
 
-    D(s) = s^[0 in W] * prod_{w in W, w > 0} (s^2 + w^2) = s^nu + delta_nu s^(nu-1) + ... + delta_1,
+* the zeta filter ``zeta' = -(1/sigma) Lambda(q) (zeta - q')``, ``Lambda = mu M-bar^-1``, whose
+  ``tau_p-hat = M-bar zeta' + N-bar = (mu/sigma)(q' - zeta) + N-bar`` estimates the plant's
+  torque;
+* per joint the internal-model filter ``Q_chi`` (:class:`~imdob.observer.filter.InternalModel`)
+  in the proof's well-conditioned coordinates ``sigma eta' = F eta + G tau`` (``scaled``,
+  default) or realization (11) itself (``paper``, entries up to ``sigma^-nu``, for
+  cross-checks);
+* ``d-hat = tau_p-hat - (I_n ⊗ C_nu) eta``, so ``tau = C(s) (tau_r - tau_p-hat)`` with
+  ``C = 1 / (1 - Q_chi)``: ``N-bar`` cancels.
 
-and ``alpha = (alpha_1, ..., alpha_nu)`` makes ``p_alpha(p) = p^nu + alpha_nu p^(nu-1) + ... +
-alpha_1`` Hurwitz. Per joint, the filter of eq. (11) is
+Linearised at ``q*``: ``a = 1 - Q_chi`` (factored as ``sigma^nu D(s) / p_alpha(sigma s)``, the
+internal-model zeros exact), ``B = I``, ``H = M-bar F(s) s^2`` with ``F = (I + (sigma s / mu)
+M-bar)^-1``. The closed loop is singularly perturbed in the states ``w = (q' - zeta) / sigma``
+and ``eta`` (:meth:`InternalModelObserver.two_time_scale`; its ``sigma -> 0`` limit is
+``A_psi``, eq. 14).
 
-    chi' = (A_nu - Delta_sigma^-1 alpha^fl C_nu) chi + (Delta_sigma^-1 alpha^fl - delta^fl) tau,
-    Q_chi(s) tau = C_nu chi,
-
-with ``A_nu`` the shift matrix, ``C_nu = [1, 0, ..., 0]`` and ``Delta_sigma = diag(sigma, ...,
-sigma^nu)``. It is in observable canonical form, so ``C_nu (sI - A)^-1 = [s^(nu-1), ..., 1] /
-det(sI - A)`` and
-
-    1 - Q_chi(s) = sigma^nu D(s) / p_alpha(sigma s).
-
-Realization (11) has entries up to ``sigma^-nu``; the coordinates of the paper's proof,
-``eta = sigma^-1 Delta_sigma chi``, give the well-conditioned realization
-
-    sigma eta' = (A_nu - alpha^fl C_nu) eta + (alpha^fl - Delta_sigma delta^fl) tau,
-    output C_nu eta = C_nu chi,
-
-which imdob uses for every numerical computation.
+Digital (docs/theory.md, section 10): the zeta filter is a matrix low-pass of the measured
+``q'`` (``S = Ts (mu/sigma) M-bar(q_k)^-1``); ``C(s)`` per joint is discretized as one block
+(:func:`internal_model_controller`: its poles stay at the internal-model frequencies under
+``zoh``) and updated in the conditioning (Hanus) form with the commanded ``sat(tau)``.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from fractions import Fraction
-from functools import cached_property
-from typing import TYPE_CHECKING
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 
-from imdob.errors import InputError, format_value, require_open_interval
+from imdob._registry import Registry
+from imdob.errors import InputError, require_positive
+from imdob.observer.base import (
+    DigitalBlock,
+    DigitalContext,
+    DiscretizationMethod,
+    ErrorForm,
+    Law,
+    LinearObserver,
+    LoopData,
+    Observer,
+    StateBlock,
+    TableContext,
+    TwoTimeScale,
+    Vector,
+)
+from imdob.observer.filter import (
+    InternalModel,
+    output_row,
+    shift_matrix,
+    validate_alpha_poles,
+    validate_frequencies,
+    validate_sigma,
+)
 
-if TYPE_CHECKING:
-    import control
-
-#: Relative tolerance for pairing complex roots with their conjugates.
-_CONJUGATE_RTOL = 1e-9
-#: Smallest positive frequency: its square is the smallest normal double.
-_SMALLEST_FREQUENCY = float(np.sqrt(np.finfo(float).tiny))
-#: ``log`` of the largest double.
-_LOG_MAX = float(np.log(np.finfo(float).max))
-
-
-def shift_matrix(nu: int) -> np.ndarray:
-    """``A_nu``: the ``nu x nu`` matrix with ones on the first superdiagonal."""
-    return np.eye(nu, k=1)
-
-
-def output_row(nu: int) -> np.ndarray:
-    """``C_nu = [1, 0, ..., 0]`` as a ``1 x nu`` array."""
-    row = np.zeros((1, nu))
-    row[0, 0] = 1.0
-    return row
+Realization = Literal["scaled", "paper"]
+#: Coordinates of the internal-model filter states, with the name of those states.
+REALIZATIONS: Registry[str] = Registry(
+    "realization",
+    {"scaled": "eta", "paper": "chi"},
+    {
+        "scaled": "eta, the proof's well-conditioned coordinates",
+        "paper": "chi of realization (11), entries up to sigma^-nu; for cross-checks",
+    },
+)
 
 
 @dataclass(frozen=True)
-class DisturbanceModel:
-    """The frequency set of the modelled disturbance and its minimal polynomial ``D(s)``.
+class InternalModelObserver(Observer):
+    """The paper's observer (module docstring).
 
     Parameters
     ----------
-    frequencies : tuple of float
-        Distinct, non-negative angular frequencies [rad/s], sorted ascending; ``0`` stands for
-        a constant component. Use :meth:`from_frequencies` to build one from user input.
+    mu : float
+        Gain of ``Lambda = mu M-bar^-1``, ``> 0``.
+    internal_model : InternalModel
+        ``Q_chi``: frequency set, ``alpha`` and ``sigma``.
+    realization : {"scaled", "paper"}
+        Coordinates of the filter states in the nonlinear simulation.
+
+    Examples
+    --------
+    >>> obs = InternalModelObserver(50.0, InternalModel.design([0, 2, 3, 5], sigma=1e-3))
+    >>> obs.sigma, obs.internal_model.nu
+    (0.001, 7)
     """
 
-    frequencies: tuple[float, ...]
+    mu: float
+    internal_model: InternalModel
+    realization: Realization = "scaled"
+
+    name: ClassVar[str] = "proposed"
+    table: ClassVar[str] = "internal_model"
+    label: ClassVar[str] = "proposed (internal model)"
+    style: ClassVar[Mapping[str, Any]] = {"color": "#0072B2"}
+    help: ClassVar[str] = "the paper's controller: computed torque and the internal-model observer"
+    keys: ClassVar[Mapping[str, str]] = {
+        "mu": "gain of Lambda = mu M-bar^-1, > 0",
+        "sigma": "time-scale parameter, in (0, 1)",
+        "alpha_poles": "roots of p_alpha (default: all at -1), Hurwitz, conjugate pairs",
+        "frequencies": "internal-model frequencies [rad/s] (default: the disturbance's)",
+    }
 
     def __post_init__(self) -> None:
-        validate_frequencies(self.frequencies)
+        object.__setattr__(self, "mu", require_positive("observer.internal_model.mu", self.mu))
+        REALIZATIONS.check(self.realization)
 
     @classmethod
-    def from_frequencies(cls, frequencies: Sequence[float]) -> DisturbanceModel:
-        """Validate and sort a user-given frequency set."""
-        values = validate_frequencies(frequencies)
-        return cls(tuple(sorted(values)))
-
-    @property
-    def nu(self) -> int:
-        """Order of the disturbance model, ``deg D``."""
-        return sum(1 if w == 0.0 else 2 for w in self.frequencies)
-
-    @cached_property
-    def polynomial(self) -> np.ndarray:
-        """Coefficients of ``D(s)``, highest power first (``[1, delta_nu, ..., delta_1]``)."""
-        poly = np.array([1.0])
-        for w in self.frequencies:
-            factor = np.array([1.0, 0.0]) if w == 0.0 else np.array([1.0, 0.0, w * w])
-            poly = np.polymul(poly, factor)
-        return poly
-
-    @property
-    def delta(self) -> np.ndarray:
-        """``(delta_1, ..., delta_nu)``."""
-        return self.polynomial[1:][::-1].copy()
-
-    @property
-    def delta_fl(self) -> np.ndarray:
-        """``delta^fl = (delta_nu, ..., delta_1)``."""
-        return self.polynomial[1:].copy()
-
-    @property
-    def expected_poles(self) -> tuple[complex, ...]:
-        """Roots of ``D``: ``0`` if present, then ``+j w`` and ``-j w`` for each ``w > 0``."""
-        poles: list[complex] = []
-        for w in self.frequencies:
-            poles.extend([0j] if w == 0.0 else [complex(0, w), complex(0, -w)])
-        return tuple(poles)
-
-
-def validate_frequencies(frequencies: Sequence[float], name: str = "frequencies") -> list[float]:
-    """Check a frequency set: non-empty, finite, non-negative, no repeats, ``D(s)`` representable.
-
-    Every positive ``w`` must have ``w^2`` above the smallest normal double, and ``prod (1 +
-    w^2)`` (a bound on every coefficient of ``D``) must be finite. Returns the values as floats
-    (in the given order); errors name ``name``.
-    """
-    values = list(frequencies)
-    if not values:
-        raise InputError.rule(name, "be a non-empty set", values)
-    out: list[float] = []
-    for w in values:
-        try:
-            v = float(w)
-        except (TypeError, ValueError):
-            raise InputError.rule(name, "contain only real numbers", w) from None
-        if not np.isfinite(v):
-            raise InputError.rule(name, "contain only finite numbers", w)
-        if v < 0:
-            raise InputError.rule(name, "be >= 0 (0 for a constant)", w)
-        if 0 < v < _SMALLEST_FREQUENCY:
-            raise InputError.rule(
-                name, f"be 0 or >= {_SMALLEST_FREQUENCY:.3g} (w^2 must not underflow)", w
+    def from_table(
+        cls, table: Mapping[str, Any], key: str, context: TableContext
+    ) -> InternalModelObserver:
+        """``mu``, ``sigma``, ``alpha_poles`` and ``frequencies`` (defaults: the paper's)."""
+        if "frequencies" in table:
+            values = [
+                context.number(f"{key}.frequencies", v) for v in _items(table, key, "frequencies")
+            ]
+            frequencies = validate_frequencies(values, f"{key}.frequencies")
+        else:
+            if not context.disturbance_frequencies:
+                raise InputError.rule(
+                    f"{key}.frequencies", "be given when the disturbance is zero", []
+                )
+            frequencies = validate_frequencies(
+                sorted(context.disturbance_frequencies), f"{key}.frequencies (from the disturbance)"
             )
-        if v in out:
-            raise InputError.rule(name, "not repeat a frequency", w)
-        out.append(v)
-    if sum(np.logaddexp(0.0, 2.0 * np.log(v)) for v in out if v > 0) >= _LOG_MAX:
-        raise InputError.rule(
-            name, "keep prod (1 + w^2) below 1.8e308 (D(s) in double precision)", out
+        nu = InternalModel.design(frequencies, 0.5).nu
+        if "alpha_poles" in table:
+            poles = [
+                _complex(f"{key}.alpha_poles", v, context)
+                for v in _items(table, key, "alpha_poles")
+            ]
+            validate_alpha_poles(poles, nu, f"{key}.alpha_poles")
+        else:
+            poles = [-1.0 + 0j] * nu
+        sigma = context.number(f"{key}.sigma", table.get("sigma", 0.001))
+        validate_sigma(sigma, nu, f"{key}.sigma")
+        mu = context.number(f"{key}.mu", table.get("mu", 50.0))
+        return cls(
+            require_positive(f"{key}.mu", mu),
+            InternalModel.design(frequencies, sigma, alpha_poles=poles),
         )
-    return out
 
-
-def alpha_from_poles(poles: Sequence[complex], nu: int | None = None) -> np.ndarray:
-    """Coefficients ``(alpha_1, ..., alpha_nu)`` of ``p_alpha`` from its roots.
-
-    Parameters
-    ----------
-    poles : sequence of complex
-        Roots of ``p_alpha``; each must have a negative real part, and complex roots must
-        come with their conjugates.
-    nu : int, optional
-        Required number of roots (the order of the disturbance model).
-
-    Raises
-    ------
-    InputError
-        See :func:`validate_alpha_poles`.
-
-    Examples
-    --------
-    >>> alpha_from_poles([-1, -1])      # p^2 + 2 p + 1
-    array([1., 2.])
-    """
-    return _monic_coefficients(validate_alpha_poles(poles, nu))[1:][::-1].copy()
-
-
-def validate_alpha_poles(
-    poles: Sequence[complex], nu: int | None = None, name: str = "alpha_poles"
-) -> np.ndarray:
-    """Check roots of ``p_alpha`` and return them as a complex array.
-
-    Parameters
-    ----------
-    poles : sequence of complex
-        The roots.
-    nu : int, optional
-        Required number of roots (the order of the disturbance model).
-    name : str
-        Parameter or scenario key named in the error message.
-
-    Returns
-    -------
-    numpy.ndarray
-        The roots, complex.
-
-    Raises
-    ------
-    InputError
-        Unless: ``nu`` roots (if given), finite, each in the open left half-plane, each complex
-        root with its conjugate, and ``p_alpha`` built from them finite and Hurwitz in double
-        precision (no root so large that a coefficient overflows, none so close to 0 that the
-        constant coefficient underflows). The message names the offending root.
-
-    Examples
-    --------
-    >>> validate_alpha_poles([-1], nu=2)
-    Traceback (most recent call last):
-    ...
-    imdob.errors.InputError: alpha_poles must have nu = 2 entries, got [-1]
-    """
-    roots = np.array([complex(p) for p in poles], dtype=complex)
-    if nu is not None and roots.size != nu:
-        raise InputError.rule(name, f"have nu = {nu} entries", list(poles))
-    if roots.size == 0:
-        raise InputError.rule(name, "be non-empty", list(poles))
-    if not np.all(np.isfinite(roots)):
-        raise InputError.rule(name, "be finite", list(poles))
-    for r in roots:
-        if r.real >= 0:
-            raise InputError(
-                f"{name} must lie in the open left half-plane (p_alpha Hurwitz), "
-                f"got root {format_value(_shown(r))}"
-            )
-    unmatched = list(roots[np.abs(roots.imag) > 0])
-    while unmatched:
-        r = unmatched.pop(0)
-        scale = max(abs(r), 1.0)
-        partners = [
-            i for i, c in enumerate(unmatched) if abs(c - r.conjugate()) <= _CONJUGATE_RTOL * scale
+    def to_table(self) -> dict[str, Any]:
+        """``mu``, ``sigma``, ``alpha_poles`` (real numbers, or ``{re, im}`` tables) and
+        ``frequencies``."""
+        im = self.internal_model
+        poles = [
+            float(p.real) if p.imag == 0 else {"re": float(p.real), "im": float(p.imag)}
+            for p in np.asarray(im.alpha_poles, dtype=complex)
         ]
-        if not partners:
-            raise InputError(
-                f"{name} must contain each complex root with its conjugate, "
-                f"got {format_value(r)} without {format_value(r.conjugate())}"
-            )
-        unmatched.pop(partners[0])
-    with np.errstate(over="ignore", invalid="ignore"):
-        coefficients = _monic_coefficients(roots)
-    if not np.all(np.isfinite(coefficients)):
-        largest = roots[np.argmax(np.abs(roots))]
-        raise InputError.rule(
-            name, "give p_alpha finite coefficients (a root is too large)", _shown(largest)
+        return {
+            "mu": self.mu,
+            "sigma": self.sigma,
+            "alpha_poles": poles,
+            "frequencies": [float(w) for w in im.disturbance.frequencies],
+        }
+
+    def replace(self, **changes: Any) -> InternalModelObserver:
+        """A copy with ``mu``, ``sigma``, ``alpha_poles``, ``frequencies`` or ``realization``
+        changed (``sigma`` alone keeps ``alpha_poles``)."""
+        im = self.internal_model
+        frequencies = changes.pop("frequencies", im.disturbance.frequencies)
+        sigma = changes.pop("sigma", im.sigma)
+        poles = changes.pop("alpha_poles", im.alpha_poles)
+        if (
+            frequencies is not im.disturbance.frequencies
+            or sigma != im.sigma
+            or poles is not im.alpha_poles
+        ):
+            changes["internal_model"] = InternalModel.design(frequencies, sigma, alpha_poles=poles)
+        return super().replace(**changes)  # type: ignore[return-value]
+
+    @property
+    def sigma(self) -> float:
+        """Time-scale parameter ``sigma``."""
+        return self.internal_model.sigma
+
+    @property
+    def gain(self) -> float:
+        """``mu / sigma``: the zeta filter's rate per unit of ``M-bar^-1``."""
+        return self.mu / self.sigma
+
+    @property
+    def filter_state_name(self) -> str:
+        """``"eta"`` or ``"chi"``."""
+        return REALIZATIONS[self.realization]
+
+    def filter_matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per-joint ``(A, B, C)`` with ``x' = A x + B tau``, ``Q_chi tau = C x`` in the
+        realization's coordinates (physical time)."""
+        if self.realization == "paper":
+            return self.internal_model.paper_matrices()
+        F, G, C = self.internal_model.scaled_matrices()
+        return F / self.sigma, G / self.sigma, C
+
+    def filter_state_scale(self) -> np.ndarray:
+        """Per-joint factor from ``eta`` to these coordinates: 1, or ``sigma Delta_sigma^-1``
+        (``chi_k = sigma^(1-k) eta_k``)."""
+        if self.realization == "paper":
+            return self.sigma ** (1.0 - np.arange(1.0, self.internal_model.nu + 1))
+        return np.ones(self.internal_model.nu)
+
+    def default_torque_scale(self, torque_scale: float) -> float:
+        """``torque_scale / sigma``: the filter states carry ``tau`` times ``1 / sigma``."""
+        return torque_scale / self.sigma
+
+    def horizon_frequency(self) -> float:
+        """The fastest internal-model frequency [rad/s]."""
+        return float(max(self.internal_model.disturbance.frequencies))
+
+    # ------------------------------------------------------------------ linear
+    def frequency_terms(
+        self, loop: LoopData, s: np.ndarray, maps: bool = False
+    ) -> dict[str, np.ndarray]:
+        """``a = 1 - Q_chi`` (factored), ``h2 = M-bar F``, ``B = I``."""
+        n = loop.n
+        eye = np.broadcast_to(np.eye(n), (s.size, n, n))
+        ss = s[:, None, None]
+        Mb = loop.M_bar
+        im = self.internal_model
+        a = im.one_minus_q(s)[:, None, None]
+        c = self.sigma / self.mu
+        F = np.linalg.inv(eye + c * ss * Mb)
+        terms = {"a": a, "h2": Mb @ F, "B": eye}
+        if maps:
+            terms |= {
+                "F": F,
+                "Q": im.q(s)[:, None, None] * eye,
+                "one_minus_Q": a * eye,
+                "residual": ss**2 * (a * loop.M - c * ss * (Mb @ Mb @ F)),
+            }
+        return terms
+
+    def linear_system(self, loop: LoopData) -> LinearObserver:
+        """States ``(zeta, eta)``: ``zeta' = g M-bar^-1 (q' - zeta)``, ``sigma eta' = F eta + G
+        tau``, ``d-hat = g (q' - zeta) - (I ⊗ C) eta``, ``g = mu / sigma``."""
+        n, g, sigma = loop.n, self.gain, self.sigma
+        F, G, C = self.internal_model.scaled_matrices()
+        eye = np.eye(n)
+        Fk, Gk, Ck = np.kron(eye, F), np.kron(eye, G), np.kron(eye, C)
+        Mb_inv = np.linalg.inv(loop.M_bar)
+        k = Fk.shape[0]
+        A = np.block([[-g * Mb_inv, np.zeros((n, k))], [np.zeros((k, n)), Fk / sigma]])
+        B = np.block([[g * Mb_inv, np.zeros((n, n))], [np.zeros((k, n)), Gk / sigma]])
+        nu = self.internal_model.nu
+        names = tuple(f"zeta[{i}]" for i in range(n)) + tuple(
+            f"eta[{i}][{j}]" for i in range(n) for j in range(nu)
         )
-    if _hurwitz_violation(coefficients) is not None:
-        smallest = roots[np.argmin(np.abs(roots))]
-        raise InputError.rule(
-            name,
-            "give a p_alpha that is Hurwitz in double precision (a root is too close to 0)",
-            _shown(smallest),
+        return LinearObserver(
+            A=A,
+            B=B,
+            C=np.hstack([-g * eye, -Ck]),
+            D=np.hstack([g * eye, np.zeros((n, n))]),
+            state_names=names,
         )
-    return roots
+
+    def two_time_scale(self, loop: LoopData) -> TwoTimeScale:
+        """``x = (q, q')``, ``z = (w, eta)`` with ``w = (q' - zeta) / sigma`` (docs/theory.md,
+        section 9): ``tau = M-bar (-kp q - kd q') - mu w + (I ⊗ C) eta``, ``q'' = M^-1 tau``,
+        ``sigma w' = M^-1 tau - mu M-bar^-1 w``, ``sigma eta' = (I ⊗ F) eta + (I ⊗ G) tau``."""
+        n = loop.n
+        F, G, C = self.internal_model.scaled_matrices()
+        eye, zero = np.eye(n), np.zeros((n, n))
+        Fk, Gk, Ck = np.kron(eye, F), np.kron(eye, G), np.kron(eye, C)
+        M_inv, Mb = np.linalg.inv(loop.M), loop.M_bar
+        tau_x = np.hstack([-loop.kp * Mb, -loop.kd * Mb])  # tau = tau_x x + tau_z z
+        tau_z = np.hstack([-self.mu * eye, Ck])
+        a11 = np.vstack([np.hstack([zero, eye]), M_inv @ tau_x])
+        a12 = np.vstack([np.zeros((n, tau_z.shape[1])), M_inv @ tau_z])
+        a21 = np.vstack([M_inv @ tau_x, Gk @ tau_x])
+        a22 = np.vstack(
+            [
+                M_inv @ tau_z - np.hstack([self.mu * np.linalg.inv(Mb), np.zeros_like(Ck)]),
+                Gk @ tau_z + np.hstack([np.zeros_like(Gk), Fk]),
+            ]
+        )
+        return TwoTimeScale(a11, a12, a21, a22, self.sigma)
+
+    # ------------------------------------------------------------------ nonlinear
+    def error_form(self, n: int, kp: float, kd: float) -> ErrorForm:
+        """``y_c = (s, x)``, ``s = qd' - zeta``, ``x`` the filter states (joint-major):
+
+        ``tau = M-bar v + g (e2 - s) + (I ⊗ C) x`` (``N-bar`` cancels), ``s' = qd'' + M-bar^-1
+        g (e2 - s)``, ``x' = (I ⊗ A) x + (I ⊗ B) tau``.
+        """
+        A_f, B_f, C_f = self.filter_matrices()
+        nu, g = A_f.shape[0], self.gain
+        eye = np.eye(n)
+        Ak, Bk, Ck = np.kron(eye, A_f), np.kron(eye, B_f), np.kron(eye, C_f)
+        k = n * (1 + nu)
+        N = 2 * n + k
+        T = np.zeros((n, N))
+        T[:, n : 2 * n] = g * eye
+        T[:, 2 * n : 3 * n] = -g * eye
+        T[:, 3 * n :] = Ck
+        A = np.zeros((k, N))
+        A[n:, 3 * n :] = Ak
+        A[n:] += Bk @ T
+        R = np.zeros((k, 3 * n))
+        R[:n, 2 * n :] = eye  # s' = qd'' + p
+        G_p = np.zeros((k, n))
+        G_p[:n] = eye
+        G_m = np.zeros((k, n))
+        G_m[n:] = Bk
+        E = np.eye(k)
+        E[:n, :n] = -eye
+        F_dr = np.zeros((k, n))
+        F_dr[:n] = eye
+        I_dq = np.zeros((k, n))
+        I_dq[:n] = eye  # zeta(0) = q'(0): the filter starts at rest
+        scale = np.concatenate([np.zeros(n), np.tile(self.filter_state_scale(), n)])
+        return ErrorForm(
+            T=T,
+            P=np.zeros((n, N)),
+            W=np.hstack([T[:, : 3 * n], np.zeros((n, n * nu))]),  # g (e2 - s)
+            uses_bias=False,
+            A=A,
+            R=R,
+            G_acc=np.zeros((k, n)),
+            G_p=G_p,
+            G_m=G_m,
+            E=E,
+            F_r=np.zeros((k, n)),
+            F_dr=F_dr,
+            I_q=np.zeros((k, n)),
+            I_dq=I_dq,
+            blocks=(StateBlock("zeta"), StateBlock(self.filter_state_name, nu)),
+            state_scale=scale,
+        )
+
+    # ------------------------------------------------------------------ digital
+    def digital_blocks(
+        self, loop: LoopData, method: DiscretizationMethod, sample_period: float
+    ) -> list[DigitalBlock]:
+        """The zeta low-pass of ``w_m``, ``r = tau_r - tau_p-hat``, and ``C(s)`` per joint."""
+        n, T, g = loop.n, sample_period, self.gain
+        eye, Mb = np.eye(n), loop.M_bar
+        r = np.hstack([-loop.kp * Mb, -loop.kd * Mb - g * eye, g * eye])
+        Ad, Bd, Cd, Dd = method.lti(*internal_model_controller(self.internal_model), T)
+        return [
+            DigitalBlock.lowpass(method, T * g * np.linalg.inv(Mb), "w_m", "zeta"),
+            DigitalBlock.static(r, ("q", "w_m", "zeta"), ("r",)),
+            DigitalBlock(
+                np.kron(eye, Ad),
+                np.kron(eye, Bd),
+                np.kron(eye, Cd),
+                np.kron(eye, Dd),
+                ("r",),
+                ("tau",),
+            ),
+        ]
+
+    def digital_law(self, context: DigitalContext) -> Law:
+        """The difference equations on ``(n,)`` arrays (module docstring)."""
+        n, T, g = context.n, context.sample_period, self.gain
+        method, sat = context.method, context.saturate
+        ext, dd = internal_model_recursion(self.internal_model, method, T)
+        nu = ext.shape[0] - 1
+        state: dict[str, np.ndarray] = {"row": np.zeros((n, nu + 1))}  # eta(0) = 0
+
+        def proposed(k: int, q: Vector, w: Vector) -> tuple[np.ndarray, np.ndarray]:
+            q, w = np.asarray(q, dtype=float), np.asarray(w, dtype=float)
+            M, v = context.outer(k, q, w)
+            psi, phi = spectral_lowpass(method, T * g, M)
+            xi = w if k == 0 else state["xi"]  # zeta(0) = q'(0): the filter starts at rest
+            x = psi @ (xi - w)  # zeta - q'
+            state["xi"] = w + phi @ x
+            r = M @ v + g * x  # r = tau_r - tau_p-hat
+            row = state["row"]
+            tau = row[:, nu] + dd * r
+            u = np.asarray(sat(tau), dtype=float)
+            row[:, nu] = r + (u - tau) / dd
+            state["row"] = row @ ext
+            return tau, u
+
+        return proposed
 
 
-def _shown(root: complex) -> complex | float:
-    """A root as an error message shows it: real roots without ``+0j``."""
-    return complex(root) if root.imag else float(root.real)
+def internal_model_controller(
+    im: InternalModel,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``C(s) = 1 / (1 - Q_chi(s))`` of one joint, from ``r = tau_r - tau_p-hat`` to ``tau``.
 
-
-def _monic_coefficients(roots: np.ndarray) -> np.ndarray:
-    """``[1, alpha_nu, ..., alpha_1]``: the real coefficients of ``prod (p - r)``."""
-    return np.real(np.poly(roots))
-
-
-def validate_sigma(sigma: float, nu: int, name: str = "sigma") -> float:
-    """Check the time scale: ``0 < sigma < 1`` and ``sigma^nu`` a normal double.
-
-    Realization (11) and the simulation tolerances scale with ``sigma^-k`` up to ``k = nu``;
-    below the bound they overflow.
+    ``eta' = A_C eta + (G / sigma) r``, ``tau = C_nu eta + r`` with ``A_C = (A_nu - Delta_sigma
+    delta^fl C_nu) / sigma``: the paper's ``sigma eta' = F eta + G tau`` with ``tau = r + C_nu
+    eta`` substituted, formed without the cancellation ``F + G C_nu`` so that its eigenvalues
+    are the internal-model frequencies to the last bit.
 
     Parameters
     ----------
-    sigma : float
-        The time-scale parameter.
-    nu : int
-        Order of the internal model, ``>= 1``.
-    name : str
-        Parameter or scenario key named in the error message.
+    im : InternalModel
+        Frequencies, ``alpha`` and ``sigma``.
 
     Returns
     -------
-    float
-        ``sigma``.
-
-    Raises
-    ------
-    InputError
-        ``sigma`` outside ``(0, 1)``, or ``sigma^nu`` below the smallest normal double.
+    tuple of ndarray
+        ``(A, B, C, D)``: ``A`` in companion form (eigenvalues ``0, +-j w_k``), ``B = G /
+        sigma``, ``C = C_nu``, ``D = [[1]]``.
 
     Examples
     --------
-    >>> validate_sigma(0.001, 7)
-    0.001
+    >>> im = InternalModel.design([0, 2], sigma=0.1)
+    >>> A, B, C, D = internal_model_controller(im)
+    >>> sorted(np.round(np.linalg.eigvals(A).imag, 9).tolist())
+    [-2.0, 0.0, 2.0]
     """
-    value = require_open_interval(name, sigma, 0.0, 1.0)
-    tiny = np.finfo(float).tiny
-    if value**nu < tiny:
-        raise InputError.rule(
-            name,
-            f"be >= {tiny ** (1.0 / nu):.2g} for nu = {nu} (sigma^nu must not underflow)",
-            sigma,
-        )
+    nu, sigma = im.nu, im.sigma
+    _, G, C = im.scaled_matrices()
+    scaled_delta = sigma ** np.arange(1.0, nu + 1) * im.disturbance.delta_fl
+    A = (shift_matrix(nu) - np.outer(scaled_delta, output_row(nu)[0])) / sigma
+    return A, G / sigma, C, np.ones((1, 1))
+
+
+def internal_model_recursion(
+    im: InternalModel, method: DiscretizationMethod, sample_period: float
+) -> tuple[np.ndarray, float]:
+    """The discrete ``C(s)`` of every joint as one row update.
+
+    A joint's row ``[eta_k, w_k]`` (``w_k = r_k + (sat(tau_k) - tau_k) / Dd``, the conditioned
+    input) times ``E = [[Ad^T, Ad^T Cd^T], [Bd^T, Bd^T Cd^T]]`` is ``[eta_k+1, Cd eta_k+1]``:
+    the state and the next output's part without feedthrough, ``tau_k+1 = Cd eta_k+1 + Dd r``.
+
+    Parameters
+    ----------
+    im : InternalModel
+    method : DiscretizationMethod
+    sample_period : float
+        [s].
+
+    Returns
+    -------
+    E : ndarray, shape (nu + 1, nu + 1)
+    Dd : float
+        The feedthrough.
+    """
+    nu = im.nu
+    Ad, Bd, Cd, Dd = method.lti(*internal_model_controller(im), sample_period)
+    ext = np.zeros((nu + 1, nu + 1))
+    ext[:nu, :nu], ext[nu, :nu] = Ad.T, Bd[:, 0]
+    ext[:, nu] = ext[:, :nu] @ Cd[0]
+    return ext, float(Dd[0, 0])
+
+
+def spectral_lowpass(
+    method: DiscretizationMethod, gain: float, M: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(Psi, Phi)`` of the low-pass with ``S = gain M^-1``, ``M`` symmetric positive definite.
+
+    ``S`` is symmetric with the eigenvectors ``V`` of ``M`` and eigenvalues ``gain / lambda_i``,
+    so ``Psi = V psi(S_i) V^T`` and ``Phi = V phi(S_i) V^T`` with each mode's scalar ``psi,
+    phi`` from the method's ``lowpass_2x2`` of diagonal pairs: for ``zoh`` the exponential of
+    an ``n x n`` matrix costs one ``eigh`` instead of 18 products (7 joints: about 15 us
+    instead of 80).
+
+    Parameters
+    ----------
+    method : DiscretizationMethod
+    gain : float
+        ``Ts mu / sigma`` for the zeta filter.
+    M : ndarray, shape (n, n)
+
+    Returns
+    -------
+    tuple of ndarray
+        ``Psi`` and ``Phi``, each ``(n, n)``.
+    """
+    lam, V = np.linalg.eigh(M)
+    s = (gain / lam).tolist()
+    s += s[-1:] * (len(s) % 2)  # an even count: the last mode twice
+    psi, phi = [], []
+    for a, d in zip(s[::2], s[1::2], strict=True):
+        (p1, _, _, p2), (f1, _, _, f2) = method.lowpass_2x2(a, 0.0, 0.0, d)
+        psi += [p1, p2]
+        phi += [f1, f2]
+    n = lam.size
+    return (V * psi[:n]) @ V.T, (V * phi[:n]) @ V.T
+
+
+def _items(table: Mapping[str, Any], key: str, name: str) -> Sequence[Any]:
+    value = table[name]
+    if not isinstance(value, list) or not value:
+        raise InputError.rule(f"{key}.{name}", "be a non-empty list", value)
     return value
 
 
-def validate_alpha(
-    alpha: Sequence[float], nu: int | None = None, name: str = "alpha"
-) -> np.ndarray:
-    """Check coefficients ``(alpha_1, ..., alpha_nu)``: right count, finite, ``p_alpha`` Hurwitz.
-
-    Errors name ``name``.
-    """
-    a = np.array(alpha, dtype=float)
-    if a.ndim != 1 or a.size == 0:
-        raise InputError.rule(name, "be a non-empty list of numbers", list(alpha))
-    if nu is not None and a.size != nu:
-        raise InputError.rule(name, f"have nu = {nu} entries", list(alpha))
-    if not np.all(np.isfinite(a)):
-        raise InputError.rule(name, "be finite", list(alpha))
-    worst = _hurwitz_violation(np.concatenate(([1.0], a[::-1])))
-    if worst is not None:
-        raise InputError(
-            f"{name} must make p_alpha Hurwitz (all roots in the open left half-plane), "
-            f"got root {format_value(_shown(worst))}"
+def _complex(key: str, value: Any, context: TableContext) -> complex:
+    """A real number, or a ``{re, im}`` table."""
+    if isinstance(value, Mapping):
+        if set(value) != {"re", "im"}:
+            raise InputError.rule(key, "hold numbers or {re, im} tables", dict(value))
+        return complex(
+            context.number(f"{key}.re", value["re"]), context.number(f"{key}.im", value["im"])
         )
-    return a
-
-
-def _hurwitz_violation(coefficients: np.ndarray) -> complex | None:
-    """``None`` if the polynomial (highest power first) is Hurwitz, else its rightmost root."""
-    roots = np.roots(coefficients)
-    worst = roots[np.argmax(roots.real)]
-    # np.roots rounds: roots on the imaginary axis come out with real parts of either sign,
-    # so the decision is the exact Routh test; the computed root only names the culprit.
-    if worst.real >= 0 or not _routh_hurwitz(coefficients):
-        return complex(worst)
-    return None
-
-
-def _routh_hurwitz(coefficients: Sequence[float]) -> bool:
-    """Whether the polynomial (highest power first, leading coefficient > 0) is Hurwitz.
-
-    Routh's test in exact rational arithmetic on the given doubles: every entry of the first
-    column must be positive (a zero means a root on the imaginary axis or to its right).
-    """
-    above = [Fraction(c) for c in coefficients[0::2]]
-    below = [Fraction(c) for c in coefficients[1::2]]
-    for _ in range(len(coefficients) - 1):
-        if not below or below[0] <= 0:
-            return False
-        below = below + [Fraction(0)] * (len(above) - len(below))
-        ratio = above[0] / below[0]
-        above, below = below, [x - ratio * y for x, y in zip(above[1:], below[1:], strict=True)]
-    return True
-
-
-@dataclass(frozen=True)
-class InternalModel:
-    """The observer filter ``Q_chi`` of eq. (11) for one joint.
-
-    Parameters
-    ----------
-    disturbance : DisturbanceModel
-        Frequency set and ``D(s)``.
-    alpha : tuple of float
-        ``(alpha_1, ..., alpha_nu)``; ``p_alpha`` must be Hurwitz.
-    sigma : float
-        Time-scale parameter, ``0 < sigma < 1``.
-
-    Examples
-    --------
-    >>> im = InternalModel.design([0, 2, 3, 5], sigma=0.001)
-    >>> im.nu
-    7
-    >>> float(abs(im.one_minus_q(2j)))
-    0.0
-    """
-
-    disturbance: DisturbanceModel
-    alpha: tuple[float, ...]
-    sigma: float
-
-    def __post_init__(self) -> None:
-        require_open_interval("sigma", self.sigma, 0.0, 1.0)
-        validate_alpha(self.alpha, self.disturbance.nu)
-
-    @classmethod
-    def design(
-        cls,
-        frequencies: Sequence[float],
-        sigma: float,
-        *,
-        alpha_poles: Sequence[complex] | None = None,
-        alpha: Sequence[float] | None = None,
-    ) -> InternalModel:
-        """Build the filter from a frequency set, ``sigma`` and ``alpha`` (roots or coefficients).
-
-        Parameters
-        ----------
-        frequencies : sequence of float
-            Disturbance frequencies [rad/s], ``0`` for a constant.
-        sigma : float
-            ``0 < sigma < 1``.
-        alpha_poles : sequence of complex, optional
-            Roots of ``p_alpha``. Default: all at ``-1`` (binomial coefficients).
-        alpha : sequence of float, optional
-            Coefficients ``(alpha_1, ..., alpha_nu)`` instead of roots.
-        """
-        disturbance = DisturbanceModel.from_frequencies(frequencies)
-        nu = disturbance.nu
-        if alpha is not None and alpha_poles is not None:
-            raise InputError.rule("alpha", "not be given together with alpha_poles", list(alpha))
-        if alpha is not None:
-            coefficients = validate_alpha(alpha, nu)
-        else:
-            coefficients = alpha_from_poles([-1.0] * nu if alpha_poles is None else alpha_poles, nu)
-        sigma = require_open_interval("sigma", sigma, 0.0, 1.0)
-        return cls(disturbance, tuple(float(a) for a in coefficients), sigma)
-
-    # ----------------------------------------------------------------- polynomials
-    @property
-    def nu(self) -> int:
-        """Order of the internal model."""
-        return self.disturbance.nu
-
-    @property
-    def alpha_fl(self) -> np.ndarray:
-        """``alpha^fl = (alpha_nu, ..., alpha_1)``."""
-        return np.array(self.alpha[::-1])
-
-    @property
-    def p_alpha(self) -> np.ndarray:
-        """Coefficients of ``p_alpha(p)``, highest power first."""
-        return np.concatenate(([1.0], self.alpha_fl))
-
-    @property
-    def alpha_poles(self) -> np.ndarray:
-        """Roots of ``p_alpha``."""
-        return np.roots(self.p_alpha)
-
-    @property
-    def denominator(self) -> np.ndarray:
-        """Coefficients of ``p_alpha(sigma s)`` in ``s``, highest first (bounded by max alpha)."""
-        powers = self.sigma ** np.arange(self.nu, -1, -1)
-        return self.p_alpha * powers
-
-    @property
-    def numerator(self) -> np.ndarray:
-        """Coefficients of ``p_alpha(sigma s) - sigma^nu D(s)`` (degree ``nu - 1``)."""
-        diff = self.denominator - self.sigma**self.nu * self.disturbance.polynomial
-        return diff[1:]
-
-    # ----------------------------------------------------------------- realizations
-    def paper_matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(A, B, C)`` of realization (11); ill-conditioned for small ``sigma``."""
-        nu = self.nu
-        inv_delta = self.sigma ** -np.arange(1.0, nu + 1)
-        a_fl = inv_delta * self.alpha_fl
-        A = shift_matrix(nu) - np.outer(a_fl, output_row(nu)[0])
-        B = (a_fl - self.disturbance.delta_fl).reshape(nu, 1)
-        return A, B, output_row(nu)
-
-    def scaled_matrices(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(F, G, C)`` of the eta coordinates: ``sigma eta' = F eta + G tau``, ``y = C eta``.
-
-        ``F = A_nu - alpha^fl C_nu`` does not depend on ``sigma``; ``G = alpha^fl - Delta_sigma
-        delta^fl``.
-        """
-        nu = self.nu
-        F = shift_matrix(nu) - np.outer(self.alpha_fl, output_row(nu)[0])
-        Delta = self.sigma ** np.arange(1.0, nu + 1)
-        G = (self.alpha_fl - Delta * self.disturbance.delta_fl).reshape(nu, 1)
-        return F, G, output_row(nu)
-
-    def paper_realization(self) -> control.StateSpace:
-        """Realization (11) of ``Q_chi`` as a :class:`control.StateSpace` (states ``chi``)."""
-        import control
-
-        A, B, C = self.paper_matrices()
-        return control.ss(
-            A, B, C, 0.0, inputs="tau", outputs="Qtau", states=signal_names("chi", self.nu)
-        )
-
-    def scaled_realization(self) -> control.StateSpace:
-        """Well-conditioned realization of ``Q_chi`` (states ``eta``), same transfer function."""
-        import control
-
-        F, G, C = self.scaled_matrices()
-        return control.ss(
-            F / self.sigma,
-            G / self.sigma,
-            C,
-            0.0,
-            inputs="tau",
-            outputs="Qtau",
-            states=signal_names("eta", self.nu),
-        )
-
-    def transfer_function(self) -> control.TransferFunction:
-        """``Q_chi(s) = (p_alpha(sigma s) - sigma^nu D(s)) / p_alpha(sigma s)``."""
-        import control
-
-        return control.tf(self.numerator, self.denominator, inputs="tau", outputs="Qtau")
-
-    # ----------------------------------------------------------------- evaluation
-    def one_minus_q(self, s: complex | np.ndarray) -> np.ndarray:
-        """``1 - Q_chi(s) = sigma^nu D(s) / p_alpha(sigma s)``, evaluated in factored form.
-
-        The internal-model zeros are explicit, so the result vanishes exactly at ``s = j w_k``
-        and keeps full relative accuracy near them (no cancellation of ``1 - Q``).
-        """
-        s = np.asarray(s, dtype=complex)
-        numerator = np.ones_like(s)
-        for w in self.disturbance.frequencies:
-            numerator = numerator * (s if w == 0.0 else (s * s + w * w))
-        # p_alpha(sigma s) / sigma^nu = prod (s - r / sigma): product form avoids overflow.
-        denominator = np.ones_like(s)
-        for r in self.alpha_poles:
-            denominator = denominator * (s - r / self.sigma)
-        return numerator / denominator
-
-    def q(self, s: complex | np.ndarray) -> np.ndarray:
-        """``Q_chi(s)`` evaluated from the scaled realization."""
-        F, G, C = self.scaled_matrices()
-        s = np.atleast_1d(np.asarray(s, dtype=complex))
-        eye = np.eye(self.nu)
-        values = [(C @ np.linalg.solve(self.sigma * z * eye - F, G))[0, 0] for z in s.ravel()]
-        return np.array(values).reshape(s.shape)
-
-
-def signal_names(prefix: str, count: int) -> list[str]:
-    """``["x[0]", ..., "x[count-1]"]``: python-control signal names for a vector signal."""
-    return [f"{prefix}[{i}]" for i in range(count)]
+    return complex(context.number(key, value))

@@ -37,7 +37,7 @@ import numpy as np
 
 from imdob._registry import Registry
 from imdob.errors import InputError, require_finite, require_positive
-from imdob.observer.internal_model import validate_alpha
+from imdob.observer.filter import validate_alpha
 from imdob.plant.two_link import TwoLinkArm
 from imdob.scenario.model import Scenario
 

@@ -28,7 +28,9 @@ from imdob.errors import (
     require_open_interval,
     require_positive,
 )
-from imdob.observer.internal_model import (
+from imdob.observer import OBSERVERS, ChenObserver, InternalModelObserver, Observer
+from imdob.observer.base import TableContext
+from imdob.observer.filter import (
     DisturbanceModel,
     InternalModel,
     validate_alpha_poles,
@@ -122,6 +124,9 @@ class Scenario:
     atol: float
     robot: RobotPlant | None = None
     digital: DigitalSettings | None = None
+    #: Observers configured by ``[observer.<table>]`` (other than the internal-model observer
+    #: and Chen's, whose parameters are the fields above); the others take their defaults.
+    observer_settings: tuple[Observer, ...] = ()
 
     def __post_init__(self) -> None:
         if (
@@ -206,6 +211,34 @@ class Scenario:
         """The filter ``Q_chi`` for this scenario's frequencies, ``alpha`` and ``sigma``."""
         return InternalModel.design(self.frequencies, self.sigma, alpha_poles=self.alpha_poles)
 
+    @cached_property
+    def observers(self) -> tuple[Observer, ...]:
+        """One instance of every registered observer, in registry order, with this scenario's
+        parameters (:data:`imdob.observer.OBSERVERS`)."""
+        given = {o.name: o for o in self.observer_settings}
+        context = self.observer_context()
+        out: list[Observer] = []
+        for name, cls in OBSERVERS.items():
+            if name == "proposed":
+                out.append(InternalModelObserver(self.mu, self.internal_model))
+            elif name == "chen":
+                out.append(ChenObserver(self.chen_c))
+            elif name in given:
+                out.append(given[name])
+            else:
+                out.append(cls.from_table({}, f"observer.{cls.table}", context))
+        return tuple(out)
+
+    def observer(self, name: str) -> Observer:
+        """The scenario's instance of the observer called ``name`` (one line if unknown)."""
+        OBSERVERS.check(name)
+        return next(o for o in self.observers if o.name == name)
+
+    def observer_context(self) -> TableContext:
+        """What an observer's :meth:`~imdob.observer.base.Observer.from_table` may read."""
+        found = set().union(*(d.frequencies() for d in self.disturbance))
+        return TableContext(self.n, tuple(sorted(found)), parse_value)
+
     def arm(self, which: str) -> Manipulator:
         """The nominal (model, ``M-bar``) or actual (plant, ``M``) arm of the scenario.
 
@@ -242,6 +275,7 @@ class Scenario:
     def to_dict(self) -> dict[str, Any]:
         """Plain, JSON-ready dictionary of every parameter."""
         data = dataclasses.asdict(self)
+        data.pop("observer_settings")
         data["robot"] = None if self.robot is None else self.robot.to_dict()
         data["digital"] = None if self.digital is None else self.digital.to_dict()
         data["alpha_poles"] = [{"re": p.real, "im": p.imag} for p in self.alpha_poles]
