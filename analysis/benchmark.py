@@ -51,7 +51,7 @@ from scipy.integrate import solve_ivp
 from imdob.campaign import execute, runner
 from imdob.campaign.spec import load_campaign
 from imdob.campaign.store import inspect_folder
-from imdob.controllers import ComputedTorque, InternalModelDOB, build_controller
+from imdob.controllers import ComputedTorque
 from imdob.exact.certificate import certify_poles
 from imdob.observer.fast_matrix import A_psi
 from imdob.report.build import build_report
@@ -60,7 +60,7 @@ from imdob.robust.lyapunov import common_lyapunov
 from imdob.robust.scale import admissible_scale
 from imdob.robust.sets import configuration_set
 from imdob.scenario.model import Scenario, load_scenario, signals_at
-from imdob.simulation.closed_loop import FusedClosedLoop, reference_rhs
+from imdob.simulation.closed_loop import FusedClosedLoop
 from imdob.simulation.reproduction import reproduce_paper
 from imdob.simulation.simulate import TORQUE_SCALE, simulate
 
@@ -102,6 +102,30 @@ def _rms(x: np.ndarray) -> float:
 
 
 # ------------------------------------------------------------------------- simulation
+def plain_rhs(s: Scenario) -> tuple[Callable, np.ndarray]:
+    """The proposed loop of ``s`` as a user writes it from the paper (Fig. 1, eq. (11)), in
+    ``x = (q, q', zeta, eta)`` for any ``n``: ``tau = tau_r - d-hat``, ``d-hat = -(mu/sigma)
+    (zeta - q') + N-bar - C eta``, ``zeta' = -(mu/sigma) M-bar^-1 (zeta - q')``, ``eta^i' =
+    A eta^i + B tau^i``. Returns ``f`` and ``x(0)`` (``zeta(0) = q'(0)``, ``eta(0) = 0``)."""
+    plant, model, n = s.arm("actual"), s.arm("nominal"), s.n
+    F, G, C = s.internal_model.scaled_matrices()
+    A, B, g = F / s.sigma, G[:, 0] / s.sigma, s.mu / s.sigma
+
+    def rhs(t: float, x: np.ndarray) -> np.ndarray:
+        q, dq, zeta, eta = x[:n], x[n : 2 * n], x[2 * n : 3 * n], x[3 * n :].reshape(n, -1)
+        qd, dqd, ddqd = (signals_at(s.reference, t, k) for k in range(3))
+        bias = model.bias(q, dq)
+        tau_r = model.inertia(q) @ (ddqd + s.kp * (qd - q) + s.kd * (dqd - dq)) + bias
+        tau = tau_r - (-g * (zeta - dq) + bias - eta @ C[0])
+        f = tau + signals_at(s.disturbance, t) - plant.bias(q, dq)
+        ddq = np.linalg.solve(plant.inertia(q), f)
+        dzeta = -g * np.linalg.solve(model.inertia(q), zeta - dq)
+        return np.concatenate([dq, ddq, dzeta, (eta @ A.T + np.outer(tau, B)).ravel()])
+
+    x0 = np.concatenate([s.q0, s.dq0, s.dq0, np.zeros(n * A.shape[0])])
+    return rhs, x0
+
+
 def plain_problem(scenario: Scenario, sigma: float) -> tuple[Callable, np.ndarray, np.ndarray]:
     """The proposed loop as a python-control user writes it: ``x = (q, q', zeta, eta)``.
 
@@ -109,9 +133,7 @@ def plain_problem(scenario: Scenario, sigma: float) -> tuple[Callable, np.ndarra
     imdob uses (``atol`` on angles and rates, ``atol * 10 / sigma`` on ``eta``).
     """
     s = scenario.replace(sigma=sigma)
-    law = InternalModelDOB.from_scenario(s)
-    rhs = reference_rhs(s.arm("actual"), law, s.reference, s.disturbance)
-    x0 = np.concatenate([s.q0, s.dq0, law.initial_state(np.array(s.q0), np.array(s.dq0))])
+    rhs, x0 = plain_rhs(s)
     atol = np.full(x0.size, ATOL)
     atol[6:] = ATOL * TORQUE_SCALE / sigma
     return rhs, x0, atol
@@ -365,7 +387,10 @@ def section_profile(options: Options) -> list[Row]:
             )
     loop = FusedClosedLoop(
         scenario.arm("actual"),
-        build_controller(scenario, "proposed"),
+        scenario.observer("proposed"),
+        scenario.arm("nominal"),
+        scenario.kp,
+        scenario.kd,
         scenario.reference,
         scenario.disturbance,
     )
@@ -918,14 +943,11 @@ def panda_scenario(folder: str) -> Scenario:
 
 def robot_plain_problem(scenario: Scenario, sigma: float) -> tuple[Any, np.ndarray, np.ndarray]:
     """:func:`plain_problem` for any n: ``x = (q, q', zeta, eta)`` around Pinocchio
-    (``reference_rhs`` of the readable controllers on the UrdfArm), ``x(0)`` and imdob's
+    (:func:`plain_rhs` on the UrdfArm), ``x(0)`` and imdob's
     absolute tolerances (``atol`` on angles, rates and ``zeta``; ``atol * 10 / sigma`` on
     ``eta``)."""
     s = scenario.replace(sigma=sigma)
-    law = InternalModelDOB.from_scenario(s)
-    rhs = reference_rhs(s.arm("actual"), law, s.reference, s.disturbance)
-    q0, dq0 = np.array(s.q0), np.array(s.dq0)
-    x0 = np.concatenate([q0, dq0, law.initial_state(q0, dq0)])
+    rhs, x0 = plain_rhs(s)
     atol = np.full(x0.size, s.atol)
     atol[3 * s.n :] = s.atol * TORQUE_SCALE / sigma
     return rhs, x0, atol

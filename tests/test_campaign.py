@@ -348,19 +348,6 @@ def test_both_ways_a_simulation_can_fail(monkeypatch, style):
     assert "0.25" in outcome.reason or "divergence" in outcome.reason
 
 
-def test_the_paper_controller_name_follows_the_registry(monkeypatch):
-    import imdob.controllers as module
-
-    assert outputs.simulate_kind("chen") == "chen"
-    monkeypatch.delattr(module, "CONTROLLERS", raising=False)
-    monkeypatch.setattr(
-        module, "CONTROLLER_KINDS", ("nominal", "ct", "imdob", "chen"), raising=False
-    )
-    assert outputs.simulate_kind("proposed") == "imdob"
-    monkeypatch.setattr(module, "CONTROLLER_KINDS", ("nominal", "ct", "proposed", "chen"))
-    assert outputs.simulate_kind("proposed") == "proposed"
-
-
 # ---------------------------------------------------------------------------- results folder
 def test_a_torn_last_line_is_dropped_on_resume(tmp_path):
     c = load_campaign(write_campaign(tmp_path))
@@ -444,8 +431,7 @@ def test_summary_and_report(tmp_path):
     assert {d.name for d in summary.distributions} >= {"rms_error", "a_psi_max_real"}
     worst = summary.worst[0]
     assert worst.command == (
-        f"imdob simulate --scenario {out}/cases/case-{worst.case}.toml "
-        f"--controller {outputs.simulate_kind('proposed')}"
+        f"imdob simulate --scenario {out}/cases/case-{worst.case}.toml --controller proposed"
     )
     assert any(w.status == "failed" for w in summary.worst)
     execution = ExecutionResult(

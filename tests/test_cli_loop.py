@@ -154,7 +154,8 @@ def test_a_design_that_does_not_work_is_a_result(capsys):
     poles = "--alpha-poles=-0.01+5j,-0.01-5j,-1,-1,-1,-1,-1"
     code, out, err = run(capsys, "loop", poles)
     assert code == 0 and err == ""
-    assert "proposed observer: UNSTABLE" in out
+    verdict = next(line for line in out.splitlines() if line.startswith("  proposed (internal"))
+    assert "UNSTABLE" in verdict
     assert "none: not even the nominal arm (s = 0) is stable" in out
     assert "note: closed loop with the proposed observer is UNSTABLE" in out
 

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from imdob.cli import main
+from imdob.controllers import CONTROLLERS
 
 DESIGN_KEYS = {
     "controller",
@@ -86,7 +87,7 @@ def test_a_diverged_run_is_a_result_exit_0(capsys, tmp_path: Path) -> None:
     status, time and quantity are the first line, JSON says success false, every metric is
     null, and --out holds the samples computed up to the failure."""
     scenario = tmp_path / "spinning.toml"
-    scenario.write_text("[controller]\nfrequencies = [0, 2, 3, 5, 1e4]\nsigma = 0.1\n")
+    scenario.write_text("[observer.internal_model]\nfrequencies = [0, 2, 3, 5, 1e4]\nsigma = 0.1\n")
     out = tmp_path / "out"
     data = _json(capsys, "--scenario", str(scenario), "--out", str(out))
     assert (data["status"], data["outcome"], data["success"]) == (-2, "diverged", False)
@@ -106,7 +107,7 @@ def test_a_diverged_run_is_a_result_exit_0(capsys, tmp_path: Path) -> None:
 
 def test_max_seconds_stops_a_run(capsys, tmp_path: Path) -> None:
     scenario = tmp_path / "spinning.toml"
-    scenario.write_text("[controller]\nfrequencies = [0, 2, 3, 5, 1e4]\nsigma = 0.1\n")
+    scenario.write_text("[observer.internal_model]\nfrequencies = [0, 2, 3, 5, 1e4]\nsigma = 0.1\n")
     data = _json(capsys, "--scenario", str(scenario), "--max-seconds", "0.1")
     assert (data["status"], data["outcome"]) == (-3, "stopped")
     assert data["message"].startswith("stopped after 0.1 s of wall time")
@@ -114,9 +115,9 @@ def test_max_seconds_stops_a_run(capsys, tmp_path: Path) -> None:
 
 def test_what_the_grid_cannot_resolve_is_refused(capsys, tmp_path: Path) -> None:
     slow = tmp_path / "slow.toml"
-    slow.write_text("[controller]\nfrequencies = [0, 2, 3, 5, 1e6]\n")
+    slow.write_text("[observer.internal_model]\nfrequencies = [0, 2, 3, 5, 1e6]\n")
     err = _error(capsys, "--scenario", str(slow))
-    assert "controller.frequencies must hold at most 100000 periods" in err
+    assert "observer.internal_model.frequencies must hold at most 100000 periods" in err
     assert "got max w = 1e+06 rad/s, 1.59e+06 periods on [0, 10] s" in err
     coarse = tmp_path / "coarse.toml"
     coarse.write_text("[simulation]\nsamples = 2\n")
@@ -127,9 +128,9 @@ def test_what_the_grid_cannot_resolve_is_refused(capsys, tmp_path: Path) -> None
 BAD_SCENARIOS = [
     ("[controller]\nkp = -45\n", "Hurwitz"),
     ("[controller]\nkd = 0\n", "Hurwitz"),
-    ("[controller]\nmu = 0\n", "controller.mu must be > 0"),
-    ("[controller]\nchen_c = 0\n", "controller.chen_c must be > 0"),
-    ("[controller]\nsigma = 1\n", "controller.sigma must be in (0, 1)"),
+    ("[observer.internal_model]\nmu = 0\n", "observer.internal_model.mu must be > 0"),
+    ("[observer.chen]\nc = 0\n", "observer.chen.c must be > 0"),
+    ("[observer.internal_model]\nsigma = 1\n", "observer.internal_model.sigma must be in (0, 1)"),
     ("[initial]\nq = [0.17, 0.61, 0.0]\n", "initial.q must have length n = 2"),
     ("[simulation]\nt_final = -1\n", "simulation.t_final must be > 0"),
     ("[simulation]\nsamples = 1\n", "simulation.samples must be >= 2"),
@@ -164,7 +165,7 @@ def test_bad_scenario_is_one_line_exit_2(capsys, tmp_path: Path, text: str, mess
         (["--alpha-poles", "-1,-1,-1,-1,-1,-1,1"], "open left half-plane"),
         (
             ["--controller", "imdob"],
-            "--controller must be one of 'nominal', 'ct', 'proposed', 'chen', got 'imdob'",
+            f"--controller must be one of {CONTROLLERS.listing()}, got 'imdob'",
         ),
         (["--method", "RK45"], "--method must be one of 'LSODA', 'Radau', 'BDF', got 'RK45'"),
         (["--max-seconds", "0"], "--max-seconds must be > 0"),

@@ -1,19 +1,16 @@
-"""The fused closed loop against the readable controllers, and its analytic Jacobian."""
+"""The fused closed loop (the 2-link fast path) against the paper's laws written in the test
+(paper_laws.py), its analytic Jacobian, its limits and the observers it refuses."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from paper_laws import paper_rhs, scenario_law
 
-from imdob.controllers import build_controller
 from imdob.errors import InputError
+from imdob.plant.two_link import TwoLinkArm
 from imdob.scenario.model import load_scenario, signals_at
-from imdob.simulation.closed_loop import (
-    DivergenceError,
-    FusedClosedLoop,
-    RunLimits,
-    reference_rhs,
-)
+from imdob.simulation.closed_loop import FAST_PATHS, DivergenceError, FusedClosedLoop, RunLimits
 
 PAPER = load_scenario()
 CASES = [
@@ -28,11 +25,22 @@ CASES = [
 
 def _loop(kind: str, realization: str, sigma: float, plant: str):
     scenario = PAPER.replace(sigma=sigma)
-    law = build_controller(scenario, kind, realization=realization)  # type: ignore[arg-type]
+    law = scenario_law(scenario, kind, realization)
+    observer = None if kind == "ct" else scenario.observer(kind)
+    if kind == "proposed":
+        observer = observer.replace(realization=realization)
     arm = scenario.arm(plant)  # type: ignore[arg-type]
     disturbance = scenario.disturbance if plant == "actual" else None
-    fused = FusedClosedLoop(arm, law, scenario.reference, disturbance)
-    plain = reference_rhs(arm, law, scenario.reference, disturbance)
+    fused = FusedClosedLoop(
+        arm,
+        observer,
+        scenario.arm("nominal"),
+        scenario.kp,
+        scenario.kd,
+        scenario.reference,
+        disturbance,
+    )
+    plain = paper_rhs(arm, law, scenario.reference, disturbance)
     return scenario, law, fused, plain
 
 
@@ -43,13 +51,14 @@ def _physical_derivative_in_error_coordinates(kind, law, t, fx, reference):
     if kind == "proposed":
         head += [ddqd - fx[4:6], fx[6:]]
     elif kind == "chen":
-        head += [fx[4:6] + law.gain @ ddqd]
+        head += [fx[4:6] + law.X @ ddqd]
     return np.concatenate(head)
 
 
 @pytest.mark.parametrize(("kind", "realization", "sigma", "plant"), CASES)
-def test_fused_right_hand_side_equals_the_readable_controllers(kind, realization, sigma, plant):
-    """Same torque law, same plant: f_fused(y(x)) = dy/dx f_plain(x) to rounding.
+def test_fused_right_hand_side_equals_the_paper_laws(kind, realization, sigma, plant):
+    """Same torque law, same plant: f_fused(y(x)) = dy/dx f_plain(x) to rounding, f_plain the
+    paper's equations in (q, q', x_c) (paper_laws.py).
 
     Compared block by block (e1', e2', controller, filter rates), each to 1e-12 of its own
     largest entry: the blocks differ in size by up to 1e9 (the filter rows carry 1/sigma), so
@@ -91,7 +100,7 @@ def test_analytic_jacobian_matches_central_differences(kind, realization, sigma,
     np.testing.assert_allclose(J / scale, fd / scale, atol=1e-7)
 
 
-def test_initial_state_is_the_controllers() -> None:
+def test_initial_state_is_the_papers() -> None:
     _, _, fused, _ = _loop("proposed", "scaled", 0.001, "actual")
     y0 = fused.initial_state(np.array(PAPER.q0), np.array(PAPER.dq0))
     e1 = signals_at(PAPER.reference, 0.0) - PAPER.q0
@@ -102,7 +111,7 @@ def test_initial_state_is_the_controllers() -> None:
 
 
 def test_limits_and_model_type() -> None:
-    _, law, fused, _ = _loop("ct", "scaled", 0.001, "actual")
+    fused = _loop("ct", "scaled", 0.001, "actual")[2]
     fused.rhs(0.0, np.array([12.5, -12.5, 50.0, -50.0]))  # inside every limit
     with pytest.raises(DivergenceError, match=r"\|qd2 - q2\| exceeded 12\.57 rad \(2 turns\)"):
         fused.rhs(0.0, np.array([0.0, 12.6, 0.0, 0.0]))
@@ -110,11 +119,27 @@ def test_limits_and_model_type() -> None:
         fused.rhs(0.0, np.array([0.0, 0.0, 1001.0, 0.0]))
     with pytest.raises(DivergenceError, match=r"\|qd1 - q1\| is not finite"):
         fused.rhs(0.0, np.array([np.nan, 0.0, 0.0, 0.0]))
-    strict = FusedClosedLoop(PAPER.arm("actual"), law, PAPER.reference, limits=RunLimits(torque=1))
+    nominal, gains = PAPER.arm("nominal"), (PAPER.kp, PAPER.kd)
+    strict = FusedClosedLoop(
+        PAPER.arm("actual"), None, nominal, *gains, PAPER.reference, limits=RunLimits(torque=1)
+    )
     with pytest.raises(DivergenceError, match=r"\|tau1\| exceeded 1 N m"):
         strict.rhs(0.0, np.zeros(4))
     with pytest.raises(InputError, match="TwoLinkArm"):
-        FusedClosedLoop(object(), law, PAPER.reference)  # type: ignore[arg-type]
+        FusedClosedLoop(object(), None, nominal, *gains, PAPER.reference)  # type: ignore[arg-type]
+
+
+def test_fast_paths_and_what_the_fused_loop_refuses() -> None:
+    """The registered 2-link fast paths are this loop's; an object that is not a registered
+    observer, or a registered one it has no path for, is refused with one line (never run as
+    computed torque)."""
+    assert {key: FAST_PATHS[key] for key in FAST_PATHS} == {
+        (TwoLinkArm, name): FusedClosedLoop for name in (None, "proposed", "chen")
+    }
+    args = (PAPER.arm("nominal"), PAPER.kp, PAPER.kd, PAPER.reference)
+    with pytest.raises(InputError, match="observer must be an instance of a registered") as info:
+        FusedClosedLoop(PAPER.arm("actual"), "chen", *args)  # type: ignore[arg-type]
+    assert "\n" not in str(info.value)
 
 
 def test_first_violation_over_samples() -> None:

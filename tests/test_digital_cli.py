@@ -95,7 +95,7 @@ def test_single_joint_and_a_simulation(capsys):
         (["--method", "foh"], "--method must be one of 'zoh', 'tustin', 'euler', got 'foh'"),
         (["--delay", "2"], "--delay must be 0 or 1 (samples), got 2"),
         (["--delay", "one"], "--delay must be an integer, got 'one'"),
-        (["--simulate", "pid"], "--simulate must be one of 'proposed', 'chen', 'ct'"),
+        (["--simulate", "pid"], "--simulate must be one of 'proposed', 'chen', "),
         (["--t-final", "1"], "--t-final must be given only together with --simulate"),
         (["--m", "2"], "--m must be given only together with --m-bar"),
         (["--sigma", "1.5"], "--sigma must be in (0, 1)"),

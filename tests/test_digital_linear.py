@@ -18,9 +18,12 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
+from imdob.digital.analysis import digital_analysis
+from imdob.digital.controller import controller_names
 from imdob.digital.linear import DigitalLoop, sample_period_limit, sigma_min, with_sigma
 from imdob.errors import InputError
 from imdob.loop.linear import LinearLoop
+from imdob.observer import OBSERVERS, ChenObserver, InternalModelObserver
 from imdob.observer.filter import InternalModel
 from imdob.scenario.digital import DigitalSettings
 from imdob.scenario.model import load_scenario
@@ -108,7 +111,8 @@ def reference_limit(sigma: float, method: str) -> float:
 
 def siso(sigma: float) -> LinearLoop:
     im = InternalModel.design(FREQUENCIES, sigma)
-    return LinearLoop.siso(1.0, 1.0, kp=KP, kd=KD, mu=MU, internal_model=im, chen_c=1000.0)
+    observers = (InternalModelObserver(MU, im), ChenObserver(1000.0))
+    return LinearLoop.siso(1.0, 1.0, kp=KP, kd=KD, observers=observers)
 
 
 @pytest.mark.parametrize("method", ["zoh", "tustin", "euler"])
@@ -194,7 +198,8 @@ def python_control_loop(dl: DigitalLoop) -> control.StateSpace:
         blocks.append(static(eye, names(source), names("wm"), "sensor"))
     Mb, kp, kd = loop.M_bar, loop.kp, loop.kd
     if dl.controller == "proposed":
-        g = loop.mu / loop.sigma
+        proposed = loop.observer("proposed")
+        g = proposed.mu / proposed.sigma
         blocks.append(lowpass(g * np.linalg.inv(Mb), "wm", "zeta", "zeta"))
         blocks.append(
             static(
@@ -204,7 +209,7 @@ def python_control_loop(dl: DigitalLoop) -> control.StateSpace:
                 "r",
             )
         )
-        A_C, B_C, nu = reference_controller(loop.sigma)
+        A_C, B_C, nu = reference_controller(proposed.sigma)
         C = np.eye(nu)[:1]
         ck = control.ss(np.kron(eye, A_C), np.kron(eye, B_C), np.kron(eye, C), eye)
         blocks.append(
@@ -213,7 +218,8 @@ def python_control_loop(dl: DigitalLoop) -> control.StateSpace:
             )
         )
     else:
-        X = loop.chen_X
+        pattern = np.eye(n) if dl.controller == "chen_diagonal" else np.tril(np.ones((n, n)))
+        X = loop.observer(dl.controller).c * pattern  # [11]: c [[1, 0], [1, 1]]
         blocks.append(static(np.hstack([-eye, -X]), names("tau") + names("wm"), names("uc"), "uc"))
         blocks.append(lowpass(X @ np.linalg.inv(Mb), "uc", "z", "chen"))
         blocks.append(
@@ -279,7 +285,8 @@ def test_sigma_min_and_the_period_limit_are_one_boundary():
 def test_limit_of_an_unstable_continuous_loop_is_zero():
     # an actual inertia three times the model's is past the inertia-ratio limit (about 1.9)
     im = InternalModel.design(FREQUENCIES, 0.01)
-    loop = LinearLoop.siso(3.0, 1.0, kp=KP, kd=KD, mu=MU, internal_model=im, chen_c=1000.0)
+    observers = (InternalModelObserver(MU, im), ChenObserver(1000.0))
+    loop = LinearLoop.siso(3.0, 1.0, kp=KP, kd=KD, observers=observers)
     b = sample_period_limit(loop)
     assert b.status == "unstable" and b.value == 0.0 and "continuous loop" in b.reason
 
@@ -322,3 +329,62 @@ def test_no_stable_sigma_is_a_result():
     # at 10 Hz even sigma = 0.999 gives an observer gain per sample of 5: nothing is stable
     b = sigma_min(siso(0.1), DigitalSettings(sample_period=0.1))
     assert b.status == "unstable" and b.value is None and "for every sigma" in b.reason
+
+
+# ---------------------------------------------------------------- an observer as a plug-in
+class DiagonalChen(ChenObserver):
+    """A toy plug-in: Chen's observer with the diagonal gain X = c I (not the paper's [11])."""
+
+    name = "chen_diagonal"
+    table = "chen_diagonal"
+    label = "Chen, diagonal gain"
+
+    def gain(self, n: int) -> np.ndarray:
+        return self.c * np.eye(n)
+
+
+@pytest.mark.parametrize(
+    ("method", "delay", "velocity"), [("zoh", 0, "exact"), ("euler", 1, "difference")]
+)
+def test_a_registered_toy_observer_is_analysed_like_the_others(method, delay, velocity):
+    """A plug-in registered in the test: its discrete loop against the python-control
+    interconnection written here from X = c I (spectra to 1e-9, as for the built-in ones), its
+    period limit a boundary of that reference, and every study of digital_analysis with a row
+    for it."""
+    with OBSERVERS.registered(DiagonalChen):
+        assert "chen_diagonal" in controller_names()
+        base = with_sigma(LinearLoop.from_scenario(load_scenario()), 0.2)
+        loop = base.with_observer(DiagonalChen(300.0))
+        dl = DigitalLoop(loop, 8e-4, "chen_diagonal", method, delay, velocity)
+        reference = python_control_loop(dl)
+        assert same_spectrum(dl.poles(), np.linalg.eigvals(reference.A), 1e-9)
+        # X = c I is not Chen's X: the toy's loop is its own
+        assert not same_spectrum(dl.poles(), DigitalLoop(loop, 8e-4, "chen").poles(), 1e-6)
+        settings = DigitalSettings(method=method, delay=delay, velocity=velocity)
+        b = sample_period_limit(loop, settings, "chen_diagonal")
+        assert b.status == "found"
+        for factor, stable in ((0.999, True), (1.001, False)):
+            T = factor * b.value
+            ref = python_control_loop(dl.replace(sample_period=T))
+            assert bool(np.max(np.abs(ref.poles())) < 1) is stable
+        analysis = digital_analysis(load_scenario(), settings, loop=loop, curves=False)
+        assert analysis.limits["chen_diagonal"].value == pytest.approx(b.value, rel=1e-12)
+        assert analysis.verdict("chen_diagonal").startswith("Chen, diagonal gain, c = 300")
+        data = analysis.to_dict()
+        assert set(data["notch_depths"][0]) >= {"proposed", "chen", "chen_diagonal"}
+        assert data["observers"]["chen_diagonal"] == {"name": "chen_diagonal", "c": 300.0}
+    with pytest.raises(InputError, match="controller must be an instance of a registered"):
+        DigitalLoop(loop, 8e-4, DiagonalChen(300.0))
+
+
+def test_an_unregistered_object_is_refused_in_one_line():
+    loop = siso(0.1)
+    for bad in (object(), 3):
+        with pytest.raises(InputError, match="controller must be") as err:
+            DigitalLoop(loop, 1e-3, bad)
+        assert "\n" not in str(err.value)
+    with (
+        OBSERVERS.registered(DiagonalChen),
+        pytest.raises(InputError, match="observer must be one of the loop's observers"),
+    ):
+        DigitalLoop(loop, 1e-3, "chen_diagonal")  # registered, but not in the loop

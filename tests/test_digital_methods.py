@@ -13,9 +13,10 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from imdob.digital.controller import internal_model_controller, solve_saturated
 from imdob.digital.methods import DISCRETIZATIONS, exp_negative_2x2
 from imdob.observer.filter import InternalModel
+from imdob.observer.internal_model import internal_model_controller
+from imdob.observer.saturation import solve_saturated
 from imdob.scenario.digital import METHODS
 
 C2D = {"zoh": "zoh", "tustin": "bilinear", "euler": "euler"}

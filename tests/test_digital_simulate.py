@@ -13,13 +13,22 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.linalg import expm
+from test_digital_linear import DiagonalChen  # the toy plug-in (X = c I)
 
 from imdob.digital.linear import sample_period_limit, with_sigma
-from imdob.digital.simulate import plant_integration_error, simulate_digital, true_disturbance
+from imdob.digital.simulate import (
+    FAST_LAWS,
+    plant_integration_error,
+    simulate_digital,
+    true_disturbance,
+)
 from imdob.errors import InputError
 from imdob.loop.linear import LinearLoop
+from imdob.observer import OBSERVERS
+from imdob.plant.two_link import TwoLinkArm
 from imdob.scenario.digital import DigitalSettings
-from imdob.scenario.model import load_scenario
+from imdob.scenario.model import load_scenario, signals_at
 from imdob.simulation.simulate import simulate
 
 PAPER = load_scenario()
@@ -171,28 +180,33 @@ def test_bad_input_is_one_input_error(settings, kwargs, message):
 
 
 # ----------------------------------------------------------------------------- both paths
-@pytest.mark.parametrize(
-    ("controller", "settings", "kwargs"),
-    [
-        ("proposed", DigitalSettings(), {"sigma": 0.3}),
-        (
-            "proposed",
-            DigitalSettings(method="tustin", delay=1, torque_limits=(30.0, 8.0)),
-            {"sigma": 0.3},
+FLOAT_CASES = [
+    ("proposed", DigitalSettings(), {"sigma": 0.3}),
+    (
+        "proposed",
+        DigitalSettings(method="tustin", delay=1, torque_limits=(30.0, 8.0)),
+        {"sigma": 0.3},
+    ),
+    (
+        "proposed",
+        DigitalSettings(
+            method="euler", velocity="difference", velocity_cutoff=200.0, angle_noise=1e-5
         ),
-        (
-            "proposed",
-            DigitalSettings(
-                method="euler", velocity="difference", velocity_cutoff=200.0, angle_noise=1e-5
-            ),
-            {"sigma": 0.3},
-        ),
-        ("chen", DigitalSettings(method="tustin", torque_limits=(30.0, 8.0)), {"chen_c": 100.0}),
-        ("chen", DigitalSettings(velocity_noise=1e-3), {"chen_c": 100.0}),
-        ("ct", DigitalSettings(), {}),
-        ("proposed", DigitalSettings(), {"sigma": 0.01}),  # diverges at t = 3 ms
-    ],
-)
+        {"sigma": 0.3},
+    ),
+    ("chen", DigitalSettings(method="tustin", torque_limits=(30.0, 8.0)), {"chen_c": 100.0}),
+    ("chen", DigitalSettings(velocity_noise=1e-3), {"chen_c": 100.0}),
+    ("ct", DigitalSettings(), {}),
+    ("proposed", DigitalSettings(), {"sigma": 0.01}),  # diverges at t = 3 ms
+]
+
+
+def test_every_float_path_is_checked_against_the_generic_one():
+    assert {name for (arm, name) in FAST_LAWS} == {case[0] for case in FLOAT_CASES}
+    assert {arm for (arm, name) in FAST_LAWS} == {TwoLinkArm}
+
+
+@pytest.mark.parametrize(("controller", "settings", "kwargs"), FLOAT_CASES)
 def test_generic_path_equals_the_float_path_on_the_paper_arm(controller, settings, kwargs):
     """The NumPy path of any arm against the 2-link float path: measured 5e-15 rad and 5e-13
     N m at most (closed-form M^-1 and 2 x 2 exponentials against eigh and aba-free NumPy)."""
@@ -203,6 +217,44 @@ def test_generic_path_equals_the_float_path_on_the_paper_arm(controller, setting
     assert fast.t.size == generic.t.size
     assert np.max(np.abs(fast.q - generic.q)) < 1e-13
     assert np.max(np.abs(fast.u - generic.u)) < 1e-10 * max(1.0, np.max(np.abs(fast.u)))
+
+
+def test_a_registered_toy_observer_runs_its_own_law_on_the_generic_path():
+    """A plug-in without a float path runs its digital_law on the generic path of the 2-link
+    arm. Its torque at every sample is recomputed here from the run's own exact (q, q') by the
+    zoh difference equations of z' = X M-bar^-1 (N-bar - u - X q' - z), Phi = expm(-Ts X
+    M-bar^-1) by SciPy, written from the module docstring of Chen's observer: agreement to
+    1e-9 N m (round-off of the two exponentials, measured ~1e-12, over a 25 N m torque)."""
+    settings = DigitalSettings(sample_period=1e-4, torque_limits=(20.0, 8.0))
+    with OBSERVERS.registered(DiagonalChen):
+        scenario = PAPER.replace(t_final=0.1, samples=101)  # its observers: with the toy
+        run = simulate_digital(scenario, settings, DiagonalChen(400.0))
+        by_name = simulate_digital(scenario.replace(), settings, "chen_diagonal")
+    assert (run.path, run.controller, run.status) == ("generic", "chen_diagonal", "finished")
+    assert run.to_dict()["observer"] == {"name": "chen_diagonal", "c": 400.0}
+    assert by_name.to_dict()["observer"]["c"] == 1000.0  # the table's default
+    model, T, X = scenario.arm("nominal"), settings.sample_period, 400.0 * np.eye(2)
+    limits = np.array(settings.torque_limits)
+    xi = None
+    for k in range(run.t.size):
+        q, w = run.q[:, k], run.dq[:, k]
+        qd, dqd, ddqd = (signals_at(scenario.reference, run.t[k], order) for order in (0, 1, 2))
+        M, n_bar = model.inertia(q), model.bias(q, w)
+        v = ddqd + scenario.kp * (qd - q) + scenario.kd * (dqd - w)
+        z = -X @ w if k == 0 else xi
+        tau = M @ v + n_bar - z - X @ w
+        u = np.clip(tau, -limits, limits)
+        np.testing.assert_allclose(run.tau[:, k], tau, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(run.u[:, k], u, rtol=0, atol=1e-9)
+        c = n_bar - u - X @ w
+        xi = c + expm(-T * X @ np.linalg.inv(M)) @ (z - c)
+    assert np.max(np.abs(run.u[0])) == 20.0  # the limit was reached
+
+
+def test_an_unregistered_object_is_refused_not_run_as_computed_torque():
+    for bad in (object(), DiagonalChen(400.0)):  # the toy class is not registered here
+        with pytest.raises(InputError, match="controller must be an instance of a registered"):
+            simulate_digital(SHORT, DigitalSettings(), bad)
 
 
 # ----------------------------------------------------------------------------- URDF arms

@@ -1,5 +1,6 @@
-"""The n-joint closed loop: against the fused 2-link loop, the readable controllers and finite
-differences; the paper's arm through its URDFs; a Panda run."""
+"""The n-joint closed loop: against the fused 2-link loop (each fast path of FAST_PATHS), the
+paper's laws written in the test (paper_laws.py) and finite differences; the paper's arm
+through its URDFs; a Panda run."""
 
 from __future__ import annotations
 
@@ -10,32 +11,50 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from paper_laws import PaperLaw, paper_rhs
 from scipy.integrate import odeint
 
-from imdob.controllers import ChenNDOB, ComputedTorque, InternalModelDOB, chen_gain
 from imdob.errors import InputError
+from imdob.observer import OBSERVERS, ChenObserver, InternalModelObserver, Observer
 from imdob.observer.filter import InternalModel
 from imdob.plant.base import Manipulator
+from imdob.plant.two_link import TwoLinkArm
 from imdob.scenario.model import Signal, Sinusoid, load_scenario, signals_at
-from imdob.simulation.closed_loop import DivergenceError, FusedClosedLoop, reference_rhs
-from imdob.simulation.generic_loop import GenericClosedLoop, SignalBank, acceleration_jacobian
+from imdob.simulation.closed_loop import FAST_PATHS, DivergenceError, FusedClosedLoop
+from imdob.simulation.generic_loop import (
+    GenericClosedLoop,
+    SignalBank,
+    acceleration_jacobian,
+)
 from imdob.simulation.simulate import TORQUE_SCALE, simulate
 
 DATA = Path(__file__).parent / "data"
 PAPER = load_scenario()
-PROPOSED = InternalModelDOB.name  # the controller's name in simulate()
+PROPOSED = InternalModelObserver.name  # the observer's name in simulate()
 KINDS = ("ct", "proposed", "chen")
+GAINS = (PAPER.kp, PAPER.kd)
 
 
-def controller(model: Manipulator, kind: str, sigma: float = 0.01, realization: str = "scaled"):
-    """The paper's gains and frequency set on any model."""
-    outer = ComputedTorque(model, PAPER.kp, PAPER.kd)
+def observer(kind: str, sigma: float = 0.01, realization: str = "scaled") -> Observer | None:
+    """The paper's observer ``kind`` (None for computed torque) with its frequency set."""
     if kind == "ct":
-        return outer
+        return None
     if kind == "chen":
-        return ChenNDOB(outer, chen_gain(PAPER.chen_c, model.n))
+        return ChenObserver(PAPER.chen_c)
     im = InternalModel.design(PAPER.frequencies, sigma, alpha_poles=PAPER.alpha_poles)
-    return InternalModelDOB(outer, im, PAPER.mu, realization)  # type: ignore[arg-type]
+    return InternalModelObserver(PAPER.mu, im, realization)  # type: ignore[arg-type]
+
+
+def paper_law(model: Manipulator, kind: str, sigma: float = 0.01) -> PaperLaw:
+    """The same controller from the paper's equations (paper_laws.py), on any model."""
+    im = InternalModel.design(PAPER.frequencies, sigma, alpha_poles=PAPER.alpha_poles)
+    X = PAPER.chen_c * np.tril(np.ones((model.n, model.n)))
+    return PaperLaw(kind, model, *GAINS, mu=PAPER.mu, internal_model=im, X=X)
+
+
+def generic(plant, model, kind, reference, disturbance=None, sigma=0.01) -> GenericClosedLoop:
+    """The generic loop of the paper's controller ``kind`` on ``plant``, model ``model``."""
+    return GenericClosedLoop(plant, observer(kind, sigma), model, *GAINS, reference, disturbance)
 
 
 def signals(home: np.ndarray, scale: np.ndarray) -> tuple[tuple[Signal, ...], tuple[Signal, ...]]:
@@ -65,15 +84,19 @@ def blocks(loop: GenericClosedLoop) -> list[slice]:
 
 
 def in_error_coordinates(loop: GenericClosedLoop, law, t: float, fx: np.ndarray, reference):
-    """(q', q'', x_c') of the plain right-hand side as d/dt of the error coordinates."""
+    """(q', q'', x_c') of the paper's right-hand side as d/dt of the error coordinates."""
     n = loop.n
     _, dqd, ddqd = (signals_at(reference, t, k) for k in range(3))
     head = [dqd - fx[:n], ddqd - fx[n : 2 * n]]
-    if isinstance(law, InternalModelDOB):
+    if law.kind == "proposed":
         head += [ddqd - fx[2 * n : 3 * n], fx[3 * n :]]
-    elif isinstance(law, ChenNDOB):
-        head.append(fx[2 * n :] + law.gain @ ddqd)
+    elif law.kind == "chen":
+        head.append(fx[2 * n :] + law.X @ ddqd)
     return np.concatenate(head)
+
+
+#: The keys of from_error_coordinates that are not observer states.
+BASE_KEYS = ("q", "dq", "qd", "e", "tau", "tau_d")
 
 
 # ----------------------------------------------------------------------- the 2-link arm
@@ -89,12 +112,13 @@ FUSED_CASES = [
 
 @pytest.mark.parametrize(("kind", "realization", "sigma", "plant"), FUSED_CASES)
 def test_equals_the_fused_two_link_loop(kind, realization, sigma, plant) -> None:
-    """Same states, same laws: f, df/dy and the recorded outputs equal FusedClosedLoop's to
-    1e-12 of each block's largest entry (measured <= 1e-15)."""
-    law = controller(PAPER.arm("nominal"), kind, sigma, realization)
+    """Same states, same laws: f, df/dy and the recorded outputs of each 2-link fast path equal
+    GenericClosedLoop's to 1e-12 of each block's largest entry (measured <= 1e-15)."""
     disturbance = PAPER.disturbance if plant == "actual" else None
-    args = (PAPER.arm(plant), law, PAPER.reference, disturbance)
-    fused, generic = FusedClosedLoop(*args), GenericClosedLoop(*args)
+    law = observer(kind, sigma, realization)
+    args = (PAPER.arm(plant), law, PAPER.arm("nominal"), *GAINS, PAPER.reference, disturbance)
+    fast = FAST_PATHS[(TwoLinkArm, None if law is None else law.name)]
+    fused, generic = fast(*args), GenericClosedLoop(*args)
     assert generic.n_states == fused.n_states and generic.n_obs == fused.n_obs
     rng = np.random.default_rng(5)
     for t in (0.0, 1.7, 8.3):
@@ -121,6 +145,30 @@ def test_equals_the_fused_two_link_loop(kind, realization, sigma, plant) -> None
     y0_fused = fused.initial_state(np.array(PAPER.q0), np.array(PAPER.dq0))
     np.testing.assert_allclose(y0, y0_fused, rtol=1e-14, atol=1e-15)
     np.testing.assert_array_equal(generic.tolerance_scale(7.0), fused.tolerance_scale(7.0))
+
+
+def test_an_observer_without_a_fast_path_runs_on_the_generic_loop() -> None:
+    """Chen's observer under another name has no fast path: simulate() runs it on the generic
+    loop, which FusedClosedLoop refuses, and gives the fused Chen run's angles to 1e-9 rad and
+    its z to 1e-6 relative (two integrations of the same f, rounded differently, at rtol 1e-8,
+    atol 1e-10: measured 1.2e-10 rad and 9e-7 N m of |z| ~ 300)."""
+
+    class Renamed(ChenObserver):
+        name = "chen_renamed"
+        table = "chen_renamed"
+
+    with OBSERVERS.registered(Renamed):
+        assert (TwoLinkArm, "chen_renamed") not in FAST_PATHS
+        renamed = Renamed(PAPER.chen_c)
+        with pytest.raises(InputError, match="observer must have a fused 2-link path"):
+            FusedClosedLoop(PAPER.arm("actual"), renamed, PAPER.arm("nominal"), *GAINS, [])
+        run = simulate(PAPER, renamed)
+        by_name = simulate(PAPER, "chen_renamed")
+    fused = simulate(PAPER, "chen")
+    assert run.controller == "chen_renamed" and run.success and sorted(run.states) == ["z"]
+    np.testing.assert_array_equal(run.q, by_name.q)
+    np.testing.assert_allclose(run.q, fused.q, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(run.states["z"], fused.states["z"], rtol=1e-6, atol=1e-9)
 
 
 # ----------------------------------------------------------------------- URDF arms
@@ -156,15 +204,16 @@ def urdf_cases():
 
 @pytest.mark.parametrize("arm", ["rig", "panda"])
 @pytest.mark.parametrize("kind", KINDS)
-def test_urdf_loop_equals_the_readable_controllers(urdf_cases, arm, kind) -> None:
+def test_urdf_loop_equals_the_paper_laws(urdf_cases, arm, kind) -> None:
     """On a URDF plant with payload, mass scale and armature, controlled on the unchanged URDF:
-    f equals the plain right-hand side built from controllers.py and the plant, per block to
-    1e-10; the recorded torque is the readable controller's."""
+    f equals the paper's equations in (q, q', x_c) (paper_laws.py, independent of the
+    observers' error forms) per block to 1e-10; the recorded torque and states are the paper
+    law's."""
     plant, model, home = urdf_cases[arm]
-    law = controller(model, kind)
+    law = paper_law(model, kind)
     reference, disturbance = signals(home, plant.effort)
-    loop = GenericClosedLoop(plant, law, reference, disturbance)
-    plain = reference_rhs(plant, law, reference, disturbance)
+    loop = generic(plant, model, kind, reference, disturbance)
+    plain = paper_rhs(plant, law, reference, disturbance)
     rng = np.random.default_rng(8)
     n = plant.n
     for t in (0.0, 2.9):
@@ -182,6 +231,8 @@ def test_urdf_loop_equals_the_readable_controllers(urdf_cases, arm, kind) -> Non
         ref = tuple(signals_at(reference, t, k) for k in range(3))
         np.testing.assert_allclose(out["tau"][:, 0], law.torque(q, dq, xc, ref), rtol=1e-10)
         np.testing.assert_allclose(out["q"][:, 0], q, atol=1e-14)
+        states = [out[k].reshape(-1) for k in out if k not in BASE_KEYS]
+        np.testing.assert_allclose(np.concatenate([*states, []]), xc, rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.parametrize("arm", ["rig", "panda"])
@@ -190,9 +241,8 @@ def test_urdf_jacobian_against_central_differences(urdf_cases, arm, kind) -> Non
     """Central differences with h = 1e-6 max(1, |y_i|): error ~h^2 f''' + eps f / h, so 1e-6 of
     each row's largest entry (measured <= 3e-9)."""
     plant, model, home = urdf_cases[arm]
-    law = controller(model, kind, sigma=0.01)
     reference, disturbance = signals(home, plant.effort)
-    loop = GenericClosedLoop(plant, law, reference, disturbance)
+    loop = generic(plant, model, kind, reference, disturbance)
     rng = np.random.default_rng(13)
     y = rng.standard_normal(loop.n_states) * 0.2
     t = 1.3
@@ -239,12 +289,12 @@ def test_paper_arm_urdf_loop_equals_the_two_link_loop() -> None:
     actual = UrdfArm.from_urdf(DATA / "paper_arm_actual.urdf", gravity=gravity)
     rng = np.random.default_rng(21)
     for kind in KINDS:
-        urdf = GenericClosedLoop(
-            actual, controller(nominal, kind), PAPER.reference, PAPER.disturbance
-        )
+        urdf = generic(actual, nominal, kind, PAPER.reference, PAPER.disturbance)
         exact = FusedClosedLoop(
             PAPER.arm("actual"),
-            controller(PAPER.arm("nominal"), kind),
+            observer(kind),
+            PAPER.arm("nominal"),
+            *GAINS,
             PAPER.reference,
             PAPER.disturbance,
         )
@@ -261,16 +311,18 @@ def test_paper_arm_urdf_loop_equals_the_two_link_loop() -> None:
 
 
 def test_limits_and_shapes() -> None:
-    law = controller(PAPER.arm("nominal"), "ct")
-    loop = GenericClosedLoop(PAPER.arm("actual"), law, PAPER.reference)
+    arms = (PAPER.arm("actual"), None, PAPER.arm("nominal"), *GAINS)
+    loop = GenericClosedLoop(*arms, PAPER.reference)
     with pytest.raises(DivergenceError, match=r"\|qd1 - q1\|"):
         loop.rhs(0.3, np.array([20.0, 0.0, 0.0, 0.0]))
     with pytest.raises(DivergenceError, match="not finite"):
         loop.rhs(0.3, np.array([0.0, np.nan, 0.0, 0.0]))
     with pytest.raises(InputError, match="reference must have one entry per joint"):
-        GenericClosedLoop(PAPER.arm("actual"), law, PAPER.reference[:1])
+        GenericClosedLoop(*arms, PAPER.reference[:1])
     with pytest.raises(InputError, match="disturbance must have one entry per joint"):
-        GenericClosedLoop(PAPER.arm("actual"), law, PAPER.reference, PAPER.disturbance * 2)
+        GenericClosedLoop(*arms, PAPER.reference, PAPER.disturbance * 2)
+    with pytest.raises(InputError, match="observer must be an instance of a registered"):
+        GenericClosedLoop(arms[0], "chen", *arms[2:], PAPER.reference)  # type: ignore[arg-type]
 
 
 def test_signal_bank_matches_signal_derivative() -> None:
@@ -318,13 +370,11 @@ def test_paper_arm_through_urdf_reproduces_the_rms() -> None:
     actual = UrdfArm.from_urdf(DATA / "paper_arm_actual.urdf", gravity=gravity)
     t = PAPER.time_grid
     q0, dq0 = PAPER.q0, PAPER.dq0
-    ct = ComputedTorque(nominal, PAPER.kp, PAPER.kd)
-    q_bar = integrate(GenericClosedLoop(nominal, ct, PAPER.reference), q0, dq0, TORQUE_SCALE, t)
+    q_bar = integrate(generic(nominal, nominal, "ct", PAPER.reference), q0, dq0, TORQUE_SCALE, t)
     exact_nominal = simulate(PAPER, "nominal")
     for sigma in (0.1, 0.01, 0.001):
         s = PAPER.replace(sigma=sigma)
-        law = InternalModelDOB(ct, s.internal_model, s.mu)
-        loop = GenericClosedLoop(actual, law, s.reference, s.disturbance)
+        loop = generic(actual, nominal, "proposed", s.reference, s.disturbance, sigma=sigma)
         run = integrate(loop, q0, dq0, TORQUE_SCALE / sigma, t)
         exact = simulate(s, PROPOSED)
         want = _rms(exact.q[0] - exact_nominal.q[0])
@@ -341,25 +391,15 @@ def test_panda_with_payload_run(urdf_cases, record_property) -> None:
     reference, disturbance = signals(home, plant.effort)
     t = np.linspace(0.0, 10.0, 10001)
     q0, dq0 = home + 0.02, np.zeros(plant.n)
-    q_bar = integrate(
-        GenericClosedLoop(model, controller(model, "ct"), reference), q0, dq0, TORQUE_SCALE, t
-    )["q"]
+    q_bar = integrate(generic(model, model, "ct", reference), q0, dq0, TORQUE_SCALE, t)["q"]
     start = time.perf_counter()
-    law = controller(model, "proposed", sigma=0.01)
-    run = integrate(
-        GenericClosedLoop(plant, law, reference, disturbance), q0, dq0, TORQUE_SCALE / 0.01, t
-    )
+    loop = generic(plant, model, "proposed", reference, disturbance, sigma=0.01)
+    run = integrate(loop, q0, dq0, TORQUE_SCALE / 0.01, t)
     wall = time.perf_counter() - start
     record_property("panda_proposed_sigma_0.01_wall_seconds", wall)
     print(f"Panda + 1 kg, proposed, sigma = 0.01, 10 s: {wall:.3f} s")
     assert wall < 2.0
     diff = np.sqrt(np.mean((run["q"] - q_bar) ** 2, axis=1))
     assert np.all(diff < 1e-4), diff
-    ct = integrate(
-        GenericClosedLoop(plant, controller(model, "ct"), reference, disturbance),
-        q0,
-        dq0,
-        TORQUE_SCALE,
-        t,
-    )
+    ct = integrate(generic(plant, model, "ct", reference, disturbance), q0, dq0, TORQUE_SCALE, t)
     assert np.all(np.sqrt(np.mean((ct["q"] - q_bar) ** 2, axis=1)) > 0.1)

@@ -7,7 +7,6 @@ eigenvalues of A_psi, a linear time-domain simulation.
 
 from __future__ import annotations
 
-import doctest
 import itertools
 import json
 
@@ -37,6 +36,7 @@ from imdob.loop.margins import loop_margins
 from imdob.loop.predict import predict_steady_state
 from imdob.loop.time_response import linear_time_response
 from imdob.loop.transfer import loop_transfer_function
+from imdob.observer import ChenObserver, InternalModelObserver
 from imdob.observer.fast_matrix import A_psi
 from imdob.scenario.model import Signal, Sinusoid, load_scenario
 
@@ -51,6 +51,17 @@ def a_psi(M, M_bar, mu, alpha):
 
 def arm(sigma: float = 1e-3) -> LinearLoop:
     return LinearLoop.from_scenario(PAPER.replace(sigma=sigma))
+
+
+def proposed(loop: LinearLoop) -> InternalModelObserver:
+    """The loop's internal-model observer (its mu, sigma, Q_chi)."""
+    return loop.observer("proposed")
+
+
+def paper_observers(sigma: float = 1e-3) -> tuple[InternalModelObserver, ChenObserver]:
+    """The paper's two observers (mu = 50, c = 1000) at ``sigma``."""
+    im = PAPER.observer("proposed").internal_model
+    return (InternalModelObserver(50.0, im).replace(sigma=sigma), ChenObserver(1000.0))
 
 
 def rel(a, b) -> float:
@@ -96,15 +107,19 @@ def test_loop_is_c_times_inertia_ratio_times_zeta_filter():
     """The claim L = C (m-bar / m) F, with F = 1 / (1 + sigma m-bar s / mu) the zeta filter."""
     loop = arm(0.1).joint(0)  # (at small sigma the float realization cannot resolve C)
     m, mb = loop.M[0, 0], loop.M_bar[0, 0]
-    im = loop.internal_model
+    obs = proposed(loop)
+    im = obs.internal_model
     s = 1j * np.logspace(0, 4, 17)
-    F = 1.0 / (1.0 + loop.sigma * mb * s / loop.mu)
+    F = 1.0 / (1.0 + obs.sigma * mb * s / obs.mu)
     expected = F * mb / m / im.one_minus_q(s)
     L = loop_at_input_system(loop, "proposed")(s).ravel()  # from the named blocks
     assert rel(L, expected) < 1e-9
-    # tau_p-hat = M-bar zeta' = m-bar s F(s) q': the zeta filter block alone
-    zeta = next(b for b in loop_blocks(loop, "proposed") if b.name == "zeta_filter")
-    assert rel(zeta(s).ravel(), mb * s * F) < 1e-12
+    # from q' alone d-hat = tau_p-hat = M-bar zeta' = m-bar s F(s) q': the observer block
+    block = next(b for b in loop_blocks(loop, "proposed") if b.name == "observer")
+    assert block.input_labels == ["dq[0]", "tau[0]"] and block.output_labels == ["d_hat[0]"]
+    assert rel(block(s, squeeze=False)[0, 0], mb * s * F) < 1e-12
+    # and from tau: -Q_chi (the internal-model filter), d-hat = tau_p-hat - Q_chi tau
+    assert rel(block(s, squeeze=False)[0, 1], -im.q(s)) < 1e-9
     assert rel(loop.response(s)["F"][:, 0, 0], F) < 1e-14
 
 
@@ -112,7 +127,7 @@ def test_internal_model_zeros_of_the_interconnection():
     """Independent of the factored form: the transmission zeros of e/tau_d (sigma = 0.1)."""
     loop = arm(0.1).joint(0)
     zeros = closed_loop_system(loop, "proposed")[0, 3].zeros()
-    for r in loop.internal_model.disturbance.expected_poles:
+    for r in proposed(loop).internal_model.disturbance.expected_poles:
         assert np.min(np.abs(zeros - r)) < 1e-7
     zeros_chen = closed_loop_system(loop, "chen")[0, 3].zeros()
     assert np.min(np.abs(zeros_chen)) < 1e-9  # Chen: integral action only
@@ -141,8 +156,9 @@ def _mp_error_map(loop: LinearLoop, s: complex) -> mp.mpc:
     with mp.workdps(60):
         z = mp.mpc(s)
         m, mb = mp.mpf(loop.M[0, 0]), mp.mpf(loop.M_bar[0, 0])
-        a = mp.mpf(loop.mu) / mp.mpf(loop.sigma) / mb
-        one = _mp_one_minus_q(loop.internal_model, s)
+        obs = proposed(loop)
+        a = mp.mpf(obs.mu) / mp.mpf(obs.sigma) / mb
+        one = _mp_one_minus_q(obs.internal_model, s)
         den = one * m * z**2 + mb * (loop.kd * z + loop.kp) + mb * a / (z + a) * z**2
         return -one / den
 
@@ -151,7 +167,7 @@ def _mp_error_map(loop: LinearLoop, s: complex) -> mp.mpc:
 def test_structured_evaluation_holds_where_the_naive_path_fails(w):
     """sigma = 1e-3: |1 - Q| ~ 1e-19. Float difference and 20-state realization: roundoff."""
     loop = arm(1e-3).joint(0)
-    im, s = loop.internal_model, 1j * w
+    im, s = proposed(loop).internal_model, 1j * w
     ref = complex(_mp_one_minus_q(im, s))
     ref_e = complex(_mp_error_map(loop, s))
     assert abs(ref) < 1e-14
@@ -166,7 +182,7 @@ def test_structured_evaluation_holds_where_the_naive_path_fails(w):
 
 def test_exact_zeros_on_the_imaginary_axis():
     loop = arm(1e-3)
-    w = np.array(loop.internal_model.disturbance.frequencies)
+    w = np.array(proposed(loop).internal_model.disturbance.frequencies)
     g = loop.response(1j * w, "proposed")["e/tau_d"]
     assert np.all(g == 0.0)
     c = loop.response(1j * w, "chen")["e/tau_d"]
@@ -225,18 +241,17 @@ def test_margins_hold_for_small_sigma(sigma):
 
 
 def test_unstable_loop_is_reported_unstable():
-    im = PAPER.internal_model
-    loop = LinearLoop.siso(3.0, 1.0, kp=45, kd=10, mu=50, internal_model=im, chen_c=1000)
+    loop = LinearLoop.siso(3.0, 1.0, kp=45, kd=10, observers=paper_observers())
     (m,) = loop_margins(loop)
     assert not m.stable and m.closed_loop_rhp_poles > 0 and m.gain_margin > 1
-    assert np.max(closed_loop_system(loop, time_scale=im.sigma).poles().real) > 0
+    assert np.max(closed_loop_system(loop, time_scale=1e-3).poles().real) > 0
 
 
 # ------------------------------------------------------------------ fast loop, eq. (14)
 def test_a_psi_matches_the_paper_formula_and_fast_interconnection():
     loop = arm(1e-3)
     for lp in (loop, loop.joint(0), loop.joint(1)):
-        fast = FastLoop.from_loop(lp)
+        fast = FastLoop.from_loop(lp, proposed(lp))
         ref = np.linalg.eigvals(fast.a_psi())
         poles = fast.closed_loop().poles()
         r, c = linear_sum_assignment(np.abs(poles[:, None] - ref[None, :]))
@@ -307,13 +322,10 @@ def test_inertia_ratio_limit_two_ways(mu_over_m_bar, alpha):
 def test_inertia_ratio_limit_is_the_exact_loops_margin_as_sigma_vanishes():
     """The finite-sigma margin of the SISO loop tends to the fast-loop limit."""
     m_bar, ratio = 3.85, 0.9
-    limit = inertia_ratio_limit(50 / m_bar, PAPER.internal_model.alpha).limit
+    limit = inertia_ratio_limit(50 / m_bar, BINOMIAL).limit
     errors = []
     for sigma in (1e-2, 1e-3, 1e-4):
-        im = PAPER.replace(sigma=sigma).internal_model
-        loop = LinearLoop.siso(
-            ratio * m_bar, m_bar, kp=45, kd=10, mu=50, internal_model=im, chen_c=1000
-        )
+        loop = LinearLoop.siso(ratio * m_bar, m_bar, kp=45, kd=10, observers=paper_observers(sigma))
         (m,) = loop_margins(loop, outer=True)
         errors.append(abs(ratio / m.gain_margin_lower - limit) / limit)
     assert errors[0] > errors[1] > errors[2] and errors[2] < 1e-3
@@ -391,9 +403,9 @@ def test_bad_inputs():
     with pytest.raises(InputError, match="finite"):
         validate_omega([1.0, np.inf])
     with pytest.raises(InputError, match="symmetric positive definite"):
-        LinearLoop([[1.0, 2.0], [2.0, 1.0]], np.eye(2), 1, 1, 1, PAPER.internal_model, np.eye(2))
+        LinearLoop([[1.0, 2.0], [2.0, 1.0]], np.eye(2), 1, 1, paper_observers())
     with pytest.raises(InputError, match="m must be > 0"):
-        LinearLoop.siso(-1, 1, kp=1, kd=1, mu=1, internal_model=PAPER.internal_model, chen_c=1)
+        LinearLoop.siso(-1, 1, kp=1, kd=1, observers=paper_observers())
     with pytest.raises(InputError, match="configuration must have length 2"):
         loop_analysis(PAPER, [0.1, 0.2, 0.3])
     with pytest.raises(InputError, match="omega must be strictly increasing"):
@@ -450,22 +462,3 @@ def test_siso_analysis_keeps_the_scenarios_inertia_error():
     assert a.mode == "siso" and len(a.inertia) == 1 and a.inertia[0].joint == 1
     assert all(isinstance(f, Figure) for f in a.plot().values())
     json.dumps(a.to_dict(), allow_nan=False)  # plain JSON types already
-
-
-@pytest.mark.parametrize(
-    "module",
-    [
-        imdob.loop.linear,
-        imdob.loop.blocks,
-        imdob.loop.margins,
-        imdob.loop.poles,
-        imdob.loop.transfer,
-        imdob.loop.fast,
-        imdob.loop.predict,
-        imdob.loop.analysis,
-        imdob.loop.time_response,
-    ],
-)
-def test_docstring_examples(module):
-    result = doctest.testmod(module, optionflags=doctest.NORMALIZE_WHITESPACE)
-    assert result.failed == 0

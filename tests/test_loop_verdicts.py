@@ -12,6 +12,7 @@ fractional matrix powers.
 from __future__ import annotations
 
 import json
+import re
 import textwrap
 
 import mpmath as mp
@@ -20,20 +21,23 @@ import pytest
 from matplotlib.figure import Figure
 from scipy.linalg import fractional_matrix_power
 
-from imdob._registry import Registry
 from imdob.cli import main
 from imdob.errors import InputError
 from imdob.loop import figures
 from imdob.loop.analysis import loop_analysis
 from imdob.loop.fast import inertia_ratio_limit
-from imdob.loop.linear import OBSERVERS, LinearLoop
+from imdob.loop.linear import LinearLoop
 from imdob.loop.margins import loop_margins
 from imdob.loop.poles import DECOUPLED, EIGENVALUES, closed_loop_poles, inertia_scale
+from imdob.observer import OBSERVERS
+from imdob.observer.chen import chen_gain
 from imdob.observer.fast_matrix import A_psi
 from imdob.observer.filter import alpha_from_poles
 from imdob.scenario.model import load_scenario
 
 PAPER = load_scenario()
+#: The observers whose verdicts issue 14 is about (the others have their own tests).
+PAPER_OBSERVERS = ("proposed", "chen")
 M2_TOML = textwrap.dedent(
     """\
     # the paper scenario with a heavier second link: per joint fine, coupled unstable
@@ -60,8 +64,9 @@ def chi_matrix(loop: LinearLoop, dps: int) -> mp.matrix:
     ``tau = M-bar (-kp q - kd q') - tau_p-hat + C_nu chi``; ``q'' = M^-1 tau``.
     """
     with mp.workdps(dps):
-        n, im = loop.n, loop.internal_model
-        nu, sig = im.nu, mp.mpf(loop.sigma)
+        obs = loop.observer("proposed")
+        n, im, mu = loop.n, obs.internal_model, obs.mu
+        nu, sig = im.nu, mp.mpf(obs.sigma)
         M, Mb = mp.matrix(loop.M.tolist()), mp.matrix(loop.M_bar.tolist())
         a_fl = [mp.mpf(a) for a in im.alpha[::-1]]
         d_fl = [mp.mpf(d) for d in im.disturbance.delta_fl]
@@ -72,8 +77,8 @@ def chi_matrix(loop: LinearLoop, dps: int) -> mp.matrix:
         Mbi = Mb**-1
         for i in range(n):
             for j in range(n):
-                zeta[i, dq + j] += loop.mu / sig * Mbi[i, j]
-                zeta[i, ze + j] -= loop.mu / sig * Mbi[i, j]
+                zeta[i, dq + j] += mu / sig * Mbi[i, j]
+                zeta[i, ze + j] -= mu / sig * Mbi[i, j]
                 tau[i, q + j] -= loop.kp * Mb[i, j]
                 tau[i, dq + j] -= loop.kd * Mb[i, j]
             tau[i, ch + i * nu] += 1
@@ -98,7 +103,8 @@ def chi_matrix(loop: LinearLoop, dps: int) -> mp.matrix:
 
 def mp_poles(loop: LinearLoop) -> np.ndarray:
     """Eigenvalues of :func:`chi_matrix` with enough digits for its ``sigma^-nu`` entries."""
-    dps = 40 + 10 * loop.internal_model.nu + 7 * int(-np.log10(loop.sigma))
+    obs = loop.observer("proposed")
+    dps = 40 + 10 * obs.internal_model.nu + 7 * int(-np.log10(obs.sigma))
     with mp.workdps(dps):
         values = mp.eig(chi_matrix(loop, dps), left=False, right=False)
     return np.array([complex(v) for v in values])
@@ -110,7 +116,8 @@ def eta_matrix(loop: LinearLoop) -> np.ndarray:
     ``sigma eta' = (A_nu - alpha^fl C_nu) eta + (alpha^fl - Delta_sigma delta^fl) tau``,
     written here from the coefficients (not the library's realization).
     """
-    n, im, sig = loop.n, loop.internal_model, loop.sigma
+    obs = loop.observer("proposed")
+    n, im, sig, mu = loop.n, obs.internal_model, obs.sigma, obs.mu
     nu = im.nu
     a_fl = np.array(im.alpha[::-1])
     F = np.eye(nu, k=1)
@@ -120,8 +127,8 @@ def eta_matrix(loop: LinearLoop) -> np.ndarray:
     zeta = np.zeros((n, size))
     tau = np.zeros((n, size))
     Mbi = np.linalg.inv(loop.M_bar)
-    zeta[:, n : 2 * n] = loop.mu / sig * Mbi
-    zeta[:, 2 * n : 3 * n] = -loop.mu / sig * Mbi
+    zeta[:, n : 2 * n] = mu / sig * Mbi
+    zeta[:, 2 * n : 3 * n] = -mu / sig * Mbi
     tau[:, :n] = -loop.kp * loop.M_bar
     tau[:, n : 2 * n] = -loop.kd * loop.M_bar
     for i in range(n):
@@ -141,7 +148,9 @@ def eta_matrix(loop: LinearLoop) -> np.ndarray:
 def chen_matrix(loop: LinearLoop) -> np.ndarray:
     """Chen's loop from [11] linearised: ``z' = -L z - L (tau + X q')``, ``d-hat = z + X q'``,
     ``tau = M-bar (-kp q - kd q') - d-hat``; states ``q, q', z``."""
-    n, X, Lc = loop.n, loop.chen_X, loop.chen_L
+    n = loop.n
+    X = chen_gain(loop.observer("chen").c, n)
+    Lc = X @ np.linalg.inv(loop.M_bar)
     tau = np.hstack([-loop.kp * loop.M_bar, -loop.kd * loop.M_bar - X, -np.eye(n)])
     z = -Lc @ (tau + np.hstack([np.zeros((n, n)), X, np.zeros((n, n))])) - np.hstack(
         [np.zeros((n, 2 * n)), Lc]
@@ -190,7 +199,8 @@ def test_chen_and_inner_loop_poles():
     assert matched(chen.poles, np.linalg.eigvals(chen_matrix(loop))) < 1e-12
     # tau_r frozen: the zeros of det(I + L); L = X M^-1 / s for Chen, so eig(-X M^-1)
     inner = closed_loop_poles(loop, "chen", outer=False)
-    assert matched(inner.poles, np.linalg.eigvals(-loop.chen_X @ np.linalg.inv(loop.M))) < 1e-12
+    X = chen_gain(loop.observer("chen").c, loop.n)
+    assert matched(inner.poles, np.linalg.eigvals(-X @ np.linalg.inv(loop.M))) < 1e-12
     # proposed: det(a I + K) vanishes at every inner pole (relative to its size nearby)
     inner = closed_loop_poles(loop, "proposed", outer=False)
     for lam in inner.poles:
@@ -211,7 +221,7 @@ def sweep():
         loops = (loop.joint(0), loop.joint(1), loop)
         out[sigma] = {
             (obs, outer): sum((loop_margins(lp, obs, outer=outer) for lp in loops), ())
-            for obs in OBSERVERS
+            for obs in PAPER_OBSERVERS
             for outer in (False, True)
         }
     return out
@@ -273,7 +283,7 @@ def test_per_joint_limits_are_not_sufficient_for_the_coupled_arm(heavy_analysis)
     ref = mp_poles(a.loop)
     assert ref.real.max() == pytest.approx(23.918, abs=1e-3)
     assert a.poles["proposed"].max_real == pytest.approx(ref.real.max(), rel=1e-10)
-    assert a.stable == {"proposed": False, "chen": True}
+    assert (a.stable["proposed"], a.stable["chen"]) == (False, True)
     for m in a.loop_rows("proposed L_full"):
         assert not m.stable and m.nyquist_agrees and m.closed_loop_rhp_poles == 2
     assert a.verdict("proposed")["unstable_poles"] == 2
@@ -300,13 +310,12 @@ def test_admissible_scale_tends_to_the_hurwitz_limit_of_a_psi():
     (M_s, M-bar) loses Hurwitz (bisected here): measured 2.8e-3, 2.8e-4, 2.9e-6 relative at
     sigma = 1e-3, 1e-4, 1e-6 (first order in sigma)."""
     loop = LinearLoop.from_scenario(PAPER)
+    obs = loop.observer("proposed")
 
     def hurwitz(s: float) -> bool:
         Ms = geodesic(loop.M_bar, loop.M, s)
-        return (
-            np.linalg.eigvals(A_psi(Ms, loop.M_bar, loop.internal_model.alpha, loop.mu)).real.max()
-            < 0
-        )
+        A = A_psi(Ms, loop.M_bar, obs.internal_model.alpha, obs.mu)
+        return np.linalg.eigvals(A).real.max() < 0
 
     lo, hi = 1.0, 64.0
     while hi - lo > 1e-9:
@@ -314,6 +323,7 @@ def test_admissible_scale_tends_to_the_hurwitz_limit_of_a_psi():
         lo, hi = (mid, hi) if hurwitz(mid) else (lo, mid)
     for sigma in (1e-3, 1e-6):
         found = inertia_scale(LinearLoop.from_scenario(PAPER.replace(sigma=sigma)))
+        assert found.observer == "proposed"
         assert found.admissible == pytest.approx(lo, rel=4 * sigma)
 
 
@@ -322,7 +332,8 @@ def test_cli_text_leads_with_the_coupled_answer(heavy, capsys):
     out = capsys.readouterr().out
     assert code == 0
     head = out.split("\n\n")[0]
-    assert "proposed observer: UNSTABLE, max Re pole 23.92 1/s (Nyquist agrees)" in head
+    line = next(x for x in head.splitlines() if x.startswith("  proposed (internal model):"))
+    assert line.endswith("UNSTABLE, max Re pole 23.92 1/s (Nyquist agrees)")
     assert "s < 0.9504 (first pole crossing into Re >= 0, bracketed to 1e-06)" in head
     assert "the actual arm (s = 1) is OUTSIDE" in head
     assert "not sufficient for the coupled arm" in out
@@ -335,7 +346,8 @@ def test_cli_text_leads_with_the_coupled_answer(heavy, capsys):
     assert data["verdict"]["proposed"]["stable"] is False
     assert data["verdict"]["proposed"]["nyquist_agrees"] is True
     assert data["admissible_scale"]["proposed"]["actual_stable"] is False
-    assert data["closed_loop_stable"] == {"proposed": False, "chen": True}
+    assert data["closed_loop_stable"]["proposed"] is False
+    assert data["closed_loop_stable"]["chen"] is True
 
 
 # ------------------------------------------------------------------ item 7: designs that fail
@@ -376,16 +388,22 @@ def test_a_slow_alpha_pair_is_a_result():
 
 # ------------------------------------------------------------------ issue 9: the shape
 def test_observers_are_one_registry():
-    assert isinstance(OBSERVERS, Registry) and OBSERVERS.names == ("proposed", "chen")
+    """The loop's observers are the registry's (imdob.observer.OBSERVERS), one instance each;
+    an unknown name or an object that is not a registered observer is one line."""
     loop = LinearLoop.from_scenario(PAPER)
-    message = "observer must be one of 'proposed', 'chen', got 'kalman'"
+    assert tuple(o.name for o in loop.observers) == OBSERVERS.names
+    assert OBSERVERS.names[:2] == PAPER_OBSERVERS
+    names = ", ".join(OBSERVERS.names)
+    message = f"observer must be one of the loop's observers ({names}), got 'kalman'"
     for call in (
         lambda: loop.response(1j, "kalman"),
         lambda: closed_loop_poles(loop, "kalman"),
         lambda: loop_margins(loop, "kalman"),
     ):
-        with pytest.raises(InputError, match=message):
+        with pytest.raises(InputError, match=re.escape(message)):
             call()
+    with pytest.raises(InputError, match="observer must be an instance of a registered observer"):
+        closed_loop_poles(loop, object())
 
 
 def test_results_have_to_dict_and_plot_on_given_axes(heavy_analysis):
@@ -465,7 +483,8 @@ def test_margins_equal_python_controls_where_its_polynomials_are_exact():
     for scenario in scenarios:
         loop = LinearLoop.from_scenario(scenario)
         poles_at = {0.0, *scenario.frequencies}
-        for obs in OBSERVERS:
+        sigma = loop.observer("proposed").sigma
+        for obs in PAPER_OBSERVERS:
             for outer in (False, True):
                 for j, m in enumerate(loop_margins(loop, obs, outer=outer)):
                     L = loop_transfer_function(loop, obs, joint=j, outer=outer)
@@ -473,7 +492,7 @@ def test_margins_equal_python_controls_where_its_polynomials_are_exact():
                         np.asarray(x, float)
                         for x in control.stability_margins(L, returnall=True, method="poly")
                     )
-                    wpc = wpc / loop.sigma
+                    wpc = wpc / sigma
                     keep = np.isfinite(gm) & (gm > 0)
                     keep &= ~np.isclose(wpc[:, None], list(poles_at), rtol=1e-9).any(axis=1)
                     gm = gm[keep]
@@ -482,7 +501,7 @@ def test_margins_equal_python_controls_where_its_polynomials_are_exact():
                     if pm.size:
                         k = np.argmin(np.abs(pm))
                         assert m.phase_margin == pytest.approx(pm[k], rel=1e-9, abs=1e-9)
-                        assert m.gain_crossover == pytest.approx(wgc[k] / loop.sigma, rel=1e-9)
+                        assert m.gain_crossover == pytest.approx(wgc[k] / sigma, rel=1e-9)
                     if sm.size:
                         assert m.stability_margin == pytest.approx(sm.min(), rel=1e-9)
 
@@ -496,7 +515,7 @@ def test_random_loops_nyquist_agrees_with_the_poles():
         scenario = random_scenario(rng, (1e-10, 0.3))
         loop = LinearLoop.from_scenario(scenario)
         for lp in (loop.joint(0), loop):
-            for obs in OBSERVERS:
+            for obs in PAPER_OBSERVERS:
                 for outer in (False, True):
                     for m in loop_margins(lp, obs, outer=outer):
                         assert m.nyquist_agrees, (scenario.sigma, obs, outer, m.label, m.notes)

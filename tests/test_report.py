@@ -126,8 +126,9 @@ def test_report_files_are_complete_and_valid(which: str, request: pytest.Fixture
         "4. Robustness",
         "5. Time domain",
         "6. Digital implementation",
-        "7. Choices and ambiguities",
-        "8. Reproducibility",
+        "7. Observers compared",
+        "8. Choices and ambiguities",
+        "9. Reproducibility",
     ):
         assert f"## {heading}" in md
     page = (out / "report.html").read_text(encoding="utf-8")

@@ -13,8 +13,9 @@ from test_robot_simulate import DATA, cli_json, robot_scenario_file
 from imdob.cli import main
 from imdob.loop.blocks import loop_at_input_system
 from imdob.loop.figures import joint_axes
-from imdob.loop.linear import OBSERVERS, LinearLoop
+from imdob.loop.linear import LinearLoop
 from imdob.loop.margins import loop_function, loop_margins
+from imdob.observer import OBSERVERS
 from imdob.scenario.model import load_scenario
 
 pytest.importorskip("pinocchio")
@@ -68,7 +69,7 @@ def three_link_loop(path: Path, sigma: float, scale: float = 1.0) -> LinearLoop:
     return loop.with_inertia(scale * loop.M_bar, f"3-link, M = {scale:g} M-bar")
 
 
-@pytest.mark.parametrize("observer", list(OBSERVERS))
+@pytest.mark.parametrize("observer", ["proposed", "chen"])
 @pytest.mark.parametrize("outer", [False, True])
 def test_loop_at_a_time_of_three_joints_equals_the_interconnection(
     three_link, observer, outer
@@ -85,7 +86,7 @@ def test_loop_at_a_time_of_three_joints_equals_the_interconnection(
         assert np.max(np.abs(ours - theirs) / np.abs(theirs)) < 1e-8
 
 
-@pytest.mark.parametrize("observer", list(OBSERVERS))
+@pytest.mark.parametrize("observer", OBSERVERS.names)
 def test_open_loop_poles_of_the_loop_at_a_time_counted_on_an_unstable_arm(
     three_link, observer
 ) -> None:

@@ -1,6 +1,7 @@
 """``simulate()`` and ``imdob simulate`` on URDF arms: the Panda through ``--robot`` and a short
-scenario, against an independent integration of the readable controllers; torque used against
-the URDF's effort; the paper's arm as two URDFs against the built-in arm; bad lengths for n."""
+scenario, against an independent integration of the paper's laws (paper_laws.py); torque used
+against the URDF's effort; the paper's arm as two URDFs against the built-in arm; bad lengths
+for n."""
 
 from __future__ import annotations
 
@@ -10,12 +11,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from paper_laws import paper_rhs, scenario_law
 from scipy.integrate import solve_ivp
 
 from imdob.cli import main
-from imdob.controllers import build_controller
 from imdob.scenario.model import load_scenario, paper_toml_text
-from imdob.simulation.closed_loop import reference_rhs
 from imdob.simulation.simulate import simulate
 
 pytest.importorskip("pinocchio")
@@ -83,8 +83,8 @@ def test_short_scenario_trajectory_text_and_peak(capsys, short_panda: Path, tmp_
 
 @pytest.mark.parametrize(("controller", "sigma"), [("proposed", 0.1), ("chen", None)])
 def test_panda_run_against_an_independent_integration(short_panda, controller, sigma) -> None:
-    """simulate() (error coordinates, analytic Jacobian, LSODA in odeint) against the readable
-    controllers in the paper's variables (reference_rhs) under SciPy's solve_ivp LSODA with a
+    """simulate() (error coordinates, analytic Jacobian, LSODA in odeint) against the paper's
+    laws in the physical variables (paper_laws.py) under SciPy's solve_ivp LSODA with a
     finite-difference Jacobian, 100x tighter: the angles agree to 1e-8 rad (measured 2.8e-9
     for the proposed controller, 5.6e-11 for Chen's; the reference takes 5 s for the proposed
     controller over 1 s, so it covers 0.3 s)."""
@@ -92,8 +92,8 @@ def test_panda_run_against_an_independent_integration(short_panda, controller, s
     run = simulate(scenario, controller, sigma=sigma)
     if sigma is not None:
         scenario = scenario.replace(sigma=sigma)
-    law = build_controller(scenario, controller)
-    f = reference_rhs(scenario.arm("actual"), law, scenario.reference, scenario.disturbance)
+    law = scenario_law(scenario, controller)
+    f = paper_rhs(scenario.arm("actual"), law, scenario.reference, scenario.disturbance)
     q0, dq0 = np.array(scenario.q0), np.array(scenario.dq0)
     x0 = np.concatenate([q0, dq0, law.initial_state(q0, dq0)])
     grid = scenario.time_grid[:301]
@@ -147,7 +147,7 @@ WRONG_LENGTHS = [
     (
         "frequencies = [0.0, 2.0, 3.0, 5.0]",
         "frequencies = [0.0, 2.0, 3.0, 5.0]\nalpha_poles = [-1, -1]",
-        "controller.alpha_poles must have nu = 7 entries",
+        "observer.internal_model.alpha_poles must have nu = 7 entries",
     ),
     (
         "# [plant.actual]",

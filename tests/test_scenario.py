@@ -51,10 +51,28 @@ def test_reference_and_disturbance_signals() -> None:
 
 def test_user_file_overlays_the_paper(tmp_path: Path) -> None:
     path = tmp_path / "mine.toml"
-    path.write_text('[controller]\nsigma = "1/100"\nkp = "3*15"\n[plant.actual]\nm2 = 2.5\n')
+    path.write_text(
+        '[controller]\nkp = "3*15"\n[observer.internal_model]\nsigma = "1/100"\n'
+        "[plant.actual]\nm2 = 2.5\n"
+    )
     s = load_scenario(path)
     assert s.name == "mine" and s.sigma == 0.01 and s.kp == 45.0 and s.actual.m2 == 2.5
     assert s.actual.m1 == PAPER.actual.m1 and s.reference == PAPER.reference
+
+
+def test_legacy_controller_keys_are_read_with_a_note(tmp_path: Path) -> None:
+    path = tmp_path / "old.toml"
+    path.write_text("[controller]\nsigma = 0.01\nchen_c = 300\n")
+    with pytest.warns(
+        FutureWarning,
+        match="controller.sigma is deprecated; write it as observer.internal_model.sigma",
+    ):
+        s = load_scenario(path)
+    assert (s.sigma, s.chen_c) == (0.01, 300.0)
+    assert s.observer("chen").c == 300.0 and s.observer("proposed").sigma == 0.01
+    path.write_text("[controller]\nsigma = 0.01\n[observer.internal_model]\nsigma = 0.02\n")
+    with pytest.raises(InputError, match="must not both be given"):
+        load_scenario(path)
 
 
 def test_replace_revalidates() -> None:
@@ -66,10 +84,10 @@ def test_replace_revalidates() -> None:
 BAD = [
     ("[controller]\nkp = -1.0\n", "Ae = [[0, I], [-kp I, -kd I]] Hurwitz"),
     ("[controller]\nkd = 0\n", "Ae = [[0, I], [-kp I, -kd I]] Hurwitz"),
-    ("[controller]\nmu = 0\n", "controller.mu must be > 0"),
-    ("[controller]\nchen_c = -5\n", "controller.chen_c must be > 0"),
-    ("[controller]\nsigma = 1.5\n", "controller.sigma must be in (0, 1)"),
-    ("[controller]\nsigma = 0\n", "controller.sigma must be in (0, 1)"),
+    ("[observer.internal_model]\nmu = 0\n", "observer.internal_model.mu must be > 0"),
+    ("[observer.chen]\nc = -5\n", "observer.chen.c must be > 0"),
+    ("[observer.internal_model]\nsigma = 1.5\n", "observer.internal_model.sigma must be in (0, 1)"),
+    ("[observer.internal_model]\nsigma = 0\n", "observer.internal_model.sigma must be in (0, 1)"),
     ("[plant]\ngravity = -9.81\n", "plant.gravity must be >= 0"),
     ("[initial]\nq = [0.1]\n", "initial.q must have length n = 2"),
     ("[initial]\ndq = [0, 0, 0]\n", "initial.dq must have length n = 2"),
@@ -81,8 +99,11 @@ BAD = [
     ("[plant.actual]\nI2 = -0.1\n", "plant.actual.I2 must be > 0"),
     ("[plant.actual]\nlc1 = 0\n", "plant.actual.lc1 must be > 0"),
     ("[plant]\ninertia_model = 'other'\n", "plant.inertia_model must be one of"),
-    ("[controller]\nalpha_poles = [-1, -1]\n", "alpha_poles must have nu = 7 entries"),
-    ("[controller]\nalpha_poles = [1, -1, -1, -1, -1, -1, -1]\n", "open left half-plane"),
+    ("[observer.internal_model]\nalpha_poles = [-1, -1]\n", "alpha_poles must have nu = 7 entries"),
+    (
+        "[observer.internal_model]\nalpha_poles = [1, -1, -1, -1, -1, -1, -1]\n",
+        "open left half-plane",
+    ),
     ("[controller]\ngain = 3\n", "unknown scenario key 'controller.gain'"),
     ("[plant.actual]\nmass = 3\n", "unknown scenario key 'plant.actual.mass'"),
     ("[controller]\nkp = 'import os'\n", "controller.kp must be a number or an arithmetic"),
@@ -116,30 +137,43 @@ NEW_RULES = [
     ('name = "a/b"\n', "name must be a folder name"),
     ('name = ".."\n', "name must be a folder name"),
     ('name = "a\\nb"\n', "name must be a folder name"),
-    ("[controller]\nfrequencies = [2, 3, 2]\n", "controller.frequencies must not repeat"),
-    ("[controller]\nfrequencies = [1e200]\n", "controller.frequencies must keep prod (1 + w^2)"),
     (
-        "[controller]\nfrequencies = [0, 1e-200]\n",
-        "controller.frequencies must be 0 or >= 1.49e-154",
+        "[observer.internal_model]\nfrequencies = [2, 3, 2]\n",
+        "observer.internal_model.frequencies must not repeat",
     ),
-    ("[controller]\nalpha_poles = [-1, -1]\n", "controller.alpha_poles must have nu = 7 entries"),
     (
-        "[controller]\nalpha_poles = [-1e308, -1, -1, -1, -1, -1, -1]\n",
-        "controller.alpha_poles must give p_alpha finite coefficients (a root is too large), "
+        "[observer.internal_model]\nfrequencies = [1e200]\n",
+        "observer.internal_model.frequencies must keep prod (1 + w^2)",
+    ),
+    (
+        "[observer.internal_model]\nfrequencies = [0, 1e-200]\n",
+        "observer.internal_model.frequencies must be 0 or >= 1.49e-154",
+    ),
+    (
+        "[observer.internal_model]\nalpha_poles = [-1, -1]\n",
+        "observer.internal_model.alpha_poles must have nu = 7 entries",
+    ),
+    (
+        "[observer.internal_model]\nalpha_poles = [-1e308, -1, -1, -1, -1, -1, -1]\n",
+        "observer.internal_model.alpha_poles must give p_alpha finite coefficients "
+        "(a root is too large), "
         "got -1e+308",
     ),
     (
-        "[controller]\nalpha_poles = [-1e-308, -1e-308, -1e-308, -1e-308, -1, -1, -1]\n",
-        "controller.alpha_poles must give a p_alpha that is Hurwitz in double precision",
+        "[observer.internal_model]\n"
+        "alpha_poles = [-1e-308, -1e-308, -1e-308, -1e-308, -1, -1, -1]\n",
+        "observer.internal_model.alpha_poles must give a p_alpha that is Hurwitz in double "
+        "precision",
     ),
     (
         '[[disturbance]]\noffset = 0\nsinusoids = [{amplitude = 1, frequency = "1e200"}]\n'
         "[[disturbance]]\noffset = 0\n",
-        "controller.frequencies (from the disturbance) must keep prod (1 + w^2)",
+        "observer.internal_model.frequencies (from the disturbance) must keep prod (1 + w^2)",
     ),
     (
-        "[controller]\nsigma = 1e-308\n",
-        "controller.sigma must be >= 1.1e-44 for nu = 7 (sigma^nu must not underflow), got 1e-308",
+        "[observer.internal_model]\nsigma = 1e-308\n",
+        "observer.internal_model.sigma must be >= 1.1e-44 for nu = 7 (sigma^nu must not "
+        "underflow), got 1e-308",
     ),
     ("[simulation]\nsamples = 1000000000\n", "simulation.samples must be <= 1000000"),
     ('[controller]\nkp = "((9**64)**64)**64"\n', "controller.kp must be finite"),

@@ -266,7 +266,9 @@ def test_resolution_rules_refuse_before_any_work() -> None:
     fast = PAPER.replace(frequencies=(0.0, 2.0, 3.0, 5.0, 1e6), alpha_poles=(-1.0 + 0j,) * 9)
     periods = 1e6 * 10 / (2 * math.pi)
     count = re.escape(f"{periods:.3g}")
-    with pytest.raises(InputError, match=rf"controller\.frequencies .* {count} periods"):
+    with pytest.raises(
+        InputError, match=rf"observer\.internal_model\.frequencies .* {count} periods"
+    ):
         simulate(fast, "proposed")
     assert periods > MAX_PERIODS > 1e4 * 10 / (2 * math.pi)  # SPINNING is accepted
     check_resolution(fast, "ct")  # computed torque has no internal model

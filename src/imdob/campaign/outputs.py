@@ -37,13 +37,13 @@ from typing import Any
 
 import numpy as np
 
-import imdob.controllers as controller_module
 from imdob.campaign.store import Column
 from imdob.digital.linear import sample_period_limit
 from imdob.errors import SimulationError
 from imdob.loop.analysis import loop_analysis
 from imdob.loop.linear import LinearLoop
 from imdob.observer.fast_matrix import A_psi
+from imdob.observer.internal_model import InternalModelObserver
 from imdob.robust.sets import configuration_set
 from imdob.scenario.model import Scenario
 from imdob.simulation.simulate import simulate
@@ -62,23 +62,6 @@ class Outcome:
     status: str = "ok"
     reason: str = ""
     failed_at: float | None = None
-
-
-def simulate_kind(controller: str) -> str:
-    """The ``imdob simulate --controller`` name of a campaign controller.
-
-    The proposed controller is ``proposed`` where the controllers module registers that name,
-    else ``imdob``; ``chen`` and ``ct`` are the same everywhere.
-    """
-    if controller != "proposed":
-        return controller
-    registered: tuple[str, ...] = ()
-    for name in ("CONTROLLERS", "CONTROLLER_KINDS"):
-        kinds = getattr(controller_module, name, None)
-        if kinds is not None:
-            registered = tuple(kinds)
-            break
-    return "proposed" if "proposed" in registered else "imdob"
 
 
 def joint_columns(n: int) -> tuple[Column, ...]:
@@ -129,7 +112,7 @@ def output_columns(output: str, n: int) -> tuple[Column, ...]:
 # ---------------------------------------------------------------------------- outputs
 def simulation_outcome(scenario: Scenario, controller: str) -> Outcome:
     """The closed-loop run and its nominal twin (module docstring)."""
-    result, failure = _run(scenario, simulate_kind(controller))
+    result, failure = _run(scenario, controller)
     if failure is not None:
         return failure
     nominal, failure = _run(scenario, "nominal")
@@ -160,29 +143,26 @@ def loop_outcome(scenario: Scenario, controller: str) -> Outcome:
     if controller == "ct":
         return Outcome()
     analysis = loop_analysis(scenario, curve_points=_CURVE_POINTS)
-    observer = "proposed" if controller == "proposed" else "chen"
-    margins = analysis.margins[f"{observer} L"]
+    margins = analysis.margins[f"{controller} L"]
     gains = np.array([m.gain_margin for m in margins])
-    max_real = analysis.closed_loop_max_real[observer]
-    verdict = getattr(analysis, "verdict", None)
+    max_real = analysis.closed_loop_max_real[controller]
     values: dict[str, Any] = {
         "gain_margin": float(gains[np.argmin(np.abs(np.log(gains)))]),
         "phase_margin": float(min(m.phase_margin for m in margins)),
         "loop_max_real_pole": max_real,
         "loop_stable": bool(max_real < 0),
-        "loop_verdict": verdict
-        if isinstance(verdict, str)
-        else ("stable" if max_real < 0 else "unstable"),
+        "loop_verdict": "stable" if max_real < 0 else "unstable",
     }
-    if observer == "proposed":
+    if _has_fast_matrix(scenario, controller):
         values["inertia_ratio"] = max(j.ratio for j in analysis.inertia)
         values["inertia_ratio_limit"] = analysis.inertia_ratio_limit
     return Outcome(values)
 
 
 def a_psi_outcome(scenario: Scenario, controller: str) -> Outcome:
-    """``max Re eig(A_psi)`` over the configuration set (proposed controller)."""
-    if controller != "proposed":
+    """``max Re eig(A_psi)`` over the configuration set (the internal-model observer: the fast
+    matrix (14) is its ``sigma -> 0`` limit; the other observers have no such matrix)."""
+    if not _has_fast_matrix(scenario, controller):
         return Outcome()
     pairs = configuration_set(scenario, A_PSI_SAMPLES)
     A = A_psi(pairs.M, pairs.M_bar, scenario.internal_model.alpha, scenario.mu)
@@ -203,6 +183,11 @@ def sample_period_outcome(scenario: Scenario, controller: str) -> Outcome:
         LinearLoop.from_scenario(scenario), getattr(scenario, "digital", None), controller
     )
     return Outcome({"sample_period_limit": boundary.value, "sample_period_status": boundary.status})
+
+
+def _has_fast_matrix(scenario: Scenario, controller: str) -> bool:
+    """Whether the case's controller is the internal-model observer (``A_psi``, eq. 14)."""
+    return controller != "ct" and isinstance(scenario.observer(controller), InternalModelObserver)
 
 
 #: Output name -> function ``(scenario, controller) -> Outcome``.

@@ -51,7 +51,7 @@ def columns(campaign: Campaign) -> tuple[Column, ...]:
         Column("case", "int", "case number"),
         Column("grid_point", "int", "grid point (first grid axis slowest)"),
         Column("sample", "int", "random draw"),
-        Column("controller", "str", "proposed, chen or ct"),
+        Column("controller", "str", "a registered observer (proposed, chen, dob, eso, ...) or ct"),
     ]
     for axis in campaign.grid:
         numeric = all(isinstance(v, int | float) for v in axis.values)

@@ -41,6 +41,7 @@ from imdob.campaign.keys import (
     scenario_mapping,
 )
 from imdob.errors import InputError, require_positive
+from imdob.observer import OBSERVERS
 from imdob.scenario.expressions import parse_expression
 from imdob.scenario.model import Scenario, load_scenario
 
@@ -51,7 +52,7 @@ description = "sigma x mu over +-10 % link parameters and a payload"
 scenario = "mine.toml"       # relative to this file; default: the paper scenario
 seed = 2026                  # makes every random draw reproducible (default 0)
 samples = 20                 # random draws per grid point (default 1)
-controllers = ["proposed"]   # proposed, chen, ct (default: the proposed controller)
+controllers = ["proposed"]   # proposed, chen, dob, eso, ct (default: the proposed controller)
 outputs = ["simulation", "loop", "a_psi"]   # the default; "sample_period" can be added
 
 [grid]                       # every combination of these values
@@ -70,8 +71,6 @@ std = 0.01
 low = 0.97
 high = 1.03
 """
-#: Controllers a campaign can run (``imdob`` is read as ``proposed``).
-CONTROLLERS: tuple[str, ...] = ("proposed", "chen", "ct")
 #: What a case can compute besides its status and wall time.
 OUTPUTS: tuple[str, ...] = ("simulation", "loop", "a_psi", "sample_period")
 #: What it computes unless the file says otherwise.
@@ -97,6 +96,12 @@ _FILE_KEYS = (
 _RANGE_KEYS = ("low", "high", "num", "spacing")
 _RANDOM_KEYS = ("distribution", "low", "high", "mean", "std", "relative")
 _ALIASES = {"imdob": "proposed"}
+
+
+def controllers_known() -> tuple[str, ...]:
+    """The controllers a campaign can run: every registered observer, then ``ct`` (``imdob`` is
+    read as ``proposed``); read from :data:`imdob.observer.OBSERVERS` when a file is loaded."""
+    return (*OBSERVERS.names, "ct")
 
 
 @dataclass(frozen=True)
@@ -180,7 +185,7 @@ class Campaign:
     seed, samples : int
         Campaign seed and random draws per grid point.
     controllers, outputs : tuple of str
-        From :data:`CONTROLLERS` and :data:`OUTPUTS`.
+        From :func:`controllers_known` and :data:`OUTPUTS`.
     """
 
     name: str
@@ -315,7 +320,9 @@ def load_campaign(path: str | Path, scenario: str | Path | None = None) -> Campa
     name = _text(data.get("name", file.stem), "name")
     if not name or not name.isprintable() or any(c in name for c in "/\\"):
         raise InputError.rule("name", "be a plain name (no '/', '\\' or control characters)", name)
-    controllers = _choices(data.get("controllers", ["proposed"]), "controllers", CONTROLLERS)
+    controllers = _choices(
+        data.get("controllers", ["proposed"]), "controllers", controllers_known()
+    )
     outputs = _choices(data.get("outputs", list(DEFAULT_OUTPUTS)), "outputs", OUTPUTS)
     return Campaign(
         name=name,

@@ -28,7 +28,6 @@ from matplotlib.figure import Figure
 from imdob._json import finite_or_none
 from imdob.campaign import figures
 from imdob.campaign.keys import cell_text
-from imdob.campaign.outputs import simulate_kind
 from imdob.campaign.runner import STATUSES
 from imdob.campaign.spec import Campaign
 from imdob.campaign.store import Table
@@ -353,9 +352,7 @@ def _worst(
         row = table.row(int(i))
         case = int(row["case"])
         file = out_dir / "cases" / f"case-{case}.toml"
-        command = (
-            f"imdob simulate --scenario {file} --controller {simulate_kind(row['controller'])}"
-        )
+        command = f"imdob simulate --scenario {file} --controller {row['controller']}"
         out.append(
             WorstCase(
                 case=case,

@@ -89,6 +89,11 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _note(message: Warning | str, category: type[Warning], *args: object, **kwargs: object) -> None:
+    """Show a warning (a scenario file's deprecated key) as one line on stderr."""
+    print(f"imdob: note: {message}", file=sys.stderr)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the exit code (0 ok, 1 failure, 2 bad input)."""
     arguments = list(sys.argv[1:] if argv is None else argv)
@@ -97,6 +102,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("default" if debug else "ignore", RuntimeWarning)
+            warnings.showwarning = _note  # deprecation notes: one line each on stderr
             parser = build_parser()
             args = parser.parse_args(arguments)
             if args.command is None:

@@ -75,10 +75,12 @@ def register(
         action="store_true",
         help="also the limit over a sigma grid for every method and delay (about 1 s)",
     )
+    from imdob.digital.controller import controller_names
+
     parser.add_argument(
         "--simulate",
         metavar="CONTROLLER",
-        help="also run the sampled-data loop: proposed | chen | ct",
+        help="also run the sampled-data loop: " + " | ".join(controller_names()),
     )
     parser.add_argument("--t-final", metavar="S", help="horizon of --simulate [s]")
 
@@ -86,7 +88,7 @@ def register(
 def run(args: argparse.Namespace) -> CommandOutput:
     """Analyse (and optionally simulate) the digital loop."""
     from imdob.digital.analysis import digital_analysis, scenario_settings
-    from imdob.digital.controller import CONTROLLERS
+    from imdob.digital.controller import check_controller
     from imdob.digital.simulate import simulate_digital
     from imdob.scenario.digital import digital_from_mapping
 
@@ -97,7 +99,7 @@ def run(args: argparse.Namespace) -> CommandOutput:
     base, notes = scenario_settings(scenario)
     settings = digital_from_mapping(_merged(base, args), "--")
     settings.validate_for(scenario.n, scenario.t_final, len(scenario.frequencies), "--")
-    controller = None if args.simulate is None else CONTROLLERS.check(args.simulate, "--simulate")
+    controller = None if args.simulate is None else check_controller(args.simulate, "--simulate")
     t_final = None
     if args.t_final is not None:
         t_final = require_positive("--t-final", parse_expression("--t-final", args.t_final))
@@ -195,13 +197,14 @@ def _text(d: dict[str, Any]) -> str:
         f"sigma_min at {d['sample_rate']:g} Hz: {low} ({sm['reason']}; this scenario: "
         f"sigma = {d['sigma']:g})",
         "",
-        "notch depth ||e/tau_d|| [rad/(N m)]   continuous   digital proposed   digital Chen",
+        "notch depth ||e/tau_d|| [rad/(N m)]   continuous   "
+        + "".join(f"{'digital ' + name:<19}" for name in d["observers"]).rstrip(),
     ]
     for n in d["notch_depths"]:
-        digital = [("unstable" if v is None else f"{v:.3e}") for v in (n["proposed"], n["chen"])]
+        digital = ["unstable" if n[name] is None else f"{n[name]:.3e}" for name in d["observers"]]
         lines.append(
             f"  w = {n['frequency']:<6g}                     {n['continuous']:<12.3e} "
-            f"{digital[0]:<18} {digital[1]}"
+            + "".join(f"{v:<19}" for v in digital).rstrip()
         )
     if "simulation" in d:
         r = d["simulation"]

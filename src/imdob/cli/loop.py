@@ -27,6 +27,7 @@ from imdob.cli.common import (
     to_jsonable,
 )
 from imdob.errors import InputError, require_positive
+from imdob.observer import OBSERVERS
 from imdob.scenario.expressions import parse_expression
 
 
@@ -103,7 +104,9 @@ def run(args: argparse.Namespace) -> CommandOutput:
     omega = None
     if args.omega is not None:
         omega = validate_omega(
-            parse_list("--omega", args.omega), "--omega", scenario.internal_model.nu
+            parse_list("--omega", args.omega),
+            "--omega",
+            scenario.observer("proposed").internal_model.nu,
         )
     result = loop_analysis(
         scenario,
@@ -138,10 +141,10 @@ def _write(out: Path, result: object, data: dict) -> list[str]:
     return [str(out / n) for n in names]
 
 
-_NAMES = {"proposed": "proposed observer", "chen": "Chen's observer"}
-
-
 def _text(d: dict, files: list[str]) -> str:
+    names = list(d["verdict"])
+    labels = {name: OBSERVERS[name].label + ":" for name in names}
+    width = max(len(label) for label in labels.values()) + 1
     coupled = d["mode"] == "coupled"
     which = "the coupled linear loop at q*" if coupled else "the linear loop"
     lines = [
@@ -150,7 +153,7 @@ def _text(d: dict, files: list[str]) -> str:
     ]
     for obs, v in d["verdict"].items():
         lines.append(
-            f"  {_NAMES[obs] + ':':<19}{'stable' if v['stable'] else 'UNSTABLE'}, max Re pole "
+            f"  {labels[obs]:<{width}}{'stable' if v['stable'] else 'UNSTABLE'}, max Re pole "
             f"{v['max_real_pole']:.4g} 1/s ({_nyquist(v)})"
         )
     lines.append(
@@ -158,7 +161,7 @@ def _text(d: dict, files: list[str]) -> str:
         "M-bar^(-1/2))^s M-bar^(1/2) (s = 0 nominal, s = 1 the actual arm):"
     )
     for obs, r in d["admissible_scale"].items():
-        lines.append(f"  {_NAMES[obs] + ':':<19}{_scale(r)}")
+        lines.append(f"  {labels[obs]:<{width}}{_scale(r)}")
     lines += [
         f"gain margin {_f(d['gain_margin'], '.4g')} ({_f(d['gain_margin_db'], '.2f')} dB; "
         "python-control convention, < 1 = gain-reduction margin), "
@@ -184,16 +187,14 @@ def _text(d: dict, files: list[str]) -> str:
         "  verdicts from each closed loop's poles: 'L closed' with tau_r frozen, 'whole loop' "
         "with computed torque" + ("; joint rows are the decoupled joint alone" if coupled else "")
     )
-    lines += ["", "notch depth |e/tau_d(j w)| [rad/(N m)]   proposed      Chen"]
-    notches = d["notch_depths"]
-    prop = [n for n in notches if n["observer"] == "proposed"]
-    chen = [n for n in notches if n["observer"] == "chen"]
-    for p, c in zip(prop, chen, strict=True):
-        lines.append(
-            f"  w = {p['frequency']:<6g}                         "
-            f"{'exact 0' if p['exact_zero'] else format(p['magnitude'], '.3e'):<13} "
-            f"{'exact 0' if c['exact_zero'] else format(c['magnitude'], '.3e')}"
+    header = "notch depth |e/tau_d(j w)| [rad/(N m)]   " + " ".join(f"{n:<13}" for n in names)
+    lines += ["", header.rstrip()]
+    columns = [[n for n in d["notch_depths"] if n["observer"] == name] for name in names]
+    for row in zip(*columns, strict=True):
+        cells = " ".join(
+            f"{'exact 0' if n['exact_zero'] else format(n['magnitude'], '.3e'):<13}" for n in row
         )
+        lines.append(f"  w = {row[0]['frequency']:<6g}                         {cells}".rstrip())
     lines += ["", "predicted steady-state error peak [rad], window " + _window(d)]
     for key, p in d["predicted_steady_state_error"].items():
         peaks = ", ".join(f"{x:.3g}" for x in p["peak"])

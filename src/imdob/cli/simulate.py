@@ -2,9 +2,10 @@
 
 ``--controller`` names a run of :data:`imdob.controllers.CONTROLLERS`: ``nominal`` is computed
 torque on the nominal plant without disturbance (the paper's ``q-bar``); ``ct`` is computed
-torque on the actual, disturbed plant; ``proposed`` is the paper's controller; ``chen`` is
-Chen's observer [11]. Every finished run other than ``nominal`` is compared with a nominal run
-on the same grid (``rms_diff_nominal``).
+torque on the actual, disturbed plant; every registered observer is a run too (``proposed``, the
+paper's controller; ``chen``, Chen's observer [11]; ...). ``--sigma`` and ``--alpha-poles``
+apply to the observers that have those parameters (the proposed one). Every finished run other
+than ``nominal`` is compared with a nominal run on the same grid (``rms_diff_nominal``).
 
 Exit codes. A run that diverges, that the integrator gives up on or that uses up its budget
 (``--max-seconds``) is a result, not a failure of the command: it exits 0, the first line of
@@ -36,6 +37,7 @@ from imdob.cli.common import (
 )
 from imdob.controllers import CONTROLLERS
 from imdob.errors import InputError, require_open_interval, require_positive
+from imdob.observer import OBSERVERS
 from imdob.scenario.expressions import parse_expression
 from imdob.simulation.integrators import DEFAULT_MAX_SECONDS, INTEGRATORS
 
@@ -81,10 +83,14 @@ def run(args: argparse.Namespace) -> CommandOutput:
 
     controller = CONTROLLERS.check(args.controller, "--controller")
     method = INTEGRATORS.check(args.method, "--method")
+    observer = CONTROLLERS[controller].observer
     for flag, value in (("--sigma", args.sigma), ("--alpha-poles", args.alpha_poles)):
-        if value is not None and controller != "proposed":
+        key = flag[2:].replace("-", "_")
+        owners = [name for name, cls in OBSERVERS.items() if key in cls.keys]
+        if value is not None and observer not in owners:
             raise InputError(
-                f"{flag} applies only to --controller proposed, got --controller {controller}"
+                f"{flag} applies only to --controller {' or '.join(owners)}, "
+                f"got --controller {controller}"
             )
     scenario = apply_design_options(load_scenario_from_args(args), args)
     options: dict[str, Any] = {

@@ -4,12 +4,18 @@
 for the scenario's arm linearised at ``q*`` (coupled, and each joint alone), the digital
 settings and the scenario's ``sigma``:
 
-* the spectral radius of the discrete closed loop at the scenario's sample period, for the
-  proposed observer, Chen's and computed torque alone -- stable or not;
+* the spectral radius of the discrete closed loop at the scenario's sample period, for every
+  observer of the loop (:attr:`LinearLoop.observers`, registry order) and computed torque
+  alone -- stable or not;
 * ``sample_period_limit`` of each, the proposed one per joint too;
 * ``sigma_min``, the smallest ``sigma`` the proposed loop tolerates at that rate;
-* :func:`limit_curves` -- the limit over a ``sigma`` grid for every discretization and delay;
-* notch depths ``||e / tau_d||`` of the discrete loop at the internal-model frequencies.
+* :func:`limit_curves` -- the proposed limit over a ``sigma`` grid for every discretization and
+  delay, with the other observers' limits (which do not depend on ``sigma``);
+* notch depths ``||e / tau_d||`` of every observer's discrete loop at the internal-model
+  frequencies.
+
+Results are keyed by the observers' names (``"proposed"``, ``"chen"``, ...), labelled by
+their plug-ins (:attr:`~imdob.observer.base.Observer.label`).
 
 The numbers come from :mod:`imdob.digital.linear`; the sampled-data simulation
 (:mod:`imdob.digital.simulate`) confirms them on the nonlinear arm (tests: stable at 0.8 times
@@ -27,11 +33,19 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from imdob.digital import figures
-from imdob.digital.controller import CONTROLLERS
-from imdob.digital.linear import Boundary, DigitalLoop, sample_period_limit, sigma_min, with_sigma
+from imdob.digital.controller import CT
+from imdob.digital.linear import (
+    Boundary,
+    DigitalLoop,
+    internal_model_observer,
+    sample_period_limit,
+    sigma_min,
+    with_sigma,
+)
 from imdob.digital.methods import DISCRETIZATIONS
 from imdob.errors import InputError
 from imdob.loop.linear import LinearLoop
+from imdob.observer import Observer
 from imdob.scenario.digital import DEFAULT_SAMPLE_RATE, DigitalSettings
 from imdob.scenario.model import Scenario
 
@@ -73,8 +87,9 @@ class LimitCurves:
         ``(method, delay, limits)``; a limit is ``None`` where the scan found none.
     sample_period : float
         The scenario's ``Ts`` (drawn as a line: where it crosses a curve is ``sigma_min``).
-    chen_limit : float or None
-        Chen's limit with the scenario's method and delay (it does not depend on ``sigma``).
+    limits : dict of str to float or None
+        The limit of every other observer of the loop, by name, with the scenario's method and
+        delay (they do not depend on ``sigma``).
     label : str
         The loop (coupled arm at ``q*``, or a joint).
     """
@@ -82,11 +97,12 @@ class LimitCurves:
     sigmas: tuple[float, ...]
     curves: tuple[tuple[str, int, tuple[float | None, ...]], ...]
     sample_period: float
-    chen_limit: float | None
+    limits: dict[str, float | None]
     label: str
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready: ``sigmas`` and ``{method}_delay{d}`` lists of limits [s]."""
+        """JSON-ready: ``sigmas``, ``{method}_delay{d}`` lists of limits [s] and the other
+        observers' ``limits`` (``chen_limit`` too, its key from before observers were plug-ins)."""
         return {
             "label": self.label,
             "sigmas": list(self.sigmas),
@@ -94,7 +110,8 @@ class LimitCurves:
                 f"{method}_delay{delay}": list(values) for method, delay, values in self.curves
             },
             "sample_period": self.sample_period,
-            "chen_limit": self.chen_limit,
+            "chen_limit": self.limits.get("chen"),
+            "limits": dict(self.limits),
         }
 
     def plot(self, ax: Axes | None = None) -> Figure:
@@ -116,7 +133,8 @@ def limit_curves(
     ----------
     loop : LinearLoop
     settings : DigitalSettings
-        Sample period (drawn), velocity source; the method and delay of Chen's limit.
+        Sample period (drawn), velocity source; the method and delay of the other observers'
+        limits.
     sigmas : sequence of float
         Increasing grid, each in ``(0, 1)``.
     methods : sequence of str, optional
@@ -148,28 +166,29 @@ def limit_curves(
                 if b.status == "found" and k + 1 < len(sigmas):
                     guess = 0.8 * b.value * sigmas[k + 1] / sigma
             curves.append((method, int(delay), tuple(values)))
-    chen = sample_period_limit(loop, settings, "chen")
+    proposed = internal_model_observer(loop).name
+    others = {
+        o.name: sample_period_limit(loop, settings, o.name).value
+        for o in loop.observers
+        if o.name != proposed
+    }
     return LimitCurves(
-        tuple(float(s) for s in sigmas),
-        tuple(curves),
-        settings.sample_period,
-        chen.value,
-        loop.label,
+        tuple(float(s) for s in sigmas), tuple(curves), settings.sample_period, others, loop.label
     )
 
 
 @dataclass(frozen=True)
 class Notch:
-    """``||e / tau_d||`` at one internal-model frequency: continuous and discrete loops."""
+    """``||e / tau_d||`` at one internal-model frequency: the continuous proposed loop and
+    every observer's discrete loop (``digital``, by name; ``None`` where it is unstable)."""
 
     frequency: float
     continuous: float
-    proposed: float | None
-    chen: float | None
+    digital: dict[str, float | None]
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready (``None`` where the discrete loop is unstable)."""
-        return dict(self.__dict__)
+        """JSON-ready: ``frequency``, ``continuous`` and one key per observer."""
+        return {"frequency": self.frequency, "continuous": self.continuous, **self.digital}
 
 
 @dataclass(frozen=True)
@@ -182,11 +201,12 @@ class DigitalAnalysis:
     scenario : str
         Its name.
     settings : DigitalSettings
-    sigma, chen_c : float
+    observers : tuple of Observer
+        The loop's observers (registry order).
     label : str
         The coupled loop (``coupled arm at q* = ...``) or the single joint.
     spectral_radius : dict of str to float
-        Per controller, at the scenario's sample period.
+        Per controller (each observer's name, then ``ct``), at the scenario's sample period.
     limits : dict of str to Boundary
         ``sample_period_limit`` per controller (the coupled loop).
     joint_limits : tuple of Boundary
@@ -199,8 +219,7 @@ class DigitalAnalysis:
 
     scenario: str
     settings: DigitalSettings
-    sigma: float
-    chen_c: float
+    observers: tuple[Observer, ...]
     label: str
     spectral_radius: dict[str, float]
     limits: dict[str, Boundary]
@@ -210,28 +229,47 @@ class DigitalAnalysis:
     curves: LimitCurves | None
     notes: tuple[str, ...] = ()
 
+    @property
+    def sigma(self) -> float:
+        """The internal-model observer's ``sigma``."""
+        return self._observer("proposed").sigma  # type: ignore[attr-defined]
+
+    def _observer(self, name: str) -> Observer:
+        return next(o for o in self.observers if o.name == name)
+
+    def _controller(self, controller: str) -> str:
+        if controller not in self.spectral_radius:
+            names = ", ".join(map(repr, self.spectral_radius))
+            raise InputError.rule("controller", f"be one of {names}", controller)
+        return controller
+
+    def name(self, controller: str = "proposed") -> str:
+        """The controller in a sentence: the observer's label and its scalar parameters
+        (``proposed (internal model), mu = 50, sigma = 0.001``), or ``computed torque``."""
+        if self._controller(controller) == CT:
+            return "computed torque"
+        return describe(self._observer(controller))
+
     def stable(self, controller: str = "proposed") -> bool:
         """Whether the discrete loop of ``controller`` is stable at the sample period."""
-        return self.spectral_radius[CONTROLLERS.check(controller)] < 1.0
+        return self.spectral_radius[self._controller(controller)] < 1.0
 
     def verdict(self, controller: str = "proposed") -> str:
         """One sentence: stable or not at the rate, and why."""
         rate = self.settings.sample_rate
-        rho = self.spectral_radius[controller]
+        rho = self.spectral_radius[self._controller(controller)]
         b = self.limits[controller]
         limit = f"limit {b.value:.4g} s ({1 / b.value:.4g} Hz)" if b.value else b.reason
-        name = {
-            "proposed": f"proposed (sigma = {self.sigma:g})",
-            "chen": f"Chen (c = {self.chen_c:g})",
-            "ct": "computed torque",
-        }[controller]
+        name = self.name(controller)
         if rho < 1:
             return f"{name}: stable at {rate:g} Hz (spectral radius {rho:.6f}; {limit})"
         return f"{name}: UNSTABLE at {rate:g} Hz (spectral radius {rho:.4f} > 1; {limit})"
 
     def to_dict(self) -> dict[str, Any]:
-        """The ``imdob digital --json`` object."""
+        """The ``imdob digital --json`` object (``sigma`` and ``chen_c``: the keys from before
+        observers were plug-ins, beside ``observers``)."""
         s = self.settings
+        tables = {o.name: o.to_table() for o in self.observers}
         return {
             "scenario": self.scenario,
             "label": self.label,
@@ -240,7 +278,8 @@ class DigitalAnalysis:
             "sample_rate": s.sample_rate,
             "sample_period": s.sample_period,
             "sigma": self.sigma,
-            "chen_c": self.chen_c,
+            "chen_c": tables.get("chen", {}).get("c"),
+            "observers": {o.name: o.to_dict() for o in self.observers},
             "stable": self.stable(),
             "verdict": self.verdict(),
             "sample_period_limit": self.limits["proposed"].value,
@@ -301,30 +340,31 @@ def digital_analysis(
     """
     settings.validate_for(scenario.n, scenario.t_final, len(scenario.frequencies))
     loop = LinearLoop.from_scenario(scenario) if loop is None else loop
-    radius, limits = {}, {}
-    for controller in CONTROLLERS:
-        radius[controller] = DigitalLoop.from_settings(loop, settings, controller).spectral_radius
+    proposed = internal_model_observer(loop)
+    names = [o.name for o in loop.observers]
+    radius, limits, depth = {}, {}, {}
+    omega = np.array(proposed.internal_model.disturbance.frequencies)
+    for controller in [*names, CT]:
+        dl = DigitalLoop.from_settings(loop, settings, controller)
+        radius[controller] = dl.spectral_radius
         limits[controller] = sample_period_limit(loop, settings, controller)
+        if controller != CT:
+            depth[controller] = dl.notch_depths(omega) if dl.stable else [None] * omega.size
     joints = (
         tuple(sample_period_limit(loop.joint(i), settings) for i in range(loop.n))
         if loop.n > 1
         else ()
     )
-    omega = np.array(loop.internal_model.disturbance.frequencies)
-    continuous = np.linalg.svd(loop.response(1j * omega)["e/tau_d"], compute_uv=False)[:, 0]
-    depth = {}
-    for controller in ("proposed", "chen"):
-        dl = DigitalLoop.from_settings(loop, settings, controller)
-        depth[controller] = dl.notch_depths(omega) if dl.stable else [None] * omega.size
+    response = loop.response(1j * omega, proposed.name)["e/tau_d"]
+    continuous = np.linalg.svd(response, compute_uv=False)[:, 0]
     notches = tuple(
-        Notch(float(w), float(c), _optional(p), _optional(q))
-        for w, c, p, q in zip(omega, continuous, depth["proposed"], depth["chen"], strict=True)
+        Notch(float(w), float(continuous[k]), {o: _optional(depth[o][k]) for o in names})
+        for k, w in enumerate(omega)
     )
     return DigitalAnalysis(
         scenario=scenario.name,
         settings=settings,
-        sigma=loop.sigma,
-        chen_c=float(loop.chen_X[0, 0]),
+        observers=loop.observers,
         label=loop.label,
         spectral_radius=radius,
         limits=limits,
@@ -338,3 +378,28 @@ def digital_analysis(
 
 def _optional(x: float | None) -> float | None:
     return None if x is None else float(x)
+
+
+def describe(observer: Observer) -> str:
+    """An observer in a sentence: its label and its scalar parameters.
+
+    Parameters
+    ----------
+    observer : Observer
+
+    Returns
+    -------
+    str
+
+    Examples
+    --------
+    >>> from imdob.observer import ChenObserver
+    >>> describe(ChenObserver(1000.0))
+    'Chen et al. [11], c = 1000'
+    """
+    scalars = [
+        f"{key} = {value:g}"
+        for key, value in observer.to_table().items()
+        if isinstance(value, int | float) and not isinstance(value, bool)
+    ]
+    return ", ".join([observer.label, *scalars])

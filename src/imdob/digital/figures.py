@@ -12,8 +12,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 from matplotlib.figure import Figure
 
-from imdob._style import LEGEND, OBSERVER_NAMES, OBSERVER_STYLE
+from imdob._style import LEGEND
 from imdob.errors import InputError
+from imdob.observer import OBSERVERS
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
@@ -46,8 +47,8 @@ def plot_limit_curves(curves: LimitCurves, ax: Axes | None = None) -> Figure:
     """The sample rate each ``sigma`` needs, ``1 / sample_period_limit``, per method and delay.
 
     The scenario's rate is the horizontal line; where a curve crosses it is that
-    combination's ``sigma_min``. Chen's observer does not depend on ``sigma``: its rate is the
-    dotted line.
+    combination's ``sigma_min``. The other observers do not depend on ``sigma``: their rates
+    are the dotted lines, in their plug-ins' colours.
 
     Parameters
     ----------
@@ -60,7 +61,8 @@ def plot_limit_curves(curves: LimitCurves, ax: Axes | None = None) -> Figure:
     """
     fig, ax = _axes(ax, (7.0, 4.4))
     sig = np.array(curves.sigmas)
-    levels = [1 / curves.sample_period] + ([1 / curves.chen_limit] if curves.chen_limit else [])
+    others = {name: value for name, value in curves.limits.items() if value}
+    levels = [1 / curves.sample_period] + [1 / v for v in others.values()]
     for method, delay, values in curves.curves:
         rate = np.array([1 / v if v else np.nan for v in values])
         levels += rate[np.isfinite(rate)].tolist()
@@ -77,8 +79,9 @@ def plot_limit_curves(curves: LimitCurves, ax: Axes | None = None) -> Figure:
     # autoscaling would see one level only and collapse the log axis (a UserWarning)
     ax.set_ylim(min(levels) / 3, max(levels) * 3)
     ax.axhline(1 / curves.sample_period, color="k", lw=1.2, label="this sample rate")
-    if curves.chen_limit:
-        ax.axhline(1 / curves.chen_limit, color="C3", ls=":", lw=1.2, label="Chen's observer")
+    for name, value in others.items():
+        cls = OBSERVERS[name]
+        ax.axhline(1 / value, color=cls.style.get("color"), ls=":", lw=1.2, label=cls.label)
     ax.set_xlabel("σ")
     ax.set_ylabel("sample rate needed for stability [Hz]")
     ax.set_title(f"Largest stable sample period, {curves.label}", fontsize=10)
@@ -88,7 +91,7 @@ def plot_limit_curves(curves: LimitCurves, ax: Axes | None = None) -> Figure:
 
 
 def plot_sweep(sweep: SigmaSweep, ax: Axes | None = None, kind: str = "ss_max_error") -> Figure:
-    """One metric of the ``sigma`` sweep (largest over the joints) for both observers.
+    """One metric of the ``sigma`` sweep (largest over the joints) for every swept observer.
 
     Diverged runs are crosses on the bottom axis; the vertical lines are each observer's
     predicted stability boundary; ``peak_torque`` also draws the torque limits.
@@ -106,12 +109,14 @@ def plot_sweep(sweep: SigmaSweep, ax: Axes | None = None, kind: str = "ss_max_er
     if kind not in SWEEP_KINDS:
         raise InputError.rule("kind", f"be one of {', '.join(SWEEP_KINDS)}", kind)
     fig, ax = _axes(ax, (6.0, 4.0))
-    for observer in ("proposed", "chen"):
+    for observer in sweep.observers:
         points = sweep.of(observer)
-        style = OBSERVER_STYLE[observer]
+        cls = OBSERVERS[observer]
+        style = dict(cls.style)
         x = np.array([p.sigma for p in points])
         y = np.array([max(getattr(p, kind)) if getattr(p, kind) else np.nan for p in points])
-        label = OBSERVER_NAMES[observer] + (" (c = μ/σ)" if observer == "chen" else "")
+        note = sweep.notes.get(observer, "")
+        label = cls.label + (f" ({_greek(note)})" if note else "")
         ax.plot(x, np.where(y > 0, y, np.nan), marker="o", ms=4, label=label, **style)
         failed = [p.sigma for p in points if p.status != "finished"]
         if failed:
@@ -191,8 +196,8 @@ def plot_mismatch(study: MismatchStudy, ax: Axes | None = None, kind: str = "not
     """
     fig, ax = _axes(ax, (6.0, 4.0))
     pct = 100 * np.array(study.grid)
-    for observer in ("proposed", "chen"):
-        style = dict(OBSERVER_STYLE[observer])
+    for obs in study.observers:
+        observer, style = obs.name, dict(obs.style)
         if kind == "notch":
             rows = np.array(
                 [[np.nan if v is None else v for v in r] for r in study.depth[observer]], float
@@ -211,7 +216,7 @@ def plot_mismatch(study: MismatchStudy, ax: Axes | None = None, kind: str = "not
                 100 * np.array(study.mismatches),
                 err,
                 marker="o",
-                label=OBSERVER_NAMES[observer],
+                label=obs.label,
                 **style,
             )
         else:
@@ -240,11 +245,15 @@ def mismatch_figure(study: MismatchStudy) -> Figure:
     plot_mismatch(study, right, "error")
     s = study.settings
     fig.suptitle(
-        f"Frequency mismatch at {s.sample_rate:g} Hz ({s.method}): σ = {study.sigma:.3g}, "
-        f"Chen c = {study.chen_c:g}",
+        f"Frequency mismatch at {s.sample_rate:g} Hz ({s.method}): σ = {study.sigma:.3g}",
         fontsize=10,
     )
     return fig
+
+
+def _greek(text: str) -> str:
+    """``mu`` and ``sigma`` as Greek letters, for legends."""
+    return text.replace("mu", "μ").replace("sigma", "σ")
 
 
 def plot_run(run: DigitalRun, ax: Axes | None = None, kind: str = "error") -> Figure:

@@ -38,10 +38,12 @@ import control
 import numpy as np
 from scipy.optimize import brentq
 
-from imdob.digital.controller import CONTROLLERS, internal_model_controller
-from imdob.digital.methods import DISCRETIZATIONS, Discretization
+from imdob.digital.controller import CT, Controller, check_controller, controller_name
+from imdob.digital.methods import DISCRETIZATIONS
 from imdob.errors import InputError, require_positive
 from imdob.loop.linear import LinearLoop
+from imdob.observer import ChenObserver, InternalModelObserver, Observer
+from imdob.observer.base import DigitalBlock
 from imdob.observer.filter import InternalModel, signal_names, validate_sigma
 from imdob.scenario.digital import VELOCITY_SOURCES, DigitalSettings
 
@@ -51,32 +53,9 @@ SCAN_FACTOR = 1.25
 SIGMA_CEILING = 0.999
 
 
-@dataclass(frozen=True)
-class _Block:
-    """A discrete block ``x+ = A x + B v``, ``y = C x + D v`` with named vector signals."""
-
-    A: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    D: np.ndarray
-    inputs: tuple[str, ...]
-    outputs: tuple[str, ...]
-
-
-def _static(D: np.ndarray, inputs: tuple[str, ...], outputs: tuple[str, ...]) -> _Block:
-    return _Block(
-        np.zeros((0, 0)), np.zeros((0, D.shape[1])), np.zeros((D.shape[0], 0)), D, inputs, outputs
-    )
-
-
-def _lowpass(method: Discretization, S: np.ndarray, source: str, target: str) -> _Block:
-    """The low-pass ``x' = (S / Ts)(u - x)`` of :mod:`imdob.digital.methods` as a block."""
-    psi, phi = method.lowpass(S)
-    eye = np.eye(S.shape[0])
-    return _Block(phi @ psi, eye - phi @ psi, psi, eye - psi, (source,), (target,))
-
-
-def _interconnect(blocks: Sequence[_Block], n: int) -> tuple[np.ndarray, np.ndarray, list[str]]:
+def _interconnect(
+    blocks: Sequence[DigitalBlock], n: int
+) -> tuple[np.ndarray, np.ndarray, list[str]]:
     """``(A_cl, Y, names)``: the closed loop ``x+ = A_cl x`` and every output ``y = Y x``.
 
     Every signal is an ``n``-vector produced by exactly one block; ``names`` lists them in the
@@ -111,11 +90,13 @@ class DigitalLoop:
     Parameters
     ----------
     loop : LinearLoop
-        ``M``, ``M-bar`` at ``q*``, gains, ``Q_chi`` and Chen's ``X``.
+        ``M``, ``M-bar`` at ``q*``, gains and the observers.
     sample_period : float
         ``Ts`` [s].
-    controller : {"proposed", "chen", "ct"}
-        :data:`imdob.digital.controller.CONTROLLERS`.
+    controller : str or Observer
+        ``"ct"``, the name of one of the loop's observers (:meth:`LinearLoop.observer`: the
+        loop's instance, so :meth:`replace` of the loop changes it too) or an observer
+        instance (:func:`~imdob.digital.controller.check_controller`).
     method : {"zoh", "tustin", "euler"}
     delay : {0, 1}
     velocity : {"exact", "difference"}
@@ -125,14 +106,15 @@ class DigitalLoop:
     Examples
     --------
     >>> im = InternalModel.design([0, 2, 3, 5], sigma=0.01)
-    >>> loop = LinearLoop.siso(1.0, 1.0, kp=45, kd=10, mu=50, internal_model=im, chen_c=1000)
+    >>> observers = (InternalModelObserver(50, im), ChenObserver(1000))
+    >>> loop = LinearLoop.siso(1.0, 1.0, kp=45, kd=10, observers=observers)
     >>> DigitalLoop(loop, 2e-4).stable, DigitalLoop(loop, 3e-4).stable
     (True, False)
     """
 
     loop: LinearLoop
     sample_period: float
-    controller: str = "proposed"
+    controller: Controller = "proposed"
     method: str = "zoh"
     delay: int = 0
     velocity: str = "exact"
@@ -140,7 +122,8 @@ class DigitalLoop:
 
     def __post_init__(self) -> None:
         require_positive("sample_period", self.sample_period)
-        CONTROLLERS.check(self.controller)
+        if check_controller(self.controller) != CT:
+            self.loop.observer(self.controller)  # a name the loop lacks: one line now
         DISCRETIZATIONS.check(self.method)
         VELOCITY_SOURCES.check(self.velocity)
         if self.delay not in (0, 1):
@@ -151,7 +134,7 @@ class DigitalLoop:
         cls,
         loop: LinearLoop,
         settings: DigitalSettings,
-        controller: str = "proposed",
+        controller: Controller = "proposed",
         **changes: Any,
     ) -> DigitalLoop:
         """The loop with the sample period, method, delay and velocity source of ``settings``.
@@ -160,7 +143,8 @@ class DigitalLoop:
         ----------
         loop : LinearLoop
         settings : DigitalSettings
-        controller : {"proposed", "chen", "ct"}
+        controller : str or Observer
+            ``"ct"``, one of the loop's observers by name, or an observer instance.
         **changes
             Fields to override (``sample_period``, ``method``, ``delay``, ...).
 
@@ -196,14 +180,26 @@ class DigitalLoop:
         """Number of joints."""
         return self.loop.n
 
-    def _blocks(self) -> list[_Block]:
+    @property
+    def observer(self) -> Observer | None:
+        """The controller's observer (``None`` for computed torque alone)."""
+        if isinstance(self.controller, str) and self.controller == CT:
+            return None
+        return self.loop.observer(self.controller)
+
+    @property
+    def controller_name(self) -> str:
+        """``"ct"`` or the observer's name."""
+        return controller_name(self.controller)
+
+    def _blocks(self) -> list[DigitalBlock]:
         """Plant, hold, sensors and controller, in the order of the state vector."""
         loop, n, T = self.loop, self.loop.n, self.sample_period
         method = DISCRETIZATIONS[self.method]
         eye, zero = np.eye(n), np.zeros((n, n))
         m_inv, Mb = np.linalg.inv(loop.M), loop.M_bar
         blocks = [
-            _Block(
+            DigitalBlock(
                 np.block([[eye, T * eye], [zero, eye]]),
                 np.vstack([T * T / 2 * m_inv, T * m_inv]),
                 np.eye(2 * n),
@@ -213,46 +209,23 @@ class DigitalLoop:
             )
         ]
         if self.delay:
-            blocks.append(_Block(zero, eye, eye, zero, ("tau",), ("u",)))
+            blocks.append(DigitalBlock(zero, eye, eye, zero, ("tau",), ("u",)))
         else:
-            blocks.append(_static(eye, ("tau",), ("u",)))
+            blocks.append(DigitalBlock.static(eye, ("tau",), ("u",)))
         source = "w"
         if self.velocity == "difference":
-            blocks.append(_Block(zero, eye, -eye / T, eye / T, ("q",), ("w_difference",)))
+            blocks.append(DigitalBlock(zero, eye, -eye / T, eye / T, ("q",), ("w_difference",)))
             source = "w_difference"
         if self.velocity_cutoff > 0:
-            blocks.append(
-                _lowpass(method, 2 * math.pi * self.velocity_cutoff * T * eye, source, "w_m")
-            )
+            S = 2 * math.pi * self.velocity_cutoff * T * eye
+            blocks.append(DigitalBlock.lowpass(method, S, source, "w_m"))
         else:
-            blocks.append(_static(eye, (source,), ("w_m",)))
-        kp, kd = loop.kp, loop.kd
-        if self.controller == "proposed":
-            g = loop.mu / loop.sigma
-            blocks.append(_lowpass(method, T * g * np.linalg.inv(Mb), "w_m", "zeta"))
-            r = np.hstack([-kp * Mb, -kd * Mb - g * eye, g * eye])
-            blocks.append(_static(r, ("q", "w_m", "zeta"), ("r",)))
-            Ad, Bd, Cd, Dd = method.lti(*internal_model_controller(loop.internal_model), T)
-            blocks.append(
-                _Block(
-                    np.kron(eye, Ad),
-                    np.kron(eye, Bd),
-                    np.kron(eye, Cd),
-                    np.kron(eye, Dd),
-                    ("r",),
-                    ("tau",),
-                )
-            )
-        elif self.controller == "chen":
-            X = loop.chen_X
-            blocks.append(_static(np.hstack([-eye, -X]), ("tau", "w_m"), ("u_c",)))
-            blocks.append(_lowpass(method, T * loop.chen_L, "u_c", "z"))
-            blocks.append(
-                _static(np.hstack([-kp * Mb, -kd * Mb - X, -eye]), ("q", "w_m", "z"), ("tau",))
-            )
-        else:
-            blocks.append(_static(np.hstack([-kp * Mb, -kd * Mb]), ("q", "w_m"), ("tau",)))
-        return blocks
+            blocks.append(DigitalBlock.static(eye, (source,), ("w_m",)))
+        observer = self.observer
+        if observer is None:
+            outer = np.hstack([-loop.kp * Mb, -loop.kd * Mb])
+            return [*blocks, DigitalBlock.static(outer, ("q", "w_m"), ("tau",))]
+        return blocks + observer.digital_blocks(loop, method, T)
 
     @cached_property
     def _closed(self) -> tuple[np.ndarray, np.ndarray, list[str]]:
@@ -358,7 +331,7 @@ class DigitalLoop:
             dt=T,
             inputs=signal_names("tau_d", n),
             outputs=signal_names("e", n) + signal_names("tau", n),
-            name=f"digital_{self.controller}_{self.method}",
+            name=f"digital_{self.controller_name}_{self.method}",
         )
 
 
@@ -375,8 +348,18 @@ def _phi12(x: complex) -> tuple[complex, complex]:
     return phi1, phi2
 
 
+def internal_model_observer(loop: LinearLoop) -> InternalModelObserver:
+    """The loop's internal-model observer (``"proposed"``): the one whose ``sigma`` the
+    functions of ``sigma`` here vary (one line if the loop has none)."""
+    observer = loop.observer(InternalModelObserver.name)
+    if not isinstance(observer, InternalModelObserver):  # pragma: no cover (registry checks)
+        raise InputError.rule("observer", "be an InternalModelObserver", type(observer).__name__)
+    return observer
+
+
 def with_sigma(loop: LinearLoop, sigma: float) -> LinearLoop:
-    """``loop`` with the internal model redesigned for another ``sigma`` (same frequencies, alpha).
+    """``loop`` with its internal-model observer redesigned for another ``sigma`` (same
+    frequencies and ``alpha`` coefficients; :func:`internal_model_observer`).
 
     Parameters
     ----------
@@ -388,11 +371,11 @@ def with_sigma(loop: LinearLoop, sigma: float) -> LinearLoop:
     -------
     LinearLoop
     """
-    im = loop.internal_model
+    observer = internal_model_observer(loop)
+    im = observer.internal_model
     sigma = validate_sigma(sigma, im.nu)
-    return dataclasses.replace(
-        loop, internal_model=InternalModel.design(im.disturbance.frequencies, sigma, alpha=im.alpha)
-    )
+    design = InternalModel.design(im.disturbance.frequencies, sigma, alpha=im.alpha)
+    return loop.with_observer(observer.replace(internal_model=design))
 
 
 @dataclass(frozen=True)
@@ -429,27 +412,58 @@ class Boundary:
         return dataclasses.asdict(self)
 
 
-def fast_time_constant(loop: LinearLoop, controller: str) -> float:
+def _zeta_time_constant(observer: Observer, loop: LinearLoop) -> float:
+    """``sigma min eig(M-bar) / mu``: the internal-model observer's zeta filter."""
+    assert isinstance(observer, InternalModelObserver)
+    return observer.sigma * float(np.linalg.eigvalsh(loop.M_bar)[0]) / observer.mu
+
+
+def _chen_time_constant(observer: Observer, loop: LinearLoop) -> float:
+    """``1 / rho(X M-bar^-1)``: Chen's ``d-hat' = X M-bar^-1 (d - d-hat)``."""
+    assert isinstance(observer, ChenObserver)
+    L = observer.gain(loop.n) @ np.linalg.inv(loop.M_bar)
+    return 1.0 / float(np.max(np.abs(np.linalg.eigvals(L))))
+
+
+#: The fastest continuous time constant of an observer class in closed form (where a scan
+#: over ``Ts`` starts); a class not listed gets the general rule of :func:`fast_time_constant`.
+TIME_CONSTANTS: dict[type[Observer], Callable[[Observer, LinearLoop], float]] = {
+    InternalModelObserver: _zeta_time_constant,
+    ChenObserver: _chen_time_constant,
+}
+
+
+def fast_time_constant(loop: LinearLoop, controller: Controller) -> float:
     """The fastest continuous time constant of the loop [s] (where a scan over ``Ts`` starts).
 
-    ``sigma min eig(M-bar) / mu`` (the ``zeta`` filter) for the proposed observer,
-    ``1 / rho(X M-bar^-1)`` for Chen's, ``1 / (kd rho(M^-1 M-bar))`` for computed torque.
+    ``1 / (kd rho(M^-1 M-bar))`` for computed torque; for an observer its entry of
+    :data:`TIME_CONSTANTS` (``sigma min eig(M-bar) / mu``, the ``zeta`` filter, for the
+    internal-model observer; ``1 / rho(X M-bar^-1)`` for Chen's), else the smaller of computed
+    torque's and ``1 / rho(A)`` of the observer's state matrix at ``q*``
+    (:meth:`~imdob.observer.base.Observer.linear_system`).
 
     Parameters
     ----------
     loop : LinearLoop
-    controller : {"proposed", "chen", "ct"}
+    controller : str or Observer
+        ``"ct"``, one of the loop's observers by name, or an observer instance.
 
     Returns
     -------
     float
     """
-    if CONTROLLERS.check(controller) == "proposed":
-        return loop.sigma * float(np.linalg.eigvalsh(loop.M_bar)[0]) / loop.mu
-    if controller == "chen":
-        return 1.0 / float(np.max(np.abs(np.linalg.eigvals(loop.chen_L))))
-    rate = np.max(np.abs(np.linalg.eigvals(np.linalg.solve(loop.M, loop.M_bar))))
-    return 1.0 / (loop.kd * float(rate))
+    controller = check_controller(controller)
+    if isinstance(controller, str) and controller == CT:
+        rate = np.max(np.abs(np.linalg.eigvals(np.linalg.solve(loop.M, loop.M_bar))))
+        return 1.0 / (loop.kd * float(rate))
+    observer = loop.observer(controller)
+    closed_form = TIME_CONSTANTS.get(type(observer))
+    if closed_form is not None:
+        return closed_form(observer, loop)
+    outer = fast_time_constant(loop, CT)
+    A = observer.linear_system(loop).A
+    fastest = float(np.max(np.abs(np.linalg.eigvals(A)))) if A.size else 0.0
+    return min(outer, 1.0 / fastest) if fastest > 0 else outer
 
 
 def _log_radius(dl: DigitalLoop) -> float:
@@ -459,7 +473,7 @@ def _log_radius(dl: DigitalLoop) -> float:
 def sample_period_limit(
     loop: LinearLoop,
     settings: DigitalSettings | None = None,
-    controller: str = "proposed",
+    controller: Controller = "proposed",
     *,
     rtol: float = 1e-9,
     span: float = 1e4,
@@ -474,7 +488,8 @@ def sample_period_limit(
         The linearised arm (per joint: :meth:`LinearLoop.joint`; coupled: the whole loop).
     settings : DigitalSettings, optional
         Method, delay and velocity source (default :class:`DigitalSettings`).
-    controller : {"proposed", "chen", "ct"}
+    controller : str or Observer
+        ``"ct"``, one of the loop's observers by name, or an observer instance.
     rtol : float
         Relative accuracy of the boundary.
     span : float
@@ -494,7 +509,7 @@ def sample_period_limit(
     Examples
     --------
     >>> im = InternalModel.design([0, 2, 3, 5], sigma=0.01)
-    >>> loop = LinearLoop.siso(1.0, 1.0, kp=45, kd=10, mu=50, internal_model=im, chen_c=1000)
+    >>> loop = LinearLoop.siso(1.0, 1.0, kp=45, kd=10, observers=(InternalModelObserver(50, im),))
     >>> b = sample_period_limit(loop)
     >>> round(b.value * 50 / 0.01, 4)    # in units of sigma m-bar / mu
     1.3831
@@ -548,7 +563,8 @@ def sigma_min(
     rtol: float = 1e-9,
     **changes: Any,
 ) -> Boundary:
-    """The smallest ``sigma`` for which the proposed loop is stable at the sample period.
+    """The smallest ``sigma`` for which the loop of its internal-model observer
+    (:func:`internal_model_observer`) is stable at the sample period.
 
     Parameters
     ----------
@@ -577,16 +593,16 @@ def sigma_min(
     base = DigitalLoop.from_settings(loop, settings, "proposed", **changes)
     return sigma_boundary(
         lambda sigma: base.replace(loop=with_sigma(loop, sigma)),
-        loop.internal_model.nu,
+        internal_model_observer(loop).internal_model.nu,
         rtol,
         sigma_floor(loop, base.sample_period),
     )
 
 
 def sigma_floor(loop: LinearLoop, sample_period: float) -> float:
-    """Where a scan over ``sigma`` stops: below it the observer's gain per sample,
-    ``Ts (mu / sigma) / m``, exceeds 1000 in every direction of ``M-bar`` (also Chen's, with
-    ``c = mu / sigma``), and no discretization is stable.
+    """Where a scan over ``sigma`` stops: below it the internal-model observer's gain per
+    sample, ``Ts (mu / sigma) / m``, exceeds 1000 in every direction of ``M-bar`` (also Chen's,
+    with ``c = mu / sigma``), and no discretization is stable.
 
     Parameters
     ----------
@@ -597,7 +613,8 @@ def sigma_floor(loop: LinearLoop, sample_period: float) -> float:
     -------
     float
     """
-    return 1e-3 * sample_period * loop.mu / float(np.linalg.eigvalsh(loop.M_bar)[-1])
+    mu = internal_model_observer(loop).mu
+    return 1e-3 * sample_period * mu / float(np.linalg.eigvalsh(loop.M_bar)[-1])
 
 
 def sigma_boundary(

@@ -21,16 +21,20 @@ backward difference of the measured ``q`` (the arm assumed to have moved at ``q'
 Two paths share the sample loop (:func:`_run`: sensors, law, delay, divergence check) and
 differ in the arithmetic per sample:
 
-* ``generic`` -- any :class:`~imdob.plant.base.Manipulator` (a URDF arm on Pinocchio): the law
-  is :func:`~imdob.digital.controller.digital_law` on ``(n,)`` arrays, the RK4 steps call the
+* ``generic`` -- any :class:`~imdob.plant.base.Manipulator` (a URDF arm on Pinocchio) and any
+  controller: the law is :func:`~imdob.digital.controller.computed_torque` or the observer's
+  :meth:`~imdob.observer.base.Observer.digital_law` on ``(n,)`` arrays, the RK4 steps call the
   arm's forward dynamics (``aba``). Measured 120-220 us per sample for the 6-joint UR5 on the
   shared 2-core machine (four ``aba`` calls, ``M-bar``, an ``eigh`` and some 40 NumPy
   operations on 6-vectors), so 10 s at 1 kHz take 1-2 s.
-* ``two-link floats`` -- the paper's :class:`~imdob.plant.two_link.TwoLinkArm`: the same
+* ``two-link floats`` -- an optional fast path registered per (arm class, controller) in
+  :data:`FAST_LAWS` (:func:`register_fast_law`); today the paper's
+  :class:`~imdob.plant.two_link.TwoLinkArm` with ``ct``, ``proposed`` and ``chen``: the same
   equations written on Python floats (``M``, ``M^-1``, ``N`` and the 2 x 2 low-passes in closed
   form; NumPy only for the ``2 x nu`` internal-model update), about 10-15 us per sample,
   10 to 25 times less than the generic path on this arm (whose NumPy forward dynamics cost
-  30 us a call). The two agree to round-off (tested: 5e-15 rad).
+  30 us a call). Each agrees with the generic path to round-off (tested: 5e-15 rad); a
+  controller without one runs the generic path on this arm too.
 
 A run whose errors or commanded torque leave their bounds
 (:class:`~imdob.simulation.closed_loop.RunLimits`; the torque bound is 100 times the largest
@@ -51,19 +55,22 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from imdob.controllers import chen_gain
 from imdob.digital import figures
 from imdob.digital.controller import (
-    CONTROLLERS,
-    Law,
-    Vector,
-    digital_law,
-    internal_model_recursion,
-    saturation,
-    solve_saturated,
+    CT,
+    Controller,
+    check_controller,
+    computed_torque,
+    controller_name,
+    digital_context,
+    resolve_observer,
 )
 from imdob.digital.methods import DISCRETIZATIONS
 from imdob.errors import InputError
+from imdob.observer import ChenObserver, InternalModelObserver, Observer
+from imdob.observer.base import DigitalContext, Law, Vector
+from imdob.observer.internal_model import internal_model_recursion
+from imdob.observer.saturation import solve_saturated
 from imdob.plant.base import Manipulator
 from imdob.plant.two_link import TwoLinkArm
 from imdob.scenario.digital import DigitalSettings
@@ -102,16 +109,22 @@ class DigitalMetrics:
         }
 
 
+#: Keys of :meth:`DigitalRun.to_dict` from before observers were plug-ins, kept for its
+#: readers: ``key -> (observer name, parameter of its table)``, ``None`` for other controllers.
+LEGACY_KEYS: dict[str, tuple[str, str]] = {"sigma": ("proposed", "sigma"), "chen_c": ("chen", "c")}
+
+
 @dataclass(frozen=True)
 class DigitalRun:
     """One sampled-data run. Arrays are ``(n, K)`` (joint, sample) on ``t_k = k Ts``.
 
     Attributes
     ----------
-    controller : {"proposed", "chen", "ct"}
+    controller : str
+        ``"ct"`` or the observer's name.
     settings : DigitalSettings
-    sigma, chen_c : float
-        The proposed observer's ``sigma`` and Chen's ``c`` used.
+    observer : Observer or None
+        The observer that ran (its parameters); ``None`` for computed torque.
     t : ndarray, shape (K,)
     q, dq, qd, e : ndarray
         True angles and rates at the samples, reference, ``e = qd - q``.
@@ -135,8 +148,7 @@ class DigitalRun:
 
     controller: str
     settings: DigitalSettings
-    sigma: float
-    chen_c: float
+    observer: Observer | None
     t: np.ndarray = field(repr=False)
     q: np.ndarray = field(repr=False)
     dq: np.ndarray = field(repr=False)
@@ -185,10 +197,14 @@ class DigitalRun:
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary (no trajectories)."""
         m = self.metrics()
+        table = {} if self.observer is None else self.observer.to_table()
         return {
             "controller": self.controller,
-            "sigma": self.sigma if self.controller == "proposed" else None,
-            "chen_c": self.chen_c if self.controller == "chen" else None,
+            **{
+                key: table[parameter] if self.controller == name else None
+                for key, (name, parameter) in LEGACY_KEYS.items()
+            },
+            "observer": None if self.observer is None else self.observer.to_dict(),
             "sample_period": self.settings.sample_period,
             "samples": int(self.t.size),
             "status": self.status,
@@ -244,7 +260,7 @@ def true_disturbance(scenario: Scenario, settings: DigitalSettings) -> tuple[Sig
 def simulate_digital(
     scenario: Scenario,
     settings: DigitalSettings | None = None,
-    controller: str = "proposed",
+    controller: Controller = "proposed",
     *,
     sigma: float | None = None,
     chen_c: float | None = None,
@@ -261,9 +277,11 @@ def simulate_digital(
         Arm, reference, disturbance, gains, ``sigma``, Chen's ``c``, initial state, horizon.
     settings : DigitalSettings, optional
         Default :class:`DigitalSettings` (1 kHz, ``zoh``, no delay, exact sensors).
-    controller : {"proposed", "chen", "ct"}
+    controller : str or Observer
+        ``"ct"``, a registered observer's name (the scenario's instance of it) or an observer
+        instance (:func:`~imdob.digital.controller.check_controller`).
     sigma, chen_c : float, optional
-        Override the scenario's.
+        Override the scenario's (for the observers taken from it by name).
     t_final : float, optional
         Override the horizon [s].
     substeps : int, optional
@@ -274,8 +292,8 @@ def simulate_digital(
         loop past its limit can swing the arm around for seconds with errors of several rad
         and 1e4 N m before any looser bound trips).
     generic : bool
-        Run the NumPy path of any arm even for the paper's 2-link arm (to check the float
-        path against it; about ten times slower there).
+        Run the NumPy path of any arm even where a float path is registered
+        (:data:`FAST_LAWS`; to check it against the generic one; about ten times slower).
 
     Returns
     -------
@@ -296,7 +314,7 @@ def simulate_digital(
     ('finished', 1001, 'two-link floats')
     """
     settings = DigitalSettings() if settings is None else settings
-    CONTROLLERS.check(controller)
+    controller = check_controller(controller)
     changes: dict[str, Any] = {}
     if sigma is not None:
         changes["sigma"] = sigma
@@ -317,8 +335,12 @@ def simulate_digital(
         substeps = max(1, math.ceil(T / MAX_STEP * (1 - 1e-12)))
     elif not (isinstance(substeps, int) and substeps >= 1):
         raise InputError.rule("substeps", "be an integer >= 1", substeps)
+    observer = resolve_observer(scenario, controller)
+    name = controller_name(controller)
     plant, model = scenario.arm("actual"), scenario.arm("nominal")
-    floats = not generic and isinstance(plant, TwoLinkArm) and isinstance(model, TwoLinkArm)
+    fast = None
+    if not generic and isinstance(plant, TwoLinkArm) and isinstance(model, TwoLinkArm):
+        fast = FAST_LAWS.get((TwoLinkArm, name))
     if limits is None:
         limits = RunLimits(torque=DIVERGENCE_FACTOR * task_torque(scenario))
     start = time.perf_counter()
@@ -326,12 +348,13 @@ def simulate_digital(
     fine = np.arange(2 * substeps * count + 1) * (T / (2 * substeps))
     disturbance = signals_at(true_disturbance(scenario, settings), fine)
     references = np.stack([signals_at(scenario.reference, t, order) for order in (0, 1, 2)])
-    if floats:
-        law = _two_link_law(scenario, settings, controller, model, references)
-        step = _two_link_step(plant, disturbance, T, substeps)
+    context = digital_context(scenario, settings, references, model)
+    if fast is not None:
+        law = fast(observer, context)
+        step = _two_link_step(plant, disturbance, T, substeps)  # type: ignore[arg-type]
         within = _two_link_within(references, limits)
     else:
-        law = digital_law(scenario, settings, controller, references, model)
+        law = computed_torque(context) if observer is None else observer.digital_law(context)
         step = _rk4_step(plant, disturbance, T, substeps)
         within = _within(references, limits)
     data, status, message, failure = _run(
@@ -341,10 +364,9 @@ def simulate_digital(
     size = q.shape[1]
     qd = references[0, :, :size]
     return DigitalRun(
-        controller=controller,
+        controller=name,
         settings=settings,
-        sigma=scenario.sigma,
-        chen_c=scenario.chen_c,
+        observer=observer,
         t=t[:size],
         q=q,
         dq=dq,
@@ -359,7 +381,7 @@ def simulate_digital(
         substeps=substeps,
         wall_seconds=time.perf_counter() - start,
         joint_names=tuple(plant.joint_names),
-        path="two-link floats" if floats else "generic",
+        path="generic" if fast is None else "two-link floats",
     )
 
 
@@ -576,24 +598,51 @@ def _sensors(
     return measure
 
 
-def _two_link_law(
-    scenario: Scenario,
-    settings: DigitalSettings,
-    controller: str,
-    model: TwoLinkArm,
-    references: np.ndarray,
-) -> Law:
-    """:func:`~imdob.digital.controller.digital_law` of the 2-link arm on floats: ``M-bar``,
-    ``N-bar`` and the 2 x 2 low-passes in closed form (:meth:`Discretization.lowpass_2x2`)."""
-    method = DISCRETIZATIONS[settings.method]
-    T = settings.sample_period
-    refs = list(zip(*references.reshape(6, -1).tolist(), strict=True))
+#: ``fast(observer, context) -> law``: a controller's law written on floats for one arm class
+#: (``observer`` is ``None`` for computed torque); the same difference equations as the generic
+#: :meth:`~imdob.observer.base.Observer.digital_law`, to round-off.
+FastLaw = Callable[[Observer | None, DigitalContext], Law]
+#: The optional float paths of the sample loop, by (arm class, controller name): the arm's
+#: Runge-Kutta steps are on floats too (:func:`_two_link_step`). A controller without one runs
+#: the generic path (module docstring).
+FAST_LAWS: dict[tuple[type[Manipulator], str], FastLaw] = {}
+
+
+def register_fast_law(arm: type[Manipulator], controller: str) -> Callable[[FastLaw], FastLaw]:
+    """Register a float law of ``controller`` (``"ct"`` or an observer's name) on ``arm``
+    (a decorator); each needs a test against the generic path.
+
+    Parameters
+    ----------
+    arm : type
+        The arm class (model and plant both of it).
+    controller : str
+
+    Returns
+    -------
+    callable
+        The decorator, returning the law unchanged.
+    """
+
+    def add(fast: FastLaw) -> FastLaw:
+        if (arm, controller) in FAST_LAWS:
+            raise InputError.rule("fast law", "be new", f"{arm.__name__}, {controller}")
+        FAST_LAWS[(arm, controller)] = fast
+        return fast
+
+    return add
+
+
+def _two_link_outer(
+    context: DigitalContext,
+) -> tuple[Callable[..., tuple[float, ...]], Callable[..., tuple[float, ...]]]:
+    """``outer`` and ``reference_torque`` of the 2-link model on floats (``M-bar``, ``v``,
+    ``N-bar`` in closed form)."""
+    model: TwoLinkArm = context.model
+    refs = context.references.reshape(-1, 6).tolist()  # (qd, qd', qd'') per sample
     d1, d3, hb, k1, k2 = model.d1, model.d3, model.h, model.k1, model.k2
-    kp, kd = scenario.kp, scenario.kd
-    sat = saturation(settings.torque_limits)
+    kp, kd = context.kp, context.kd
     cos, sin = math.cos, math.sin
-    lowpass = method.lowpass_2x2
-    xi = [0.0, 0.0]  # the state of the zeta filter or of Chen's z
 
     def outer(k: int, q1: float, q2: float, w1: float, w2: float):
         """``M-bar(q)`` entries ``m11, m12`` and ``v = qd'' + kp (qd - q) + kd (qd' - q')``."""
@@ -610,47 +659,72 @@ def _two_link_law(
         n1, n2 = -hs * (2 * w1 * w2 + w2 * w2) + k1 * cos(q1) + g2, hs * w1 * w1 + g2
         return m11, m12, n1, n2, m11 * v1 + m12 * v2 + n1, m12 * v1 + d3 * v2 + n2
 
-    if controller == "ct":
+    return outer, reference_torque
 
-        def computed_torque(k: int, q: Vector, w: Vector) -> tuple[Vector, Vector]:
-            tau = reference_torque(k, *q, *w)[4:]
-            return tau, sat(tau)
 
-        return computed_torque
+@register_fast_law(TwoLinkArm, CT)
+def _two_link_ct(observer: Observer | None, context: DigitalContext) -> Law:
+    """:func:`~imdob.digital.controller.computed_torque` of the 2-link arm on floats."""
+    reference_torque = _two_link_outer(context)[1]
+    sat = context.saturate
 
-    if controller == "proposed":
-        g = scenario.mu / scenario.sigma
-        Tg = T * g
-        ext, dd = internal_model_recursion(scenario, method, T)
-        nu = ext.shape[0] - 1
-        row = np.zeros((2, nu + 1))  # eta(0) = 0
+    def computed_torque(k: int, q: Vector, w: Vector) -> tuple[Vector, Vector]:
+        tau = reference_torque(k, *q, *w)[4:]
+        return tau, sat(tau)
 
-        def proposed(k: int, q: Vector, w: Vector) -> tuple[Vector, Vector]:
-            nonlocal row
-            (q1, q2), (w1, w2) = q, w
-            m11, m12, v1, v2 = outer(k, q1, q2, w1, w2)
-            s = Tg / (m11 * d3 - m12 * m12)  # S = Ts (mu / sigma) M-bar^-1
-            (p11, p12, p21, p22), (f11, f12, f21, f22) = lowpass(
-                s * d3, -s * m12, -s * m12, s * m11
-            )
-            if k == 0:
-                xi[:] = [w1, w2]  # zeta(0) = q'(0): the filter starts at rest
-            x1, x2 = xi[0] - w1, xi[1] - w2
-            x1, x2 = p11 * x1 + p12 * x2, p21 * x1 + p22 * x2  # zeta - q'
-            xi[:] = [w1 + f11 * x1 + f12 * x2, w2 + f21 * x1 + f22 * x2]
-            r1 = m11 * v1 + m12 * v2 + g * x1  # r = tau_r - tau_p-hat
-            r2 = m12 * v1 + d3 * v2 + g * x2
-            tau1, tau2 = row.item(0, nu) + dd * r1, row.item(1, nu) + dd * r2
-            u1, u2 = sat((tau1, tau2))
-            row[0, nu], row[1, nu] = r1 + (u1 - tau1) / dd, r2 + (u2 - tau2) / dd
-            row = row @ ext
-            return (tau1, tau2), (u1, u2)
+    return computed_torque
 
-        return proposed
 
-    x11, x12, x21, x22 = chen_gain(scenario.chen_c, 2).ravel().tolist()
+@register_fast_law(TwoLinkArm, InternalModelObserver.name)
+def _two_link_proposed(observer: Observer | None, context: DigitalContext) -> Law:
+    """:meth:`InternalModelObserver.digital_law` of the 2-link arm on floats: the zeta
+    filter's 2 x 2 low-pass in closed form (:meth:`Discretization.lowpass_2x2`), NumPy only for
+    the ``2 x nu`` internal-model update."""
+    assert isinstance(observer, InternalModelObserver)
+    outer = _two_link_outer(context)[0]
+    method, T, sat = context.method, context.sample_period, context.saturate
+    d3, lowpass = context.model.d3, method.lowpass_2x2
+    g = observer.gain
+    Tg = T * g
+    ext, dd = internal_model_recursion(observer.internal_model, method, T)
+    nu = ext.shape[0] - 1
+    row = np.zeros((2, nu + 1))  # eta(0) = 0
+    xi = [0.0, 0.0]  # the state of the zeta filter
+
+    def proposed(k: int, q: Vector, w: Vector) -> tuple[Vector, Vector]:
+        nonlocal row
+        (q1, q2), (w1, w2) = q, w
+        m11, m12, v1, v2 = outer(k, q1, q2, w1, w2)
+        s = Tg / (m11 * d3 - m12 * m12)  # S = Ts (mu / sigma) M-bar^-1
+        (p11, p12, p21, p22), (f11, f12, f21, f22) = lowpass(s * d3, -s * m12, -s * m12, s * m11)
+        if k == 0:
+            xi[:] = [w1, w2]  # zeta(0) = q'(0): the filter starts at rest
+        x1, x2 = xi[0] - w1, xi[1] - w2
+        x1, x2 = p11 * x1 + p12 * x2, p21 * x1 + p22 * x2  # zeta - q'
+        xi[:] = [w1 + f11 * x1 + f12 * x2, w2 + f21 * x1 + f22 * x2]
+        r1 = m11 * v1 + m12 * v2 + g * x1  # r = tau_r - tau_p-hat
+        r2 = m12 * v1 + d3 * v2 + g * x2
+        tau1, tau2 = row.item(0, nu) + dd * r1, row.item(1, nu) + dd * r2
+        u1, u2 = sat((tau1, tau2))
+        row[0, nu], row[1, nu] = r1 + (u1 - tau1) / dd, r2 + (u2 - tau2) / dd
+        row = row @ ext
+        return (tau1, tau2), (u1, u2)
+
+    return proposed
+
+
+@register_fast_law(TwoLinkArm, ChenObserver.name)
+def _two_link_chen(observer: Observer | None, context: DigitalContext) -> Law:
+    """:meth:`ChenObserver.digital_law` of the 2-link arm on floats: ``S = Ts X M-bar^-1`` and
+    its low-pass in closed form."""
+    assert isinstance(observer, ChenObserver)
+    reference_torque = _two_link_outer(context)[1]
+    method, T, sat = context.method, context.sample_period, context.saturate
+    d3, lowpass = context.model.d3, method.lowpass_2x2
+    x11, x12, x21, x22 = observer.gain(2).ravel().tolist()
     implicit = method.name == "tustin"
-    limits = settings.torque_limits
+    limits = context.torque_limits
+    xi = [0.0, 0.0]  # Chen's z, carried to the next sample
 
     def chen(k: int, q: Vector, w: Vector) -> tuple[Vector, Vector]:
         (q1, q2), (w1, w2) = q, w

@@ -1,25 +1,27 @@
 """What each choice costs: a ``sigma`` sweep at the sample rate, and frequency mismatch.
 
-:func:`sigma_sweep` runs the sampled-data simulation (:mod:`imdob.digital.simulate`) of the
-proposed observer and of Chen's over a grid of ``sigma`` at the scenario's sample rate and
-sensors, and reports per run the steady-state error, the rms and peak applied torque (against
-the torque limits), and the rms torque noise -- the rms difference to the same run with exact
-sensors, i.e. what quantization and noise put into the torque. Chen's observer is swept at the
-same observer bandwidth, ``c = mu / sigma`` (its fast loop is about ``c / m-bar``, the proposed
-one's ``mu / (sigma m-bar)``; the paper's ``c = 1000`` is ``sigma = mu / 1000``). Each point
-also carries the linear prediction (stable or not at the rate) and the sweep carries both
-stability boundaries in ``sigma``.
+:func:`sigma_sweep` runs the sampled-data simulation (:mod:`imdob.digital.simulate`) of every
+observer with a ``sigma`` pairing (:data:`PAIRINGS`) over a grid of ``sigma`` at the
+scenario's sample rate and sensors, and reports per run the steady-state error, the rms and
+peak applied torque (against the torque limits), and the rms torque noise -- the rms
+difference to the same run with exact sensors, i.e. what quantization and noise put into the
+torque. The proposed observer is swept in ``sigma`` itself, Chen's at the same observer
+bandwidth, ``c = mu / sigma`` (its fast loop is about ``c / m-bar``, the proposed one's ``mu /
+(sigma m-bar)``; the paper's ``c = 1000`` is ``sigma = mu / 1000``). Each point also carries
+the linear prediction (stable or not at the rate) and the sweep carries each observer's
+stability boundary in ``sigma``.
 
 :func:`mismatch_study` shows what the internal model buys when the true disturbance
 frequencies are off by a relative ``m`` (0 to 5 %): the notch depth ``||e / tau_d||`` of the
 discrete loop at ``w_k (1 + m)`` and the simulated steady-state error with the disturbance's
-frequencies moved by ``m``, for both observers, at a ``sigma`` that is stable at the rate.
+frequencies moved by ``m``, for every observer of the scenario -- those with a pairing at a
+``sigma`` that is stable at the rate, the others at the scenario's parameters.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -27,22 +29,49 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
-from imdob.controllers import chen_gain
 from imdob.digital import figures
 from imdob.digital.linear import (
     Boundary,
     DigitalLoop,
+    internal_model_observer,
     sigma_boundary,
     sigma_floor,
     with_sigma,
 )
 from imdob.digital.simulate import DigitalRun, simulate_digital
 from imdob.loop.linear import LinearLoop
+from imdob.observer import ChenObserver, InternalModelObserver, Observer
 from imdob.scenario.digital import DigitalSettings
 from imdob.scenario.model import Scenario
 
-#: The two observers compared.
-OBSERVERS: tuple[str, ...] = ("proposed", "chen")
+
+@dataclass(frozen=True)
+class Pairing:
+    """How an observer class is set to the proposed observer's bandwidth at ``sigma``.
+
+    Attributes
+    ----------
+    changes : callable
+        ``changes(sigma, mu) -> {parameter: value}`` for :meth:`Observer.replace`.
+    note : str
+        For legends and tables (``"c = mu / sigma"``; empty for ``sigma`` itself).
+    """
+
+    changes: Callable[[float, float], dict[str, float]]
+    note: str = ""
+
+    def at(self, observer: Observer, sigma: float, mu: float) -> Observer:
+        """``observer`` at ``sigma`` (and the proposed observer's ``mu``)."""
+        return observer.replace(**self.changes(sigma, mu))
+
+
+#: The observer classes a ``sigma`` sweep varies: the internal-model observer in ``sigma``,
+#: Chen's at the same bandwidth ``c = mu / sigma``. Observers of other classes keep their
+#: scenario parameters (they appear in the mismatch study, not in the sweep).
+PAIRINGS: dict[type[Observer], Pairing] = {
+    InternalModelObserver: Pairing(lambda sigma, mu: {"sigma": sigma}),
+    ChenObserver: Pairing(lambda sigma, mu: {"c": mu / sigma}, "c = mu / sigma"),
+}
 #: Relative frequency mismatches of the simulated runs of :func:`mismatch_study`.
 DEFAULT_MISMATCHES: tuple[float, ...] = (0.0, 0.01, 0.02, 0.05)
 
@@ -68,20 +97,24 @@ def exact_sensors(settings: DigitalSettings) -> DigitalSettings:
     )
 
 
-def chen_loop(loop: LinearLoop, c: float) -> LinearLoop:
-    """``loop`` with Chen's gain ``X = c [[1, 0], [1, 1]]`` (:func:`chen_gain`).
+def paired(observers: Sequence[Observer], sigma: float, mu: float) -> tuple[Observer, ...]:
+    """Each observer at ``sigma`` through its :data:`PAIRINGS` entry (unchanged without one).
 
     Parameters
     ----------
-    loop : LinearLoop
-    c : float
-        ``> 0``.
+    observers : sequence of Observer
+    sigma : float
+        The proposed observer's ``sigma``.
+    mu : float
+        The proposed observer's ``mu``.
 
     Returns
     -------
-    LinearLoop
+    tuple of Observer
     """
-    return dataclasses.replace(loop, chen_X=chen_gain(c, loop.n))
+    return tuple(
+        PAIRINGS[type(o)].at(o, sigma, mu) if type(o) in PAIRINGS else o for o in observers
+    )
 
 
 @dataclass(frozen=True)
@@ -90,10 +123,13 @@ class SweepPoint:
 
     Attributes
     ----------
-    observer : {"proposed", "chen"}
+    observer : str
+        Its name.
     sigma : float
-        The proposed observer's ``sigma``, or the one matching Chen's ``c = mu / sigma``.
+        The proposed observer's ``sigma``, or the one matching the observer's parameters
+        (Chen's ``c = mu / sigma``).
     chen_c : float or None
+        Chen's ``c`` (``None`` for other observers).
     predicted_stable : bool
         The linear prediction at the rate (coupled arm at ``q*``).
     status, message : str
@@ -129,10 +165,12 @@ class SigmaSweep:
     settings : DigitalSettings
     sigmas : tuple of float
     points : tuple of SweepPoint
-        Proposed then Chen, each over ``sigmas``.
+        Per swept observer (registry order), each over ``sigmas``.
     boundaries : dict of str to Boundary
         The stable interval in ``sigma`` of each observer (Chen's through ``c = mu / sigma``).
     mu : float
+    notes : dict of str to str
+        The pairing of each observer (:attr:`Pairing.note`).
     """
 
     settings: DigitalSettings
@@ -140,6 +178,12 @@ class SigmaSweep:
     points: tuple[SweepPoint, ...]
     boundaries: dict[str, Boundary]
     mu: float
+    notes: dict[str, str]
+
+    @property
+    def observers(self) -> tuple[str, ...]:
+        """The names of the swept observers, in order."""
+        return tuple(dict.fromkeys(p.observer for p in self.points))
 
     def of(self, observer: str) -> tuple[SweepPoint, ...]:
         """The points of one observer, in the order of :attr:`sigmas`."""
@@ -168,7 +212,7 @@ def sigma_sweep(
     loop: LinearLoop | None = None,
     t_final: float | None = None,
 ) -> SigmaSweep:
-    """Simulate both observers over ``sigmas`` at the rate and sensors of ``settings``.
+    """Simulate every paired observer over ``sigmas`` at the rate and sensors of ``settings``.
 
     Parameters
     ----------
@@ -186,49 +230,47 @@ def sigma_sweep(
     SigmaSweep
     """
     loop = LinearLoop.from_scenario(scenario) if loop is None else loop
-    nu = loop.internal_model.nu
-    proposed = DigitalLoop.from_settings(loop, settings, "proposed")
-    chen = DigitalLoop.from_settings(loop, settings, "chen")
-    mu = scenario.mu
-
-    def proposed_at(sigma: float) -> DigitalLoop:
-        return proposed.replace(loop=with_sigma(loop, sigma))
-
-    def chen_at(sigma: float) -> DigitalLoop:
-        return chen.replace(loop=chen_loop(loop, mu / sigma))
-
+    im = internal_model_observer(loop)
+    nu, mu = im.internal_model.nu, im.mu
+    swept = [o for o in loop.observers if type(o) in PAIRINGS]
     floor = sigma_floor(loop, settings.sample_period)
-    boundaries = {
-        "proposed": sigma_boundary(proposed_at, nu, floor=floor),
-        "chen": sigma_boundary(chen_at, nu, floor=floor),
-    }
     exact = settings.exact_sensors
-    points = []
-    for observer, at in (("proposed", proposed_at), ("chen", chen_at)):
+    boundaries, points = {}, []
+    for observer in swept:
+        pairing = PAIRINGS[type(observer)]
+        base = DigitalLoop.from_settings(loop, settings, observer.name)
+
+        def at(sigma: float, base: DigitalLoop = base, pairing: Pairing = pairing) -> DigitalLoop:
+            start = base.loop.observer(base.controller)
+            return base.replace(loop=base.loop.with_observer(pairing.at(start, sigma, mu)))
+
+        boundaries[observer.name] = sigma_boundary(at, nu, floor=floor)
         for sigma in sigmas:
-            c = mu / sigma if observer == "chen" else None
-            kwargs: dict[str, Any] = {"sigma": sigma, "chen_c": c, "t_final": t_final}
-            run = simulate_digital(scenario, settings, observer, **kwargs)
+            obs = pairing.at(observer, sigma, mu)
+            run = simulate_digital(scenario, settings, obs, t_final=t_final)
             clean = (
                 run
                 if exact
-                else simulate_digital(scenario, exact_sensors(settings), observer, **kwargs)
+                else simulate_digital(scenario, exact_sensors(settings), obs, t_final=t_final)
             )
-            points.append(_point(observer, sigma, c, at(sigma).stable, run, clean))
-    return SigmaSweep(settings, tuple(float(s) for s in sigmas), tuple(points), boundaries, mu)
+            points.append(_point(obs, sigma, at(sigma).stable, run, clean))
+    notes = {o.name: PAIRINGS[type(o)].note for o in swept}
+    return SigmaSweep(
+        settings, tuple(float(s) for s in sigmas), tuple(points), boundaries, mu, notes
+    )
 
 
 def _point(
-    observer: str, sigma: float, c: float | None, stable: bool, run: DigitalRun, clean: DigitalRun
+    observer: Observer, sigma: float, stable: bool, run: DigitalRun, clean: DigitalRun
 ) -> SweepPoint:
     m = run.metrics()
     noise = None
     if m is not None and clean.success:
         noise = tuple(float(v) for v in np.sqrt(np.mean((run.u - clean.u) ** 2, axis=1)))
     return SweepPoint(
-        observer,
+        observer.name,
         float(sigma),
-        c,
+        observer.c if isinstance(observer, ChenObserver) else None,
         bool(stable),
         run.status,
         run.message,
@@ -268,8 +310,11 @@ class MismatchStudy:
 
     Attributes
     ----------
-    sigma, chen_c : float
-        The design simulated (``sigma`` stable at the rate, ``c = mu / sigma``).
+    sigma : float
+        The design simulated (``sigma`` stable at the rate).
+    observers : tuple of Observer
+        Every observer as studied: paired to ``sigma`` (:data:`PAIRINGS`; Chen's ``c = mu /
+        sigma``) or at the scenario's parameters.
     settings : DigitalSettings
     frequencies : tuple of float
         The internal-model frequencies other than 0 (where a mismatch means something).
@@ -286,7 +331,7 @@ class MismatchStudy:
     """
 
     sigma: float
-    chen_c: float
+    observers: tuple[Observer, ...]
     settings: DigitalSettings
     frequencies: tuple[float, ...]
     grid: tuple[float, ...]
@@ -295,10 +340,11 @@ class MismatchStudy:
     error: dict[str, tuple[float | None, ...]]
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready."""
+        """JSON-ready (``chen_c``: the key from before observers were plug-ins)."""
+        tables = {o.name: o.to_table() for o in self.observers}
         return {
             "sigma": self.sigma,
-            "chen_c": self.chen_c,
+            "chen_c": tables.get("chen", {}).get("c"),
             "frequencies": list(self.frequencies),
             "grid": list(self.grid),
             "notch_depth": {k: [list(r) for r in v] for k, v in self.depth.items()},
@@ -330,7 +376,9 @@ def mismatch_study(
     settings : DigitalSettings
         Rate, method, delay, sensors; its own ``frequency_mismatch`` is replaced.
     sigma : float
-        The proposed observer's; Chen's runs use the same bandwidth, ``c = mu / sigma``.
+        The proposed observer's; the observers of :data:`PAIRINGS` are set to it (Chen's
+        runs use the same bandwidth, ``c = mu / sigma``), the others keep the scenario's
+        parameters.
     loop : LinearLoop, optional
         For the notch depths (default :meth:`LinearLoop.from_scenario`).
     grid : sequence of float, optional
@@ -344,33 +392,33 @@ def mismatch_study(
     -------
     MismatchStudy
     """
-    c = scenario.mu / sigma
-    loop = with_sigma(LinearLoop.from_scenario(scenario) if loop is None else loop, sigma)
-    loops = {"proposed": loop, "chen": chen_loop(loop, c)}
+    loop = LinearLoop.from_scenario(scenario) if loop is None else loop
+    loop = with_sigma(loop, sigma)
+    observers = paired(loop.observers, sigma, internal_model_observer(loop).mu)
     grid = tuple(np.linspace(0.0, 0.05, 11)) if grid is None else tuple(grid)
-    omega = tuple(w for w in loop.internal_model.disturbance.frequencies if w > 0)
+    omega = tuple(
+        w for w in internal_model_observer(loop).internal_model.disturbance.frequencies if w > 0
+    )
     depth: dict[str, tuple[tuple[float | None, ...], ...]] = {}
-    for observer in OBSERVERS:
-        dl = DigitalLoop.from_settings(loops[observer], settings, observer)
+    for observer in observers:
+        dl = DigitalLoop.from_settings(loop.with_observer(observer), settings, observer.name)
         if dl.stable:
             values = dl.notch_depths(np.outer(1.0 + np.array(grid), omega).ravel())
-            depth[observer] = tuple(
+            depth[observer.name] = tuple(
                 tuple(float(v) for v in row) for row in values.reshape(len(grid), len(omega))
             )
         else:  # no steady state to speak of
-            depth[observer] = tuple((None,) * len(omega) for _ in grid)
-    error: dict[str, list[float | None]] = {o: [] for o in OBSERVERS}
+            depth[observer.name] = tuple((None,) * len(omega) for _ in grid)
+    error: dict[str, list[float | None]] = {o.name: [] for o in observers}
     for m in mismatches:
         shifted = dataclasses.replace(settings, frequency_mismatch=(float(m),))
-        for observer in OBSERVERS:
-            run = simulate_digital(
-                scenario, shifted, observer, sigma=sigma, chen_c=c, t_final=t_final
-            )
+        for observer in observers:
+            run = simulate_digital(scenario, shifted, observer, t_final=t_final)
             metrics = run.metrics()
-            error[observer].append(None if metrics is None else max(metrics.ss_max_error))
+            error[observer.name].append(None if metrics is None else max(metrics.ss_max_error))
     return MismatchStudy(
         float(sigma),
-        c,
+        observers,
         settings,
         omega,
         tuple(float(g) for g in grid),

@@ -1,21 +1,26 @@
 """Frequency-domain analysis of the linearised loop: one call, one frozen result.
 
 :func:`loop_analysis` linearises the scenario's arm at ``q*`` (or takes one joint with a given
-``m-bar``), and collects
+``m-bar``), and collects for every observer of the scenario (:attr:`Scenario.observers
+<imdob.scenario.model.Scenario>`, results keyed by the observer's name)
 
-* the verdict per observer: the poles of the whole closed loop
+* the verdict: the poles of the whole closed loop
   (:func:`~imdob.loop.poles.closed_loop_poles`, exact for every ``sigma``);
 * the admissible scale of the inertia error of that loop, by bisection on those poles
   (:class:`~imdob.loop.poles.InertiaScale`): the answer for the coupled arm;
-* structured frequency responses of every map for both observers (:class:`FrequencyResponses`);
+* structured frequency responses of every map (:class:`FrequencyResponses`);
 * margins, Nyquist counts and per-row verdicts of ``L`` (and ``L_full``) per joint and
   loop-at-a-time (:class:`~imdob.loop.margins.Margins`), each Nyquist count a cross-check of the
   poles;
 * notch depths of ``e / tau_d`` at the internal-model frequencies (:class:`NotchDepth`);
 * the predicted steady-state error per disturbance sinusoid (:class:`SteadyStatePrediction`);
-* the admissible inertia ratio per joint of the decoupled fast loops, two ways
-  (:class:`~imdob.loop.fast.InertiaRatioLimit`; not sufficient for the coupled arm), the
-  fast-pole check against ``eig(A_psi)`` and the limit against ``mu / m-bar``.
+
+and for the paper's internal-model observer (``proposed``), whose design the analysis follows
+(the frequency grid and the notch frequencies are its internal-model frequencies), the
+admissible inertia ratio per joint of the decoupled fast loops, two ways
+(:class:`~imdob.loop.fast.InertiaRatioLimit`; not sufficient for the coupled arm), the fast-pole
+check against ``eig(A_psi)`` and the limit against ``mu / m-bar``: the fast loop is the limit of
+that observer alone (:mod:`imdob.loop.fast`).
 
 Nothing is recomputed for presentation: :meth:`LoopAnalysis.plot` draws from the stored data.
 """
@@ -43,7 +48,6 @@ from imdob.loop.fast import (
     inertia_ratio_limit,
 )
 from imdob.loop.linear import (
-    OBSERVERS,
     LinearLoop,
     default_configuration,
     omega_range,
@@ -58,7 +62,9 @@ from imdob.loop.predict import (
     predict_steady_state,
 )
 from imdob.loop.time_response import LinearTimeResponse, linear_time_response
-from imdob.loop.transfer import loop_transfer_function
+from imdob.loop.transfer import EXACT, loop_transfer_function
+from imdob.observer import Observer
+from imdob.observer.internal_model import InternalModelObserver
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
@@ -75,15 +81,15 @@ PER_JOINT_SCOPE = (
 )
 
 
-def default_omega(loop: LinearLoop, points: int = 600) -> np.ndarray:
+def default_omega(observer: InternalModelObserver, points: int = 600) -> np.ndarray:
     """Log grid from ``0.01`` (or a decade below the lowest ``w_k``) to ``100 / sigma`` rad/s
     (at most the top of :func:`~imdob.loop.linear.omega_range`), refined on both sides of each
     internal-model frequency (the notches themselves excluded).
 
     Parameters
     ----------
-    loop : LinearLoop
-        The loop (its frequency set and ``sigma``).
+    observer : InternalModelObserver
+        Its frequency set and ``sigma``.
     points : int
         Points of the log grid before the refinement.
 
@@ -91,11 +97,10 @@ def default_omega(loop: LinearLoop, points: int = 600) -> np.ndarray:
     -------
     ndarray
     """
-    w = [x for x in loop.internal_model.disturbance.frequencies if x > 0]
+    im = observer.internal_model
+    w = [x for x in im.disturbance.frequencies if x > 0]
     low = min([0.01] + [x / 10 for x in w])
-    grid = np.geomspace(
-        low, min(100.0 / loop.sigma, omega_range(loop.internal_model.nu)[1]), points
-    )
+    grid = np.geomspace(low, min(100.0 / observer.sigma, omega_range(im.nu)[1]), points)
     extra = [x * (1 + s * _NOTCH_OFFSETS) for x in w for s in (-1, 1)]
     grid = np.unique(np.concatenate([grid, *extra]))
     return grid[~np.isin(grid, w)]
@@ -103,14 +108,14 @@ def default_omega(loop: LinearLoop, points: int = 600) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class FrequencyResponses:
-    """Every map of :data:`imdob.loop.linear.MAPS` for both observers on one grid (structured).
+    """Every map of :data:`imdob.loop.linear.MAPS` for each observer on one grid (structured).
 
     Attributes
     ----------
     omega : ndarray
         The grid [rad/s].
     data : dict
-        ``data[observer][name]``, shape ``(len(omega), n, n)``.
+        ``data[observer name][name]``, shape ``(len(omega), n, n)``, in the loop's order.
     computed_torque : ndarray
         ``e / tau_d`` of computed torque alone on the grid, shape ``(len(omega), n, n)``.
     frequencies : tuple of float
@@ -130,13 +135,20 @@ class FrequencyResponses:
         """Size of the loop."""
         return int(self.computed_torque.shape[1])
 
-    def frd(self, observer: str, name: str) -> control.FrequencyResponseData:
+    def _maps(self, observer: str | Observer) -> dict[str, np.ndarray]:
+        """The maps of one observer (by name or instance), else a one-line error."""
+        key = observer.name if isinstance(observer, Observer) else observer
+        if not isinstance(key, str) or key not in self.data:
+            raise InputError.rule("observer", f"be one of {', '.join(self.data)}", key)
+        return self.data[key]
+
+    def frd(self, observer: str | Observer, name: str) -> control.FrequencyResponseData:
         """One map as a :class:`control.FrequencyResponseData` (for python-control tools).
 
         Parameters
         ----------
-        observer : {"proposed", "chen"}
-            Which observer.
+        observer : str or Observer
+            Which observer (its name).
         name : str
             A name of :data:`imdob.loop.linear.MAPS`.
 
@@ -144,16 +156,17 @@ class FrequencyResponses:
         -------
         control.FrequencyResponseData
         """
-        values = np.moveaxis(self.data[OBSERVERS.check(observer)][name], 0, -1)
-        return control.frd(values, self.omega, name=f"{name} ({observer})")
+        maps = self._maps(observer)
+        key = observer.name if isinstance(observer, Observer) else observer
+        return control.frd(np.moveaxis(maps[name], 0, -1), self.omega, name=f"{name} ({key})")
 
-    def singular_values(self, observer: str, name: str) -> np.ndarray:
+    def singular_values(self, observer: str | Observer, name: str) -> np.ndarray:
         """Singular values, shape ``(len(omega), n)``, largest first (``inf`` rows at poles).
 
         Parameters
         ----------
-        observer : {"proposed", "chen"}
-            Which observer.
+        observer : str or Observer
+            Which observer (its name).
         name : str
             A name of :data:`imdob.loop.linear.MAPS`.
 
@@ -161,7 +174,7 @@ class FrequencyResponses:
         -------
         ndarray
         """
-        values = self.data[OBSERVERS.check(observer)][name]
+        values = self._maps(observer)[name]
         finite = np.all(np.isfinite(values), axis=(1, 2))
         out = np.full((values.shape[0], self.n), np.inf)
         out[finite] = np.linalg.svd(values[finite], compute_uv=False)
@@ -182,7 +195,7 @@ class FrequencyResponses:
             },
             "peak_singular_values": {
                 f"{name} ({obs})": float(np.max(self.singular_values(obs, name)[:, 0]))
-                for obs in OBSERVERS
+                for obs in self.data
                 for name in ("e/tau_d", "S_full", "tau/tau_d")
             },
         }
@@ -236,8 +249,8 @@ class LoopAnalysis:
     Attributes
     ----------
     poles : dict of str to ClosedLoopPoles
-        Per observer, the poles of the whole closed loop (coupled, or the SISO loop): the
-        verdict.
+        Per observer (by name, in the loop's order), the poles of the whole closed loop
+        (coupled, or the SISO loop): the verdict.
     scale : dict of str to InertiaScale
         Per observer, the admissible scale of the inertia error of that loop.
     margins : dict of str to tuple of Margins
@@ -293,16 +306,22 @@ class LoopAnalysis:
 
         Parameters
         ----------
-        observer : {"proposed", "chen"}
-            Which observer.
+        observer : str
+            Which observer (its name).
 
         Returns
         -------
         bool or None
             ``None`` if a count is not determined.
         """
-        found = [m.nyquist_agrees for m in self.loop_rows(f"{OBSERVERS.check(observer)} L_full")]
+        found = [m.nyquist_agrees for m in self.loop_rows(f"{self._name(observer)} L_full")]
         return None if None in found else all(found)
+
+    def _name(self, observer: str) -> str:
+        """``observer`` if it is one of the analysed observers, else a one-line error."""
+        if not isinstance(observer, str) or observer not in self.poles:
+            raise InputError.rule("observer", f"be one of {', '.join(self.poles)}", observer)
+        return observer
 
     @property
     def primary_margins(self) -> tuple[Margins, ...]:
@@ -338,8 +357,8 @@ class LoopAnalysis:
 
         Parameters
         ----------
-        observer : {"proposed", "chen"}
-            Which observer.
+        observer : str
+            Which observer (its name).
 
         Returns
         -------
@@ -347,7 +366,7 @@ class LoopAnalysis:
             ``stable``, ``max_real_pole``, ``unstable_poles``, ``poles_method`` (the poles),
             ``nyquist_closed_loop_rhp_poles`` (``Z`` per ``L_full`` row) and ``nyquist_agrees``.
         """
-        rows = self.loop_rows(f"{OBSERVERS.check(observer)} L_full")
+        rows = self.loop_rows(f"{self._name(observer)} L_full")
         return {
             **self.poles[observer].to_dict(),
             "nyquist_closed_loop_rhp_poles": [m.closed_loop_rhp_poles for m in rows],
@@ -365,7 +384,7 @@ class LoopAnalysis:
             "scenario": self.scenario_name,
             "mode": self.mode,
             **self.loop.to_dict(),
-            "verdict": {obs: self.verdict(obs) for obs in OBSERVERS},
+            "verdict": {obs: self.verdict(obs) for obs in self.poles},
             "admissible_scale": {obs: r.to_dict() for obs, r in self.scale.items()},
             "gain_margin": finite_or_none(self.gain_margin),
             "gain_margin_db": finite_or_none(20 * np.log10(self.gain_margin)),
@@ -395,8 +414,9 @@ class LoopAnalysis:
         ``closed_loop <obs>`` (inputs ``qd, dqd, ddqd, tau_d``; outputs ``e, tau, q``),
         ``L <obs>`` / ``L_full <obs>`` (cut at the plant input), ``L(p) <obs> <loop>``
         (the SISO transfer functions in ``p = sigma s``, exact coefficients; for loops of at
-        most two joints, :func:`~imdob.loop.transfer.loop_transfer_function`) and
-        ``fast_loop`` (``sigma -> 0``, poles = eig(A_psi)).
+        most two joints and the observers of :data:`~imdob.loop.transfer.EXACT`,
+        :func:`~imdob.loop.transfer.loop_transfer_function`) and ``fast_loop`` (the proposed
+        observer's ``sigma -> 0`` limit, poles = eig(A_psi)).
 
         Returns
         -------
@@ -404,15 +424,16 @@ class LoopAnalysis:
         """
         loop = self.loop
         out: dict[str, Any] = {}
-        for obs in OBSERVERS:
-            out[f"closed_loop {obs}"] = closed_loop_system(loop, obs)
-            out[f"L {obs}"] = loop_at_input_system(loop, obs)
-            out[f"L_full {obs}"] = loop_at_input_system(loop, obs, outer=True)
-            joints = {1: [None], 2: [0, 1]}.get(loop.n, [])  # transfer functions: n <= 2
+        for obs in loop.observers:
+            out[f"closed_loop {obs.name}"] = closed_loop_system(loop, obs)
+            out[f"L {obs.name}"] = loop_at_input_system(loop, obs)
+            out[f"L_full {obs.name}"] = loop_at_input_system(loop, obs, outer=True)
+            exact = isinstance(obs, EXACT)  # transfer functions: n <= 2, exact formulas
+            joints = {1: [None], 2: [0, 1]}.get(loop.n, []) if exact else []
             for j in joints:
                 name = "SISO" if j is None else f"loop {j + 1} at a time"
-                out[f"L(p) {obs} {name}"] = loop_transfer_function(loop, obs, joint=j)
-        out["fast_loop"] = FastLoop.from_loop(loop).closed_loop()
+                out[f"L(p) {obs.name} {name}"] = loop_transfer_function(loop, obs, joint=j)
+        out["fast_loop"] = FastLoop.from_loop(loop, loop.observer("proposed")).closed_loop()
         return out
 
     def plot(self) -> dict[str, Figure]:
@@ -436,7 +457,7 @@ def loop_analysis(
     curve_points: int = 41,
     time_domain: bool = False,
 ) -> LoopAnalysis:
-    """Linearise, build both observers' loops and analyse them in the frequency domain.
+    """Linearise, build every observer's loop and analyse them in the frequency domain.
 
     Parameters
     ----------
@@ -459,7 +480,8 @@ def loop_analysis(
         Points of the ``mu / m-bar`` curve.
     time_domain : bool
         Also simulate the coupled linear loop over the scenario's horizon
-        (:func:`imdob.loop.time_response.linear_time_response`, both observers; about 1 s).
+        (:func:`imdob.loop.time_response.linear_time_response`, every observer; about 0.5 s
+        each).
 
     Returns
     -------
@@ -469,8 +491,8 @@ def loop_analysis(
     --------
     >>> from imdob.scenario.model import load_scenario
     >>> a = loop_analysis(load_scenario())
-    >>> a.stable, a.inertia_ratio_agreement < 1e-6
-    ({'proposed': True, 'chen': True}, True)
+    >>> a.stable["proposed"], a.stable["chen"], a.inertia_ratio_agreement < 1e-6
+    (True, True, True)
     """
     start = time.perf_counter()
     coupled = LinearLoop.from_scenario(scenario, configuration)
@@ -489,9 +511,7 @@ def loop_analysis(
             m_bar,
             kp=scenario.kp,
             kd=scenario.kd,
-            mu=scenario.mu,
-            internal_model=scenario.internal_model,
-            chen_c=scenario.chen_c,
+            observers=coupled.observers,
             label=f"joint {joint} as SISO: m = {m_val:.4g}, m-bar = {m_bar:.4g}",
             configuration=q_star,
         )
@@ -500,37 +520,38 @@ def loop_analysis(
         loop, mode = coupled, "coupled"
         joint_loops = tuple(coupled.joint(i) for i in range(coupled.n))
         channels = tuple(range(coupled.n))
-    nu = loop.internal_model.nu
-    grid = default_omega(loop) if omega is None else validate_omega(omega, nu=nu)
+    proposed = loop.observer("proposed")
+    im = proposed.internal_model
+    grid = default_omega(proposed) if omega is None else validate_omega(omega, nu=im.nu)
     s = 1j * grid
     responses = FrequencyResponses(
         grid,
-        {obs: loop.response(s, obs) for obs in OBSERVERS},
+        {obs.name: loop.response(s, obs) for obs in loop.observers},
         loop.computed_torque_error(s),
-        loop.internal_model.disturbance.frequencies,
+        im.disturbance.frequencies,
         loop.label,
     )
     margins: dict[str, tuple[Margins, ...]] = {}
-    for obs in OBSERVERS:
+    for obs in loop.observers:
         for outer, key in ((False, "L"), (True, "L_full")):
             found: list[Margins] = []
             if mode == "coupled":
                 for jl in joint_loops:
                     found += loop_margins(jl, obs, outer=outer)
             found += loop_margins(loop, obs, outer=outer)
-            margins[f"{obs} {key}"] = tuple(found)
-    notches = notch_depths(loop)
+            margins[f"{obs.name} {key}"] = tuple(found)
+    notches = notch_depths(loop, im.disturbance.frequencies)
     dist = [scenario.disturbance[c] for c in channels]
     ref = [scenario.reference[c] for c in channels]
     window = (scenario.t_final / 2, scenario.t_final)
     predictions = {
-        obs: predict_steady_state(loop, obs, dist, ref, window=window, joints=channels)
-        for obs in OBSERVERS
+        obs.name: predict_steady_state(loop, obs, dist, ref, window=window, joints=channels)
+        for obs in loop.observers
     }
     if mode == "coupled":
-        for obs in OBSERVERS:
+        for obs in loop.observers:
             for jl, c in zip(joint_loops, channels, strict=True):
-                predictions[f"{obs} joint {c + 1} SISO"] = predict_steady_state(
+                predictions[f"{obs.name} joint {c + 1} SISO"] = predict_steady_state(
                     jl,
                     obs,
                     [scenario.disturbance[c]],
@@ -538,22 +559,22 @@ def loop_analysis(
                     window=window,
                     joints=(c,),
                 )
-    alpha = loop.internal_model.alpha
+    alpha = im.alpha
     inertia = tuple(
         JointInertia(
             c,
             float(jl.M[0, 0]),
             float(jl.M_bar[0, 0]),
-            inertia_ratio_limit(jl.mu / jl.M_bar[0, 0], alpha),
+            inertia_ratio_limit(proposed.mu / jl.M_bar[0, 0], alpha),
         )
         for jl, c in zip(joint_loops, channels, strict=True)
     )
-    eig_psi = FastLoop.from_loop(loop).poles()
+    eig_psi = FastLoop.from_loop(loop, proposed).poles()
     marks = [(f"joint {j.joint + 1}", j.limit.mu_over_m_bar, j.ratio) for j in inertia]
     xs = [mk[1] for mk in marks]
     lo, hi = min([0.5, *xs]) / 3, max([200.0, *xs]) * 3
     curve = inertia_ratio_curve(np.geomspace(lo, hi, curve_points), alpha, marks)
-    poles = {obs: closed_loop_poles(loop, obs) for obs in OBSERVERS}
+    poles = {obs.name: closed_loop_poles(loop, obs) for obs in loop.observers}
     notes = [
         "linearised at a fixed q*: gravity, Coriolis and the N-bar feed-forward are lumped "
         "into tau_d; the frequency-domain predictions cover the scenario's tau_d and qd only "
@@ -587,10 +608,12 @@ def loop_analysis(
         inertia=inertia,
         curve=curve,
         a_psi_max_real=eig_psi.max_real,
-        fast_pole_error=fast_pole_error(loop, poles["proposed"]),
+        fast_pole_error=fast_pole_error(loop, proposed, poles[proposed.name]),
         poles=poles,
-        scale={obs: inertia_scale(loop, obs) for obs in OBSERVERS},
-        time_responses={obs: linear_time_response(scenario, obs, loop=coupled) for obs in OBSERVERS}
+        scale={obs.name: inertia_scale(loop, obs) for obs in loop.observers},
+        time_responses={
+            obs.name: linear_time_response(scenario, obs, loop=coupled) for obs in loop.observers
+        }
         if time_domain
         else None,
         scenario_name=str(getattr(scenario, "name", "")),
@@ -599,25 +622,32 @@ def loop_analysis(
     )
 
 
-def fast_pole_error(loop: LinearLoop, poles: ClosedLoopPoles | None = None) -> float:
+def fast_pole_error(
+    loop: LinearLoop,
+    observer: str | Observer = "proposed",
+    poles: ClosedLoopPoles | None = None,
+) -> float:
     """``max |sigma lambda_fast - eig(A_psi)|`` after optimal matching (``O(sigma)``).
 
     Parameters
     ----------
     loop : LinearLoop
         The linearised loop.
+    observer : str or Observer
+        The internal-model observer (:meth:`LinearLoop.observer`; the fast loop is its limit).
     poles : ClosedLoopPoles, optional
-        Its poles with the proposed observer (default: computed).
+        The loop's poles with that observer (default: computed).
 
     Returns
     -------
     float
         ``lambda_fast`` are the ``n (nu + 1)`` largest closed-loop poles of the exact linear
-        loop (proposed observer, physical time).
+        loop (physical time).
     """
-    ref = FastLoop.from_loop(loop).poles().poles
-    found = closed_loop_poles(loop) if poles is None else poles
-    scaled = found.poles * loop.sigma
+    obs = loop.observer(observer)
+    ref = FastLoop.from_loop(loop, obs).poles().poles
+    found = closed_loop_poles(loop, obs) if poles is None else poles
+    scaled = found.poles * obs.sigma
     fast = scaled[np.argsort(-np.abs(scaled))][: ref.size]
     cost = np.abs(fast[:, None] - ref[None, :])
     rows, cols = linear_sum_assignment(cost)

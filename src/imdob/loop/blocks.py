@@ -3,9 +3,10 @@ interconnections.
 
 Blocks (signal names in brackets are per joint): ``plant`` (``tau`` or ``u``, ``tau_d`` ->
 ``q``, ``dq``), ``computed_torque`` (``qd``, ``dqd``, ``ddqd``, ``q``, ``dq`` -> ``tau_r``,
-``e``), ``zeta_filter`` (``dq`` -> ``tau_p_hat``), ``q_filter`` (``tau`` -> ``Qtau``, eta
-coordinates), ``chen_observer`` (``tau``, ``dq`` -> ``d_hat``) and the summing junction
-``law`` (-> ``tau``). :func:`control.interconnect` joins them by name.
+``e``), ``observer`` (``dq``, ``tau`` -> ``d_hat``: the plug-in's
+:meth:`~imdob.observer.base.Observer.linear_system`, its states named by the plug-in, e.g.
+``observer_zeta[0]``) and the summing junction ``law`` (``tau = tau_r - d_hat``, or ``-d_hat``
+with ``tau_r`` frozen). :func:`control.interconnect` joins them by name.
 """
 
 from __future__ import annotations
@@ -17,16 +18,16 @@ import control
 import numpy as np
 
 from imdob.errors import require_positive
-from imdob.loop.linear import OBSERVERS
 from imdob.observer.filter import signal_names
 
 if TYPE_CHECKING:  # pragma: no cover
-    from imdob.loop.linear import LinearLoop, Observer
+    from imdob.loop.linear import LinearLoop
+    from imdob.observer import Observer
 
 
 def loop_blocks(
     loop: LinearLoop,
-    observer: Observer = "proposed",
+    observer: str | Observer = "proposed",
     *,
     time_scale: float = 1.0,
     broken: Sequence[int] = (),
@@ -39,8 +40,8 @@ def loop_blocks(
     ----------
     loop : LinearLoop
         The linearised loop.
-    observer : {"proposed", "chen"}
-        Which observer closes the inner loop.
+    observer : str or Observer
+        Which observer closes the inner loop (:meth:`LinearLoop.observer`).
     time_scale : float
         Time unit of the realization in seconds; ``time_scale = sigma`` gives the loop in
         the stretched frequency ``p = sigma s`` (well conditioned for small ``sigma``).
@@ -56,9 +57,9 @@ def loop_blocks(
     list of control.StateSpace
         The blocks, with named signals, for :func:`control.interconnect`.
     """
-    observer = OBSERVERS.check(observer)
+    obs = loop.observer(observer)
     t = require_positive("time_scale", time_scale)
-    n, sigma, mu = loop.n, loop.sigma, loop.mu
+    n = loop.n
     idx = range(n)
     plant_in = [f"u[{i}]" if i in broken else f"tau[{i}]" for i in idx]
     m_inv = np.linalg.inv(loop.M)
@@ -98,58 +99,26 @@ def loop_blocks(
             )
         )
         law_in.append("tau_r")
-    if observer == "proposed":
-        a = mu / sigma
-        lam = a * np.linalg.inv(loop.M_bar)
-        systems.append(
-            control.ss(
-                -t * lam,
-                t * lam,
-                -a * np.eye(n),
-                a * np.eye(n),
-                inputs=signal_names("dq", n),
-                outputs=signal_names("tau_p_hat", n),
-                states=signal_names("zeta", n),
-                name="zeta_filter",
-            )
+    system = obs.linear_system(loop)
+    systems.append(
+        control.ss(
+            t * system.A,
+            t * system.B,
+            system.C,
+            system.D,
+            inputs=signal_names("dq", n) + signal_names("tau", n),
+            outputs=signal_names("d_hat", n),
+            states=list(system.state_names),
+            name="observer",
         )
-        F, G, C = loop.internal_model.scaled_matrices()
-        k = t / sigma
-        nu = loop.internal_model.nu
-        systems.append(
-            control.ss(
-                k * np.kron(np.eye(n), F),
-                k * np.kron(np.eye(n), G),
-                np.kron(np.eye(n), C),
-                0.0,
-                inputs=signal_names("tau", n),
-                outputs=signal_names("Qtau", n),
-                states=[f"eta[{i}][{j}]" for i in idx for j in range(nu)],
-                name="q_filter",
-            )
-        )
-        law_in += ["-tau_p_hat", "Qtau"]
-    else:
-        Lc, X = loop.chen_L, loop.chen_X
-        systems.append(
-            control.ss(
-                -t * Lc,
-                t * np.hstack([-Lc, -Lc @ X]),
-                np.eye(n),
-                np.hstack([zeros, X]),
-                inputs=signal_names("tau", n) + signal_names("dq", n),
-                outputs=signal_names("d_hat", n),
-                states=signal_names("z", n),
-                name="chen_observer",
-            )
-        )
-        law_in.append("-d_hat")
+    )
+    law_in.append("-d_hat")
     systems.append(control.summing_junction(inputs=law_in, output="tau", dimension=n, name="law"))
     return systems
 
 
 def closed_loop_system(
-    loop: LinearLoop, observer: Observer = "proposed", *, time_scale: float = 1.0
+    loop: LinearLoop, observer: str | Observer = "proposed", *, time_scale: float = 1.0
 ) -> control.LinearICSystem:
     """The closed loop: inputs ``qd, dqd, ddqd, tau_d``; outputs ``e, tau, q``.
 
@@ -157,8 +126,8 @@ def closed_loop_system(
     ----------
     loop : LinearLoop
         The linearised loop.
-    observer : {"proposed", "chen"}
-        Which observer closes the inner loop.
+    observer : str or Observer
+        Which observer closes the inner loop (:meth:`LinearLoop.observer`).
     time_scale : float
         Time unit of the realization [s]; with ``time_scale = sigma`` the frequency is ``p``.
 
@@ -177,13 +146,13 @@ def closed_loop_system(
         + signal_names("ddqd", n)
         + signal_names("tau_d", n),
         outputs=signal_names("e", n) + signal_names("tau", n) + signal_names("q", n),
-        name=f"closed_loop_{observer}",
+        name=f"closed_loop_{loop.observer(observer).name}",
     )
 
 
 def loop_at_input_system(
     loop: LinearLoop,
-    observer: Observer = "proposed",
+    observer: str | Observer = "proposed",
     *,
     broken: Sequence[int] | None = None,
     outer: bool = False,
@@ -195,14 +164,14 @@ def loop_at_input_system(
     ----------
     loop : LinearLoop
         The linearised loop.
-    observer : {"proposed", "chen"}
-        Which observer closes the inner loop.
+    observer : str or Observer
+        Which observer closes the inner loop (:meth:`LinearLoop.observer`).
     broken : sequence of int, optional
         Joints cut (default all: the matrix return ratio ``L``); the others stay closed,
         so ``broken=[i]`` is the loop-at-a-time ``L_i``.
     outer : bool
-        ``False``: ``tau_r`` frozen, ``L = C(s) M-bar F(s) M^-1``; ``True``: with the
-        computed-torque loop closed (``L_full``).
+        ``False``: ``tau_r`` frozen, ``L = (H / s^2) M^-1 / a`` (the proposed observer's ``C(s)
+        M-bar F(s) M^-1``); ``True``: with the computed-torque loop closed (``L_full``).
     time_scale : float
         Time unit of the realization [s] (``sigma``: the frequency is ``p``).
 
@@ -228,7 +197,7 @@ def loop_at_input_system(
         if outer
         else None,
         ignore_outputs=[f"{'computed_torque.e' if outer else 'plant.q'}[{i}]" for i in range(n)],
-        name=f"loop_{observer}",
+        name=f"loop_{loop.observer(observer).name}",
     )
 
 

@@ -16,6 +16,13 @@ exactly the eigenvalues of ``A_psi`` (eq. 14); for ``n = 1`` its characteristic 
 
 :func:`inertia_ratio_limit` computes it from the Nyquist gain margins of ``L_fast`` and,
 independently, by bracketing the first root of ``max Re eig(A_psi)`` in ``m / m-bar``.
+
+All of this is the internal-model observer's
+(:class:`~imdob.observer.internal_model.InternalModelObserver`): it is the singular limit of a
+loop whose observer poles scale like ``1 / sigma`` and whose ``a(s) = 1 - Q_chi`` tends to ``p^nu
+/ p_alpha(p)`` in ``p``, with ``A_psi`` the paper's eq. (14) in ``mu`` and ``alpha``. Other
+observers have no such limit (Chen's gain is a fixed ``X``), so :meth:`FastLoop.from_loop` takes
+that observer explicitly.
 """
 
 from __future__ import annotations
@@ -36,6 +43,7 @@ from imdob.loop.margins import LoopFunction, Margins, margins
 from imdob.loop.poles import EIGENVALUES, ClosedLoopPoles
 from imdob.observer.fast_matrix import A_psi
 from imdob.observer.filter import output_row, shift_matrix, signal_names, validate_alpha
+from imdob.observer.internal_model import InternalModelObserver
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
@@ -66,19 +74,35 @@ class FastLoop:
         object.__setattr__(self, "mu", require_positive("mu", self.mu))
 
     @classmethod
-    def from_loop(cls, loop: LinearLoop) -> FastLoop:
-        """The fast part of a linearised loop.
+    def from_loop(cls, loop: LinearLoop, observer: InternalModelObserver) -> FastLoop:
+        """The fast part of a linearised loop with the internal-model observer.
+
+        Only that observer has this limit (module docstring), so it is passed explicitly,
+        typically ``loop.observer("proposed")``.
 
         Parameters
         ----------
         loop : LinearLoop
-            The linearised loop (its ``M``, ``M-bar``, ``mu`` and ``alpha``).
+            The linearised loop (its ``M`` and ``M-bar``).
+        observer : InternalModelObserver
+            Its ``mu`` and ``alpha``.
 
         Returns
         -------
         FastLoop
+
+        Raises
+        ------
+        InputError
+            ``observer`` is not an internal-model observer.
         """
-        return cls(loop.M, loop.M_bar, loop.mu, loop.internal_model.alpha)
+        if not isinstance(observer, InternalModelObserver):
+            raise InputError.rule(
+                "observer",
+                "be an InternalModelObserver (the fast loop is its limit)",
+                type(observer).__name__,
+            )
+        return cls(loop.M, loop.M_bar, observer.mu, observer.internal_model.alpha)
 
     @property
     def n(self) -> int:

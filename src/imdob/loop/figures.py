@@ -17,7 +17,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import FuncFormatter, Locator, NullLocator
 
-from imdob._style import LEGEND, OBSERVER_NAMES, OBSERVER_STYLE, positive
+from imdob._style import LEGEND, positive
+from imdob.observer import OBSERVERS
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
@@ -35,6 +36,16 @@ def _axes(ax: Axes | None, size: tuple[float, float]) -> tuple[Figure, Axes]:
         return ax.get_figure(), ax
     fig = Figure(figsize=size, layout="constrained")
     return fig, fig.add_subplot()
+
+
+def _label(observer: str) -> str:
+    """The legend label of the observer called ``observer`` (its plug-in's)."""
+    return OBSERVERS[observer].label
+
+
+def _style(observer: str) -> dict:
+    """The line style of the observer called ``observer`` (its plug-in's)."""
+    return dict(OBSERVERS[observer].style)
 
 
 def _marks(ax, frequencies: Sequence[float]) -> None:
@@ -112,7 +123,7 @@ def joint_axes(
 
 
 def bode_q(r: FrequencyResponses) -> Figure:
-    """``|Q|``, ``|1 - Q|`` and the phase of ``Q`` (joint 1 diagonal entry) for both observers.
+    """``|Q|``, ``|1 - Q|`` and the phase of ``Q`` (joint 1 diagonal entry) for every observer.
 
     Parameters
     ----------
@@ -125,12 +136,12 @@ def bode_q(r: FrequencyResponses) -> Figure:
     """
     fig = Figure(figsize=(7.0, 7.2), layout="constrained")
     ax_q, ax_one, ax_p = fig.subplots(3, 1, sharex=True, height_ratios=(1, 1.3, 1))
-    for obs in ("proposed", "chen"):
-        q = r.data[obs]["Q"][:, 0, 0]
-        one = r.data[obs]["one_minus_Q"][:, 0, 0]
-        ax_q.loglog(r.omega, positive(q), label=OBSERVER_NAMES[obs], **OBSERVER_STYLE[obs])
-        ax_one.loglog(r.omega, positive(one), **OBSERVER_STYLE[obs])
-        ax_p.semilogx(r.omega, np.degrees(np.unwrap(np.angle(q))), **OBSERVER_STYLE[obs])
+    for obs, maps in r.data.items():
+        q = maps["Q"][:, 0, 0]
+        one = maps["one_minus_Q"][:, 0, 0]
+        ax_q.loglog(r.omega, positive(q), label=_label(obs), **_style(obs))
+        ax_one.loglog(r.omega, positive(one), **_style(obs))
+        ax_p.semilogx(r.omega, np.degrees(np.unwrap(np.angle(q))), **_style(obs))
     ax_q.set_title(f"Q and 1 − Q, joint 1 (structured evaluation)\n{r.label}")
     ax_q.set_ylabel("|Q(jω)|")
     ax_one.set_ylabel("|1 − Q(jω)|")
@@ -144,7 +155,7 @@ def bode_q(r: FrequencyResponses) -> Figure:
 
 
 def bode_error(r: FrequencyResponses) -> Figure:
-    """``|e / tau_d|`` per joint (diagonal entries) for both observers and computed torque.
+    """``|e / tau_d|`` per joint (diagonal entries) for every observer and computed torque.
 
     Parameters
     ----------
@@ -158,9 +169,9 @@ def bode_error(r: FrequencyResponses) -> Figure:
     n = r.n
     fig, axes = joint_axes(n, xlabel="frequency ω [rad/s]")
     for i, ax in enumerate(axes):
-        for obs in ("proposed", "chen"):
-            g = r.data[obs]["e/tau_d"][:, i, i]
-            ax.loglog(r.omega, positive(g), label=OBSERVER_NAMES[obs], **OBSERVER_STYLE[obs])
+        for obs, maps in r.data.items():
+            g = maps["e/tau_d"][:, i, i]
+            ax.loglog(r.omega, positive(g), label=_label(obs), **_style(obs))
         ax.loglog(
             r.omega,
             positive(r.computed_torque[:, i, i]),
@@ -181,7 +192,7 @@ def bode_error(r: FrequencyResponses) -> Figure:
 
 
 def singular_values(r: FrequencyResponses) -> Figure:
-    """Singular values of ``e / tau_d``, ``S_full`` and ``L`` for both observers.
+    """Singular values of ``e / tau_d``, ``S_full`` and ``L`` for every observer.
 
     Parameters
     ----------
@@ -196,7 +207,7 @@ def singular_values(r: FrequencyResponses) -> Figure:
     fig = Figure(figsize=(7.0, 8.0), layout="constrained")
     axes = fig.subplots(len(names), 1, sharex=True)
     for ax, (name, label) in zip(axes, names.items(), strict=True):
-        for obs in ("proposed", "chen"):
+        for obs in r.data:
             sv = r.singular_values(obs, name)
             for k in range(sv.shape[1]):
                 largest = k == 0
@@ -205,10 +216,10 @@ def singular_values(r: FrequencyResponses) -> Figure:
                     positive(sv[:, k]),
                     lw=1.6 if largest else 0.9,
                     alpha=1.0 if largest else 0.7,
-                    label=f"{OBSERVER_NAMES[obs]}, {'largest' if largest else 'smallest'}"
+                    label=f"{_label(obs)}, {'largest' if largest else 'smallest'}"
                     if k in (0, sv.shape[1] - 1)
                     else None,
-                    **OBSERVER_STYLE[obs],
+                    **_style(obs),
                 )
         ax.set_ylabel(f"singular values\nof {label}")
         _tidy_log(ax)
@@ -425,10 +436,7 @@ def inertia_scale(scale: InertiaScale, ax: Axes | None = None) -> Figure:
         )
     ax.set_xlabel("scale s of the inertia error (0 = nominal, 1 = actual arm)")
     ax.set_ylabel("max Re of the closed-loop poles [1/s]")
-    ax.set_title(
-        f"Coupled linear loop with the {OBSERVER_NAMES.get(scale.observer, scale.observer)} "
-        "observer along M_s"
-    )
+    ax.set_title(f"Coupled linear loop with the {_label(scale.observer)} observer along M_s")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", **LEGEND)
     return fig
@@ -436,21 +444,21 @@ def inertia_scale(scale: InertiaScale, ax: Axes | None = None) -> Figure:
 
 def time_error(
     run: LinearTimeResponse,
-    other: LinearTimeResponse | None = None,
+    *others: LinearTimeResponse,
     ax: Sequence[Axes] | None = None,
 ) -> Figure:
     """``e(t)`` per joint (linear axis) and ``max_i |e_i|`` (log axis) against time.
 
-    With ``other`` (e.g. Chen's) on the same axes this is a linear Fig. 7. The linear axis is
-    zoomed to the largest error over the second half of the horizon, where the observers differ
-    (the initial transient leaves it); the log axis shows the whole run.
+    With ``others`` (e.g. Chen's beside the paper's) on the same axes this is a linear Fig. 7.
+    The linear axis is zoomed to the largest error over the second half of the horizon, where
+    the observers differ (the initial transient leaves it); the log axis shows the whole run.
 
     Parameters
     ----------
     run : LinearTimeResponse
         The stored run.
-    other : LinearTimeResponse, optional
-        A second run on the same axes.
+    *others : LinearTimeResponse
+        More runs on the same axes.
     ax : pair of matplotlib.axes.Axes, optional
         Linear and log axes to draw on; default a new figure.
 
@@ -464,17 +472,15 @@ def time_error(
     else:
         top, bottom = ax
         fig = top.get_figure()
-    runs = [r for r in (run, other) if r is not None]
+    runs = [run, *others]
     n = run.e.shape[0]
     grouped = n > COLUMN_JOINTS  # colour per joint and style per observer, instead of the reverse
     for r in runs:
-        colour = "C3" if r.observer == "chen" else "C0"
-        name = OBSERVER_NAMES.get(r.observer, r.observer)
+        style = _style(r.observer)
+        colour, name = style.get("color"), _label(r.observer)
         for i in range(n):
             if grouped:
-                top.plot(
-                    r.t, r.e[i], OBSERVER_STYLE[r.observer].get("ls", "-"), color=f"C{i}", lw=0.9
-                )
+                top.plot(r.t, r.e[i], style.get("ls", "-"), color=f"C{i}", lw=0.9)
             else:
                 top.plot(
                     r.t, r.e[i], ("-", "--", ":")[i % 3], color=colour, label=f"e{i + 1}, {name}"
@@ -487,8 +493,8 @@ def time_error(
                 [],
                 [],
                 color="k",
-                ls=OBSERVER_STYLE[r.observer].get("ls", "-"),
-                label=OBSERVER_NAMES.get(r.observer, r.observer),
+                ls=_style(r.observer).get("ls", "-"),
+                label=_label(r.observer),
             )
             for r in runs
         ]
@@ -506,7 +512,7 @@ def time_error(
             )
     top.set_ylabel(f"tracking error qd − q [{unit}]")
     top.set_title(
-        f"Linearised loop at q*, σ = {run.sigma:g}: tracking error\n"
+        "Linearised loop at q*: tracking error\n"
         "zoomed to the second-half amplitude (top), log magnitude (bottom)"
     )
     bottom.set_ylabel("max over joints |e| [rad]")
@@ -522,8 +528,9 @@ def loop_figures(analysis: LoopAnalysis) -> dict[str, Figure]:
     """The figures of :func:`imdob.loop.analysis.loop_analysis`, by file stem.
 
     Bode of ``Q`` and ``1 - Q``, ``e / tau_d``, Nyquist of ``L``, singular values, the
-    per-joint inertia-ratio limit against ``mu / m-bar``, the admissible scale of the coupled
-    loop (proposed observer) and, when computed, the linear time response.
+    per-joint inertia-ratio limit against ``mu / m-bar`` (internal-model observer), the
+    admissible scale of the coupled loop with the proposed observer and, when computed, the
+    linear time responses of every observer.
 
     Parameters
     ----------
@@ -543,8 +550,7 @@ def loop_figures(analysis: LoopAnalysis) -> dict[str, Figure]:
         "loop_admissible_scale": inertia_scale(analysis.scale["proposed"]),
     }
     if analysis.time_responses is not None:
-        r = analysis.time_responses
-        figures["loop_time_error"] = time_error(r["proposed"], r["chen"])
+        figures["loop_time_error"] = time_error(*analysis.time_responses.values())
     return figures
 
 

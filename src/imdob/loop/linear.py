@@ -1,26 +1,26 @@
 """The closed loop linearised at a configuration ``q*``: the model and its structured maps.
 
-Linearisation (docs/theory.md, section 9; Fig. 1, eq. 4 and 11). At a fixed ``q*`` the arm is ``M
-s^2 q = tau +
-tau_d`` with ``M = M(q*)``; gravity, Coriolis and centrifugal terms are lumped into ``tau_d``,
-as the observer does. The controller uses ``M-bar = M-bar(q*)``; ``N-bar`` drops out: in the
-proposed law it enters ``tau_r`` and ``tau_p-hat`` with opposite signs and cancels exactly, in
-Chen's it is a feed-forward that is lumped into ``tau_d`` like ``N``. The blocks:
+Linearisation (docs/theory.md, section 9; Fig. 1, eq. 4 and 11). At a fixed ``q*`` the arm is
+``M s^2 q = tau + tau_d`` with ``M = M(q*)``; gravity, Coriolis and centrifugal terms are lumped
+into ``tau_d``, as the observer does. The controller uses ``M-bar = M-bar(q*)``; ``N-bar`` drops
+out: in the proposed law it enters ``tau_r`` and ``tau_p-hat`` with opposite signs and cancels
+exactly, in Chen's it is a feed-forward that is lumped into ``tau_d`` like ``N``. The blocks:
 
 * plant ``q'' = M^-1 (tau + tau_d)`` (states ``q``, ``dq``);
 * computed torque (eq. 4) ``tau_r = M-bar (qd'' + kp e1 + kd e2)``, ``e1 = qd - q``,
   ``e2 = qd' - q'``;
-* zeta filter ``zeta' = -(mu / sigma) M-bar^-1 (zeta - q')``, ``tau_p-hat = M-bar zeta' =
-  (mu / sigma)(q' - zeta)``. As a map, ``tau_p-hat = M-bar F(s) s^2 q`` with
-  ``F(s) = (I + (sigma s / mu) M-bar)^-1``: ``F`` is the low-pass through which ``zeta'``
-  estimates ``q''`` (SISO: ``F = 1 / (1 + sigma m-bar s / mu)``);
-* Q filter ``Q_chi(s) I_n`` in the eta coordinates (:meth:`InternalModel.scaled_matrices`);
-* proposed law ``tau = tau_r - tau_p-hat + Q_chi tau``, i.e. ``tau = C(s)(tau_r - tau_p-hat)``
-  with ``C = 1 / (1 - Q_chi)``;
-* Chen's observer linearised, ``d-hat' = L (M-bar q'' - tau - d-hat)``, ``L = X M-bar^-1``,
-  realised as ``z' = -L z - L (tau + X q')``, ``d-hat = z + X q'``; law ``tau = tau_r - d-hat``.
+* a disturbance observer from ``(q', tau)`` to ``d-hat``, a plug-in of
+  :mod:`imdob.observer` (:meth:`~imdob.observer.base.Observer.linear_system`), and the law
+  ``tau = tau_r - d-hat``. For the paper's observer
+  (:class:`~imdob.observer.internal_model.InternalModelObserver`) ``d-hat = tau_p-hat - Q_chi
+  tau``, so ``tau = C(s)(tau_r - tau_p-hat)`` with ``C = 1 / (1 - Q_chi)`` and ``tau_p-hat =
+  M-bar F(s) s^2 q``, ``F(s) = (I + (sigma s / mu) M-bar)^-1`` the low-pass through which
+  ``zeta'`` estimates ``q''``; for Chen's (:class:`~imdob.observer.chen.ChenObserver`) ``d-hat'
+  = L (M-bar q'' - tau - d-hat)``, ``L = X M-bar^-1``.
 
-Every law has the form ``a(s) tau = B(s) tau_r - H(s) q`` with a *scalar* factor ``a``:
+Every law has the form ``a(s) tau = B(s) tau_r - H(s) q`` with a *scalar* factor ``a``
+(:meth:`~imdob.observer.base.Observer.frequency_terms`, which gives ``a``, ``B`` and ``h2 =
+H / s^2``), e.g.
 
 =========  ===================  ===============  =========================
 observer   ``a(s)``             ``B(s)``         ``H(s)``
@@ -54,28 +54,15 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from imdob._registry import Registry
-from imdob.controllers import chen_gain
 from imdob.errors import InputError, require_finite, require_positive
-from imdob.observer.filter import InternalModel
+from imdob.observer import OBSERVERS, ChenObserver, InternalModelObserver, Observer
 
 if TYPE_CHECKING:  # pragma: no cover
     from imdob.scenario.model import Scenario
-
-Observer = Literal["proposed", "chen"]
-
-#: The observers of the loop, by name (parsing, iteration, error messages).
-OBSERVERS: Registry[str] = Registry(
-    "observer",
-    {
-        "proposed": "the paper's observer with the internal model Q_chi (Fig. 1, eq. 11)",
-        "chen": "Chen et al.'s nonlinear disturbance observer [11], linearised",
-    },
-)
 
 #: Names of the maps returned by :meth:`LinearLoop.response`.
 MAPS: tuple[str, ...] = (
@@ -173,7 +160,7 @@ def _matrix(name: str, value: object, n: int | None = None) -> np.ndarray:
 
 @dataclass(frozen=True, eq=False)
 class LinearLoop:
-    """The loop linearised at ``q*``: actual ``M``, model ``M-bar``, gains and both observers.
+    """The loop linearised at ``q*``: actual ``M``, model ``M-bar``, gains and the observers.
 
     Parameters
     ----------
@@ -181,12 +168,10 @@ class LinearLoop:
         Actual and nominal inertia at ``q*`` (symmetric positive definite; scalars for ``n = 1``).
     kp, kd : float
         Computed-torque gains (eq. 4), ``> 0``.
-    mu : float
-        Observer gain, ``Lambda = mu M-bar^-1``.
-    internal_model : InternalModel
-        ``Q_chi``: frequency set, ``alpha`` and ``sigma``.
-    chen_X : array_like, shape (n, n)
-        Chen's gain ``X`` (see :func:`chen_gain`).
+    observers : tuple of Observer
+        The observers to analyse, instances of registered classes
+        (:data:`imdob.observer.OBSERVERS`) with distinct names; each closes the inner loop in
+        turn (:meth:`observer` picks one).
     configuration : tuple of float, optional
         ``q*`` when the loop comes from an arm (labels only).
     label : str
@@ -194,9 +179,11 @@ class LinearLoop:
 
     Examples
     --------
+    >>> from imdob.observer import ChenObserver, InternalModelObserver
     >>> from imdob.observer.filter import InternalModel
     >>> im = InternalModel.design([0, 2, 3, 5], sigma=1e-3)
-    >>> loop = LinearLoop.siso(3.4, 3.85, kp=45, kd=10, mu=50, internal_model=im, chen_c=1000)
+    >>> observers = (InternalModelObserver(50, im), ChenObserver(1000))
+    >>> loop = LinearLoop.siso(3.4, 3.85, kp=45, kd=10, observers=observers)
     >>> r = loop.response(np.array([2j]))
     >>> float(abs(r["e/tau_d"][0, 0, 0]))          # exact internal-model zero
     0.0
@@ -206,9 +193,7 @@ class LinearLoop:
     M_bar: np.ndarray
     kp: float
     kd: float
-    mu: float
-    internal_model: InternalModel
-    chen_X: np.ndarray
+    observers: tuple[Observer, ...]
     configuration: tuple[float, ...] | None = None
     label: str = "loop"
 
@@ -216,13 +201,17 @@ class LinearLoop:
         M = _matrix("M", self.M)
         object.__setattr__(self, "M", M)
         object.__setattr__(self, "M_bar", _matrix("M_bar", self.M_bar, M.shape[0]))
-        X = np.atleast_2d(np.asarray(self.chen_X, dtype=float)).copy()
-        if X.shape != M.shape or not np.all(np.isfinite(X)):
-            raise InputError.rule("chen_X", f"be a finite {M.shape} matrix", X.tolist())
-        X.flags.writeable = False
-        object.__setattr__(self, "chen_X", X)
-        for name in ("kp", "kd", "mu"):
+        for name in ("kp", "kd"):
             object.__setattr__(self, name, require_positive(name, getattr(self, name)))
+        if isinstance(self.observers, Observer) or not isinstance(self.observers, Sequence):
+            raise InputError.rule(
+                "observers", "be a sequence of observers", type(self.observers).__name__
+            )
+        found = tuple(OBSERVERS.check_instance(o, "observers") for o in self.observers)
+        names = [o.name for o in found]
+        if len(set(names)) != len(names):
+            raise InputError.rule("observers", "have distinct names", names)
+        object.__setattr__(self, "observers", found)
 
     # ----------------------------------------------------------------- construction
     @classmethod
@@ -233,9 +222,7 @@ class LinearLoop:
         *,
         kp: float,
         kd: float,
-        mu: float,
-        internal_model: InternalModel,
-        chen_c: float,
+        observers: Sequence[Observer],
         label: str | None = None,
         configuration: tuple[float, ...] | None = None,
     ) -> LinearLoop:
@@ -245,12 +232,10 @@ class LinearLoop:
         ----------
         m, m_bar : float
             Actual and model inertia [kg m^2].
-        kp, kd, mu : float
-            Gains (eq. 4) and the observer gain.
-        internal_model : InternalModel
-            ``Q_chi``.
-        chen_c : float
-            Chen's gain ``c`` (``X = c``).
+        kp, kd : float
+            Gains (eq. 4).
+        observers : sequence of Observer
+            The observers (their gains are built for one joint: Chen's ``X = c``).
         label : str, optional
             Label of the loop.
         configuration : tuple of float, optional
@@ -267,9 +252,7 @@ class LinearLoop:
             [[m_bar]],
             kp,
             kd,
-            mu,
-            internal_model,
-            chen_gain(chen_c, 1),
+            tuple(observers),
             configuration=configuration,
             label=label or f"SISO m = {m:.4g}, m-bar = {m_bar:.4g}",
         )
@@ -278,7 +261,8 @@ class LinearLoop:
     def from_scenario(
         cls, scenario: Scenario, configuration: Sequence[float] | None = None
     ) -> LinearLoop:
-        """The coupled arm at ``q*`` (default: :func:`default_configuration`).
+        """The coupled arm at ``q*`` (default: :func:`default_configuration`), with every
+        observer of the scenario (:attr:`Scenario.observers <imdob.scenario.model.Scenario>`).
 
         Parameters
         ----------
@@ -301,21 +285,21 @@ class LinearLoop:
         q = validate_configuration(q, scenario.n)
         M = scenario.arm("actual").inertia(np.array(q))
         Mb = scenario.arm("nominal").inertia(np.array(q))
-        s = scenario
         return cls(
             M,
             Mb,
-            s.kp,
-            s.kd,
-            s.mu,
-            s.internal_model,
-            chen_gain(s.chen_c, s.n),
+            scenario.kp,
+            scenario.kd,
+            scenario.observers,
             configuration=q,
             label="coupled arm at q* = (" + ", ".join(f"{v:.4g}" for v in q) + ") rad",
         )
 
     def joint(self, i: int) -> LinearLoop:
         """The decoupled SISO loop of joint ``i`` (0-based): ``M_ii`` against ``M-bar_ii``.
+
+        The observers are kept; each builds its gains for one joint (Chen's ``X = c``, the
+        diagonal entry of the ``n``-joint ``X``).
 
         Parameters
         ----------
@@ -333,12 +317,57 @@ class LinearLoop:
             [[self.M_bar[i, i]]],
             self.kp,
             self.kd,
-            self.mu,
-            self.internal_model,
-            [[self.chen_X[i, i]]],
+            self.observers,
             configuration=self.configuration,
             label=f"joint {i + 1} (diagonal, SISO)",
         )
+
+    # ----------------------------------------------------------------- observers
+    def observer(self, which: str | Observer) -> Observer:
+        """One observer: by name among :attr:`observers`, or an instance of a registered class.
+
+        Parameters
+        ----------
+        which : str or Observer
+            The name of one of the loop's observers, or an observer instance (which need not
+            be one of the loop's: e.g. another parameter setting).
+
+        Returns
+        -------
+        Observer
+
+        Raises
+        ------
+        InputError
+            An unknown name, or an object that is not an instance of a registered observer.
+        """
+        if isinstance(which, str):
+            for obs in self.observers:
+                if obs.name == which:
+                    return obs
+            names = ", ".join(o.name for o in self.observers) or "none"
+            raise InputError.rule("observer", f"be one of the loop's observers ({names})", which)
+        return OBSERVERS.check_instance(which)
+
+    def with_observer(self, observer: Observer) -> LinearLoop:
+        """The same loop with ``observer`` in place of the one of the same name (or added).
+
+        Parameters
+        ----------
+        observer : Observer
+            An instance of a registered observer class.
+
+        Returns
+        -------
+        LinearLoop
+        """
+        obs = OBSERVERS.check_instance(observer)
+        names = [o.name for o in self.observers]
+        if obs.name in names:
+            observers = tuple(obs if o.name == obs.name else o for o in self.observers)
+        else:
+            observers = (*self.observers, obs)
+        return replace(self, observers=observers)
 
     # ----------------------------------------------------------------- properties
     @property
@@ -346,60 +375,9 @@ class LinearLoop:
         """Number of joints in the loop."""
         return int(self.M.shape[0])
 
-    @property
-    def sigma(self) -> float:
-        """Time-scale parameter of the observer."""
-        return self.internal_model.sigma
-
-    @property
-    def chen_L(self) -> np.ndarray:
-        """Chen's observer gain ``L = X M-bar^-1``."""
-        return self.chen_X @ np.linalg.inv(self.M_bar)
-
     # ----------------------------------------------------------------- structured evaluation
-    def _terms(self, s: np.ndarray, observer: str, maps: bool = False) -> dict[str, np.ndarray]:
-        """The observer's entries of the table in the module docstring at the points ``s``.
-
-        ``a`` has shape ``(N, 1, 1)``; ``h2 = H / s^2`` and ``B`` shape ``(N, n, n)``. With
-        ``maps``, also ``F``, ``Q``, ``one_minus_Q`` and ``residual`` (the numerator of ``e / qd``
-        before ``Den^-1``), for :meth:`response`.
-        """
-        n = self.n
-        eye = np.broadcast_to(np.eye(n), (s.size, n, n))
-        ss = s[:, None, None]
-        M, Mb = self.M, self.M_bar
-        if OBSERVERS.check(observer) == "proposed":
-            im = self.internal_model
-            a = im.one_minus_q(s)[:, None, None]
-            c = self.sigma / self.mu
-            F = np.linalg.inv(eye + c * ss * Mb)
-            terms = {"a": a, "h2": Mb @ F, "B": eye}
-            if maps:
-                terms |= {
-                    "F": F,
-                    "Q": im.q(s)[:, None, None] * eye,
-                    "one_minus_Q": a * eye,
-                    "residual": ss**2 * (a * M - c * ss * (Mb @ Mb @ F)),
-                }
-            return terms
-        Lc = self.chen_L
-        terms = {
-            "a": ss * np.ones((1, 1, 1)),
-            "h2": np.broadcast_to(self.chen_X, (s.size, n, n)),
-            "B": ss * eye + Lc,
-        }
-        if maps:
-            F = np.linalg.solve(ss * eye + Lc, np.broadcast_to(Lc, (s.size, n, n)))
-            terms |= {
-                "F": F,
-                "Q": F,
-                "one_minus_Q": np.linalg.solve(ss * eye + Lc, ss * eye),
-                "residual": ss**3 * (M - Mb),
-            }
-        return terms
-
     def factors(
-        self, s: np.ndarray | complex, observer: Observer = "proposed", *, outer: bool = False
+        self, s: np.ndarray | complex, observer: str | Observer = "proposed", *, outer: bool = False
     ) -> tuple[np.ndarray, np.ndarray]:
         """The loop at the plant input as ``L = K / a`` with a scalar ``a`` (module docstring).
 
@@ -407,8 +385,8 @@ class LinearLoop:
         ----------
         s : complex or array_like of complex
             Points of the complex plane [1/s].
-        observer : {"proposed", "chen"}
-            Which observer closes the inner loop.
+        observer : str or Observer
+            Which observer closes the inner loop (:meth:`observer`).
         outer : bool
             ``False``: ``tau_r`` frozen (``L``); ``True``: the computed-torque loop closed too
             (``L_full``).
@@ -416,18 +394,19 @@ class LinearLoop:
         Returns
         -------
         a : ndarray, shape (N,)
-            ``1 - Q_chi`` (proposed, in factored form: exactly 0 at the internal-model
-            frequencies) or ``s`` (Chen).
+            The observer's scalar factor (:meth:`~imdob.observer.base.Observer.frequency_terms`):
+            ``1 - Q_chi`` for the proposed observer, in factored form (exactly 0 at the
+            internal-model frequencies), ``s`` for Chen's.
         K : ndarray, shape (N, n, n)
             ``(H / s^2 [+ B M-bar (kd s + kp) / s^2]) M^-1``; finite except at ``s = 0`` for
             ``outer=True``.
         """
         s = np.atleast_1d(np.asarray(s, dtype=complex)).ravel()
-        t = self._terms(s, observer)
+        t = self.observer(observer).frequency_terms(self, s)
         return t["a"][:, 0, 0], self._k(s, t, outer)
 
     def _k(self, s: np.ndarray, terms: dict[str, np.ndarray], outer: bool) -> np.ndarray:
-        """``K`` of :meth:`factors` from :meth:`_terms`."""
+        """``K`` of :meth:`factors` from the observer's ``frequency_terms``."""
         h = terms["h2"]
         if outer:
             ss = s[:, None, None]
@@ -451,24 +430,25 @@ class LinearLoop:
         s = np.atleast_1d(np.asarray(s, dtype=complex)).ravel()[:, None, None]
         return -np.linalg.inv(self.M * s**2 + self.M_bar * (self.kd * s + self.kp))
 
-    def response(self, s: np.ndarray | complex, observer: Observer = "proposed") -> dict:
+    def response(self, s: np.ndarray | complex, observer: str | Observer = "proposed") -> dict:
         """Every map of :data:`MAPS` at the complex points ``s``, in factored form.
 
         Parameters
         ----------
         s : complex or array_like of complex
             Points of the complex plane [1/s].
-        observer : {"proposed", "chen"}
-            Which observer closes the inner loop.
+        observer : str or Observer
+            Which observer closes the inner loop (:meth:`observer`).
 
         Returns
         -------
         dict of str to ndarray, each of shape ``(len(s), n, n)``
-            ``L`` and ``L_full`` are ``inf`` where ``a(s) = 0`` (the poles of ``C`` at the
-            internal-model frequencies); everything else is finite on the imaginary axis.
+            ``L`` and ``L_full`` are ``inf`` where ``a(s) = 0`` (for the proposed observer the
+            poles of ``C`` at the internal-model frequencies); everything else is finite on the
+            imaginary axis.
         """
         s = np.atleast_1d(np.asarray(s, dtype=complex)).ravel()
-        t = self._terms(s, observer, maps=True)
+        t = self.observer(observer).frequency_terms(self, s, maps=True)
         n = self.n
         eye = np.broadcast_to(np.eye(n), (s.size, n, n))
         ss = s[:, None, None]
@@ -513,26 +493,39 @@ class LinearLoop:
         return replace(self, M=M, label=label)
 
     def to_dict(self) -> dict[str, Any]:
-        """The loop's data, JSON-ready (``M``, ``M_bar``, gains, ``sigma``, ``alpha``, ...).
+        """The loop's data, JSON-ready: ``M``, ``M_bar``, gains and ``observers`` (each
+        observer's :meth:`~imdob.observer.base.Observer.to_dict`, by name).
+
+        The keys of ``imdob loop --json`` from before observers were plug-ins stay, for its
+        readers, when the loop has those observers: ``mu``, ``sigma``, ``alpha`` (the
+        coefficients of ``p_alpha``) and ``frequencies`` of the internal-model observer,
+        ``chen_X`` of Chen's.
 
         Returns
         -------
         dict
         """
-        im = self.internal_model
-        return {
+        out: dict[str, Any] = {
             "label": self.label,
             "configuration": None if self.configuration is None else list(self.configuration),
             "M": self.M.tolist(),
             "M_bar": self.M_bar.tolist(),
             "kp": self.kp,
             "kd": self.kd,
-            "mu": self.mu,
-            "sigma": self.sigma,
-            "alpha": list(im.alpha),
-            "frequencies": list(im.disturbance.frequencies),
-            "chen_X": self.chen_X.tolist(),
         }
+        for obs in self.observers:
+            if isinstance(obs, InternalModelObserver):
+                im = obs.internal_model
+                out |= {
+                    "mu": obs.mu,
+                    "sigma": obs.sigma,
+                    "alpha": list(im.alpha),
+                    "frequencies": list(im.disturbance.frequencies),
+                }
+            elif isinstance(obs, ChenObserver):
+                out["chen_X"] = obs.gain(self.n).tolist()
+        out["observers"] = {obs.name: obs.to_dict() for obs in self.observers}
+        return out
 
 
 def default_configuration(scenario: Scenario) -> tuple[float, ...]:
@@ -585,10 +578,7 @@ def validate_configuration(
 
 __all__ = [
     "MAPS",
-    "OBSERVERS",
     "LinearLoop",
-    "Observer",
-    "chen_gain",
     "default_configuration",
     "omega_range",
     "validate_configuration",

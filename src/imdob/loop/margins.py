@@ -1,8 +1,11 @@
 """Margins, Nyquist counts and verdicts of the loops at the plant input, from ``L = K / a``.
 
 Every loop of :class:`~imdob.loop.linear.LinearLoop` is ``L = K(s) / a(s)`` with a scalar ``a``
-(:meth:`~imdob.loop.linear.LinearLoop.factors`): ``a = 1 - Q_chi`` in factored form for the
-proposed observer, ``a = s`` for Chen's. A one-joint loop gives one SISO row ``L = K / a``; an
+(:meth:`~imdob.loop.linear.LinearLoop.factors`, from the observer's plug-in): ``a = 1 - Q_chi``
+in factored form for the proposed observer, ``a = s`` for Chen's. The poles of ``L`` on the
+imaginary axis are the zeros of ``a`` there, which the plug-in names
+(:meth:`~imdob.observer.base.Observer.axis_zeros`; checked to be exact), and ``0`` with the
+outer loop closed. A one-joint loop gives one SISO row ``L = K / a``; an
 ``n x n`` loop gives the loop-at-a-time rows (loop ``i`` cut, the others ``r`` closed)
 
     L_i = (K_ii - K_ir (a I + K_rr)^-1 K_ri) / a,      1 + L_i = det(a I + K) / (a det(a I + K_rr))
@@ -21,11 +24,11 @@ axis. The points are refined until the arguments of ``D`` and ``N + D`` change b
 0.3 rad from one point to the next. By conjugate symmetry the clockwise encirclements of -1 by
 the whole curve are ``-(change of arg (1 + L) along the half) / pi``. The open-loop poles in the
 right half-plane are ``P = 0`` for a SISO row (the poles of ``K`` and of ``1 / a`` lie in
-``Re <= 0``) and, for ``L_i``, the zeros of ``det(a I + K_rr)`` there: the right half-plane poles
-of the other loops closed without loop ``i``, counted the same way from ``1 + L_r = det(a I +
-K_rr) / a^(n-1)`` (``L_jj = K_jj / a`` for ``n = 2``; the numerator ``det(a I + K_rr) - a^(n-1)``
-is summed from the principal minors of ``K_rr``, without cancellation); the closed loop then
-has ``Z = N + P`` poles in the right half-plane.
+``Re <= 0`` for a stable observer) and, for ``L_i``, the zeros of ``det(a I + K_rr)`` there:
+the right half-plane poles of the other loops closed without loop ``i``, counted the same way
+from ``1 + L_r = det(a I + K_rr) / a^(n-1)`` (``L_jj = K_jj / a`` for ``n = 2``; the numerator
+``det(a I + K_rr) - a^(n-1)`` is summed from the principal minors of ``K_rr``, without
+cancellation); the closed loop then has ``Z = N + P`` poles in the right half-plane.
 
 Margins, in python-control's conventions, from the points on the axis: phase crossovers
 (``Im L = 0`` with ``Re L < 0``; gain margin ``1 / |L|``) and gain crossovers (``|L| = 1``; phase
@@ -50,8 +53,9 @@ from scipy.optimize import brentq
 from imdob._json import finite_or_none
 from imdob.errors import InputError
 from imdob.loop import figures
-from imdob.loop.linear import OBSERVERS, LinearLoop, Observer
+from imdob.loop.linear import LinearLoop
 from imdob.loop.poles import ClosedLoopPoles, closed_loop_poles
+from imdob.observer import Observer
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
@@ -97,29 +101,38 @@ class LoopFunction:
             return N / D
 
 
-def _band(loop: LinearLoop, observer: str) -> tuple[float, float]:
-    """Three decades beyond the slowest and fastest dynamics of the loop [rad/s]."""
+def _band(loop: LinearLoop, observer: Observer) -> tuple[float, float]:
+    """Three decades beyond the slowest and fastest dynamics of the loop [rad/s]: the outer
+    loop's rates, the frequencies the observer models (its axis zeros), and the magnitudes of
+    the observer's own poles and of the inner loop's."""
     speeds = [np.sqrt(loop.kp), loop.kd, loop.kp / loop.kd]
-    speeds += [w for w in loop.internal_model.disturbance.frequencies if w > 0]
-    if observer == "proposed":
-        sigma = loop.sigma
-        speeds += [abs(r) / sigma for r in loop.internal_model.alpha_poles]
-        speeds += list(loop.mu / (sigma * np.linalg.eigvalsh(loop.M_bar)))
-    else:
-        speeds += list(np.abs(np.linalg.eigvals(loop.chen_L)))
-        speeds += list(np.abs(np.linalg.eigvals(loop.chen_X @ np.linalg.inv(loop.M))))
+    speeds += [w for w in observer.axis_zeros() if w > 0]
+    rates = np.abs(
+        np.concatenate(
+            [
+                np.linalg.eigvals(observer.linear_system(loop).A),
+                closed_loop_poles(loop, observer, outer=False).poles,
+            ]
+        )
+    )
+    speeds += rates[rates > 0].tolist()
     return 1e-3 * min(speeds), 1e3 * max(speeds)
 
 
-def _axis_poles(loop: LinearLoop, observer: str, outer: bool) -> tuple[float, ...]:
+def _axis_poles(loop: LinearLoop, observer: Observer, outer: bool) -> tuple[float, ...]:
     """Poles of ``L`` on the imaginary axis: the zeros of ``a``, and ``0`` with ``outer``."""
-    poles = set(loop.internal_model.disturbance.frequencies) if observer == "proposed" else {0.0}
-    return tuple(sorted(poles | ({0.0} if outer else set())))
+    zeros = tuple(float(w) for w in observer.axis_zeros())
+    a = observer.frequency_terms(loop, 1j * np.array(zeros))["a"].ravel()
+    if np.any(a != 0):
+        raise InputError.rule(
+            f"{observer.name} axis_zeros", "be exact zeros of a(j w)", [float(w) for w in zeros]
+        )
+    return tuple(sorted(set(zeros) | ({0.0} if outer else set())))
 
 
 def loop_function(
     loop: LinearLoop,
-    observer: Observer = "proposed",
+    observer: str | Observer = "proposed",
     *,
     joint: int | None = None,
     others: bool = False,
@@ -131,8 +144,8 @@ def loop_function(
     ----------
     loop : LinearLoop
         The linearised loop.
-    observer : {"proposed", "chen"}
-        Which observer closes the inner loop.
+    observer : str or Observer
+        Which observer closes the inner loop (:meth:`LinearLoop.observer`).
     joint : int, optional
         0-based ``i`` of ``L_i`` (required when ``loop.n > 1``).
     others : bool
@@ -148,7 +161,7 @@ def loop_function(
     -------
     LoopFunction
     """
-    observer = OBSERVERS.check(observer)
+    obs = loop.observer(observer)
     kind = "L_full" if outer else "L"
     n = loop.n
     if n == 1:
@@ -165,7 +178,7 @@ def loop_function(
         )
 
     def factors(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        a, K = loop.factors(s, observer, outer=outer)
+        a, K = loop.factors(s, obs, outer=outer)
         if others:
             return _minor_sum(K[:, rest[:, None], rest], a), a**rest.size
         if not rest.size:
@@ -175,10 +188,10 @@ def loop_function(
         return K[:, i, i] - np.einsum("kr,kr->k", K[:, i, rest], through), a
 
     return LoopFunction(
-        f"{kind} {observer}: {where}",
+        f"{kind} {obs.name}: {where}",
         factors,
-        _axis_poles(loop, observer, outer),
-        _band(loop, observer),
+        _axis_poles(loop, obs, outer),
+        _band(loop, obs),
     )
 
 
@@ -616,7 +629,7 @@ def margins(
 
 
 def loop_margins(
-    loop: LinearLoop, observer: Observer = "proposed", *, outer: bool = False
+    loop: LinearLoop, observer: str | Observer = "proposed", *, outer: bool = False
 ) -> tuple[Margins, ...]:
     """Margins and verdicts of the SISO loop, or of each loop-at-a-time of an ``n x n`` loop.
 
@@ -624,8 +637,8 @@ def loop_margins(
     ----------
     loop : LinearLoop
         The linearised loop (one joint, or the coupled arm).
-    observer : {"proposed", "chen"}
-        Which observer closes the inner loop.
+    observer : str or Observer
+        Which observer closes the inner loop (:meth:`LinearLoop.observer`).
     outer : bool
         ``False``: ``tau_r`` frozen (``L``, the inner loop); ``True``: the whole loop
         (``L_full``).
@@ -636,6 +649,7 @@ def loop_margins(
         One row per loop-at-a-time (one for a SISO loop); every row's verdict is that of the
         same closed loop, ``loop`` with both loops closed.
     """
+    observer = loop.observer(observer)
     poles = closed_loop_poles(loop, observer, outer=outer)
     which = ("whole loop" if outer else "inner loop (tau_r frozen)") + f" of the {loop.label}"
     if loop.n == 1:

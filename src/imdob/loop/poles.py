@@ -1,27 +1,34 @@
 """Closed-loop state matrices of the linearised loop, their exact poles, and the admissible scale.
 
-State matrices (:func:`closed_loop_matrix`), assembled from the equations of
-:mod:`imdob.loop.linear` with the reference and ``tau_d`` at 0. The proposed observer in the
-paper's proof coordinates: ``w = (q' - zeta) / sigma`` (so ``tau_p-hat = mu w``) and the scaled
-filter states ``eta`` (``sigma eta' = F eta + G tau``, :meth:`InternalModel.scaled_matrices`):
+State matrices (:func:`closed_loop_matrix`), with the reference and ``tau_d`` at 0, assembled
+from the observer's plug-in (:mod:`imdob.observer`), never from its name. In general from its
+state-space form ``x' = A x + B_v q' + B_t tau``, ``d-hat = C x + D_v q'``
+(:meth:`~imdob.observer.base.Observer.linear_system`) in physical time:
 
-    tau = M-bar (-kp q - kd q') - mu w + (I_n (x) C_nu) eta,      q'' = M^-1 tau,
-    sigma w' = M^-1 tau - mu M-bar^-1 w,      sigma eta' = (I_n (x) F) eta + (I_n (x) G) tau,
+* the whole loop, states ``(q, q', x)``: ``tau = M-bar (-kp q - kd q') - d-hat``, ``q'' = M^-1
+  tau``;
+* ``tau_r`` frozen (the inner loop, whose return ratio is ``L``): ``tau = -d-hat``. An
+  observer is blind to a constant rate (``H = h2 s^2``: ``d-hat`` has no DC gain from ``q'``),
+  so in ``(q', x)`` every constant ``q'`` with ``x = V q'`` at rest (``A V + B_v = 0``, ``C V +
+  D_v = 0``, :func:`rest_state`) is an equilibrium: ``n`` poles at 0 of the plant's velocity,
+  which ``L`` does not contain (they cancel against the ``s`` of ``H / s``). They are removed
+  exactly: in ``x~ = x - V q'`` the rate drops out, ``tau = -C x~`` and ``x~' = (A - (B_t - V
+  M^-1) C) x~``, the minimal loop of ``L`` (for Chen's observer ``x~ = z + X q' = d-hat`` and
+  the matrix is ``-X M^-1``, whose eigenvalues are those of ``1 + X M^-1 / s``).
 
-a singularly perturbed system ``x' = A11 x + A12 z``, ``sigma z' = A21 x + A22 z`` with slow
-``x = (q, q')`` and fast ``z = (w, eta)``; every entry of ``A11 .. A22`` is of order one, for
-any ``sigma``. With ``tau_r`` frozen (the inner loop, whose return ratio is ``L``) ``q`` is not
-fed back and ``q'`` enters only through ``w``: the loop is ``sigma z' = A22 z`` (its ``sigma ->
-0`` limit is ``A_psi``, eq. 14). Chen's observer in physical time, states ``(q, q', z)``
-(``d-hat = z + X q'``); with ``tau_r`` frozen its ``z`` is constant (``z' = 0``) and the loop's
-own poles are ``eig(-M^-1 X)``, those of ``1 + X M^-1 / s``.
+Observers whose fast poles scale like ``1 / sigma`` give the loop as a singularly perturbed
+system instead (:meth:`~imdob.observer.base.Observer.two_time_scale`): ``x' = A11 x + A12 z``,
+``sigma z' = A21 x + A22 z`` with slow ``x = (q, q')`` and fast ``z``, every entry of ``A11 ..
+A22`` of order one for any ``sigma``; with ``tau_r`` frozen the loop is ``sigma z' = A22 z``.
+For the paper's observer ``z = (w, eta)``, ``w = (q' - zeta) / sigma`` (so ``tau_p-hat = mu w``)
+and the scaled filter states ``eta`` (its ``sigma -> 0`` limit is ``A_psi``, eq. 14).
 
 Poles (:func:`closed_loop_poles`). The eigenvalues of the stretched matrix ``[[sigma A11, sigma
 A12], [A21, A22]]`` carry an absolute error ``~eps``, so the slow poles (``~ -5 sigma`` in ``p``)
-lose all accuracy as ``sigma`` shrinks (a wrong sign at ``sigma = 1e-20``). Instead the fast
-manifold ``z = -Lm x`` is solved for exactly (Chang's transformation): ``A22 Lm = A21 + sigma Lm
-(A11 - A12 Lm)``, by fixed-point iteration, converging like ``sigma^k``. Then the state matrix is
-block triangular in ``(x, z + Lm x)`` and
+lose all accuracy as ``sigma`` shrinks (a wrong sign at ``sigma = 1e-20``). For a two-time-scale
+loop the fast manifold ``z = -Lm x`` is solved for exactly (Chang's transformation): ``A22 Lm =
+A21 + sigma Lm (A11 - A12 Lm)``, by fixed-point iteration, converging like ``sigma^k``. Then the
+state matrix is block triangular in ``(x, z + Lm x)`` and
 
     slow poles = eig(A11 - A12 Lm),      fast poles = eig(A22 + sigma Lm A12) / sigma,
 
@@ -45,8 +52,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from imdob._json import finite_or_none
+from imdob.errors import InputError
 from imdob.loop import figures
-from imdob.loop.linear import OBSERVERS, LinearLoop, Observer
+from imdob.loop.linear import LinearLoop
+from imdob.observer import Observer
+from imdob.observer.base import LinearObserver
 from imdob.robust.sets import geodesic
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -61,44 +71,9 @@ EIGENVALUES = "eigenvalues of the state matrix"
 _SPREAD_LIMIT = 1e12
 
 
-def _proposed_blocks(loop: LinearLoop) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``(A11, A12, A21, A22)`` of the proposed loop (module docstring)."""
-    n = loop.n
-    F, G, C = loop.internal_model.scaled_matrices()
-    eye, zero = np.eye(n), np.zeros((n, n))
-    Fk, Gk, Ck = np.kron(eye, F), np.kron(eye, G), np.kron(eye, C)
-    M_inv, Mb = np.linalg.inv(loop.M), loop.M_bar
-    tau_x = np.hstack([-loop.kp * Mb, -loop.kd * Mb])  # tau = tau_x x + tau_z z
-    tau_z = np.hstack([-loop.mu * eye, Ck])
-    a11 = np.vstack([np.hstack([zero, eye]), M_inv @ tau_x])
-    a12 = np.vstack([np.zeros((n, tau_z.shape[1])), M_inv @ tau_z])
-    a21 = np.vstack([M_inv @ tau_x, Gk @ tau_x])
-    a22 = np.vstack(
-        [
-            M_inv @ tau_z - np.hstack([loop.mu * np.linalg.inv(Mb), np.zeros_like(Ck)]),
-            Gk @ tau_z + np.hstack([np.zeros_like(Gk), Fk]),
-        ]
-    )
-    return a11, a12, a21, a22
-
-
-def _chen_matrix(loop: LinearLoop, outer: bool) -> np.ndarray:
-    """Chen's closed loop in physical time: states ``(q, q', z)``, or ``q'`` with ``tau_r``
-    frozen (``z`` constant there)."""
-    n = loop.n
-    M_inv, Mb, X, Lc = np.linalg.inv(loop.M), loop.M_bar, loop.chen_X, loop.chen_L
-    if not outer:
-        return -M_inv @ X
-    eye, zero = np.eye(n), np.zeros((n, n))
-    tau = np.hstack([-loop.kp * Mb, -loop.kd * Mb - X, -eye])  # tau_r - d-hat, d-hat = z + X q'
-    # z' = -L z - L (tau + X q')
-    z_row = -Lc @ tau - Lc @ np.hstack([zero, X, eye])
-    return np.vstack([np.hstack([zero, eye, zero]), M_inv @ tau, z_row])
-
-
 def closed_loop_matrix(
     loop: LinearLoop,
-    observer: Observer = "proposed",
+    observer: str | Observer = "proposed",
     *,
     outer: bool = True,
     time_scale: float = 1.0,
@@ -109,11 +84,12 @@ def closed_loop_matrix(
     ----------
     loop : LinearLoop
         The linearised loop.
-    observer : {"proposed", "chen"}
-        Which observer closes the inner loop.
+    observer : str or Observer
+        Which observer closes the inner loop (:meth:`LinearLoop.observer`).
     outer : bool
-        ``True``: the whole loop (states ``q, q', w, eta`` or ``q, q', z``); ``False``:
-        ``tau_r`` frozen, the loop of ``L`` (states ``w, eta``, or Chen's ``q'``).
+        ``True``: the whole loop (states ``q, q'`` and the observer's: ``w, eta`` for the
+        paper's, Chen's ``z``); ``False``: ``tau_r`` frozen, the minimal loop of ``L`` (states
+        ``w, eta``, or the observer's ``x~ = x - V q'``: Chen's ``d-hat``).
     time_scale : float
         ``t`` in ``A t``: ``1`` gives the poles in 1/s, ``sigma`` in ``p = sigma s``.
 
@@ -121,13 +97,66 @@ def closed_loop_matrix(
     -------
     ndarray, shape (k, k)
     """
-    if OBSERVERS.check(observer) == "chen":
-        return time_scale * _chen_matrix(loop, outer)
-    a11, a12, a21, a22 = _proposed_blocks(loop)
-    k = time_scale / loop.sigma
+    obs = loop.observer(observer)
+    tts = obs.two_time_scale(loop)
+    if tts is None:
+        return time_scale * _physical_matrix(loop, obs.linear_system(loop), outer)
+    k = time_scale / tts.epsilon
     if not outer:
-        return k * a22
-    return np.block([[time_scale * a11, time_scale * a12], [k * a21, k * a22]])
+        return k * tts.a22
+    return np.block([[time_scale * tts.a11, time_scale * tts.a12], [k * tts.a21, k * tts.a22]])
+
+
+def _physical_matrix(loop: LinearLoop, system: LinearObserver, outer: bool) -> np.ndarray:
+    """The loop with the observer ``system`` in physical time (module docstring)."""
+    n, k = loop.n, system.A.shape[0]
+    M_inv, Mb = np.linalg.inv(loop.M), loop.M_bar
+    A, C = system.A, system.C
+    B_v, B_t, D_v = system.B[:, :n], system.B[:, n:], system.D[:, :n]
+    if not outer:
+        return A - (B_t - rest_state(system) @ M_inv) @ C
+    tau = np.hstack([-loop.kp * Mb, -loop.kd * Mb - D_v, -C])  # tau_r - d-hat on (q, q', x)
+    rows = np.hstack([np.zeros((k, n)), B_v, A]) + B_t @ tau
+    top = np.hstack([np.zeros((n, n)), np.eye(n), np.zeros((n, k))])
+    return np.vstack([top, M_inv @ tau, rows])
+
+
+def rest_state(system: LinearObserver) -> np.ndarray:
+    """``V``, ``(k, n)``: the observer's state at rest under a constant rate, ``x = V q'``.
+
+    ``A V + B_v = 0`` and ``C V + D_v = 0``: a constant ``q'`` with ``tau = 0`` is consistent
+    with ``d = 0``, and an observer (``H = h2 s^2``) then estimates ``d-hat = 0``. It removes the
+    plant's velocity poles from the loop of ``L`` (module docstring) and is the initial state of
+    an observer that starts at rest (Chen's: ``z = -X q'``; the paper's: ``zeta = q'``,
+    ``eta = 0``).
+
+    Parameters
+    ----------
+    system : LinearObserver
+        The observer at ``q*``.
+
+    Returns
+    -------
+    ndarray, shape (k, n)
+
+    Raises
+    ------
+    InputError
+        No such state: the observer has a DC gain from ``q'`` to ``d-hat`` (it would estimate
+        a disturbance in a loop at rest).
+    """
+    n = system.n
+    lhs = np.vstack([system.A, system.C])
+    rhs = -np.vstack([system.B[:, :n], system.D[:, :n]])
+    V = np.linalg.lstsq(lhs, rhs, rcond=None)[0]
+    residual = float(np.linalg.norm(lhs @ V - rhs))
+    # a consistent system is solved to rounding: far below 1e-10 of the products' size
+    scale = np.linalg.norm(rhs) + np.linalg.norm(lhs) * np.linalg.norm(V)
+    if not residual <= 1e-10 * scale:
+        raise InputError.rule(
+            "observer", "have a state at rest (d-hat = 0) under a constant rate", residual
+        )
+    return V
 
 
 @dataclass(frozen=True)
@@ -176,7 +205,7 @@ class ClosedLoopPoles:
 
 
 def closed_loop_poles(
-    loop: LinearLoop, observer: Observer = "proposed", *, outer: bool = True
+    loop: LinearLoop, observer: str | Observer = "proposed", *, outer: bool = True
 ) -> ClosedLoopPoles:
     """The closed-loop poles [1/s], accurate for every ``sigma`` (module docstring).
 
@@ -184,10 +213,10 @@ def closed_loop_poles(
     ----------
     loop : LinearLoop
         The linearised loop.
-    observer : {"proposed", "chen"}
-        Which observer closes the inner loop.
+    observer : str or Observer
+        Which observer closes the inner loop (:meth:`LinearLoop.observer`).
     outer : bool
-        ``True``: the whole loop; ``False``: ``tau_r`` frozen (the loop of ``L``).
+        ``True``: the whole loop; ``False``: ``tau_r`` frozen (the minimal loop of ``L``).
 
     Returns
     -------
@@ -201,10 +230,12 @@ def closed_loop_poles(
     >>> p.method, round(p.max_real, 6)        # the slow computed-torque poles, -5 +- 4.47j
     ('two-time-scale decoupling', -5.0)
     """
-    if OBSERVERS.check(observer) == "chen":
-        return ClosedLoopPoles(np.linalg.eigvals(_chen_matrix(loop, outer)), EIGENVALUES)
-    a11, a12, a21, a22 = _proposed_blocks(loop)
-    sigma = loop.sigma
+    obs = loop.observer(observer)
+    tts = obs.two_time_scale(loop)
+    if tts is None:
+        matrix = _physical_matrix(loop, obs.linear_system(loop), outer)
+        return ClosedLoopPoles(np.linalg.eigvals(matrix), EIGENVALUES)
+    a11, a12, a21, a22, sigma = tts.a11, tts.a12, tts.a21, tts.a22, tts.epsilon
     if not outer:
         return ClosedLoopPoles(np.linalg.eigvals(a22) / sigma, EIGENVALUES)
     manifold = _fast_manifold(a11, a12, a21, a22, sigma)
@@ -313,7 +344,7 @@ class InertiaScale:
 
 def inertia_scale(
     loop: LinearLoop,
-    observer: Observer = "proposed",
+    observer: str | Observer = "proposed",
     *,
     s_max: float = 64.0,
     rtol: float = 1e-6,
@@ -324,8 +355,8 @@ def inertia_scale(
     ----------
     loop : LinearLoop
         The loop at ``s = 1`` (its ``M`` is the actual inertia).
-    observer : {"proposed", "chen"}
-        Which observer closes the inner loop.
+    observer : str or Observer
+        Which observer closes the inner loop (:meth:`LinearLoop.observer`).
     s_max : float
         End of the scan.
     rtol : float
@@ -342,7 +373,7 @@ def inertia_scale(
     >>> r.actual_stable, 5 < r.admissible < 20
     (True, True)
     """
-    observer = OBSERVERS.check(observer)
+    obs = loop.observer(observer)
     ratios = np.linalg.eigvals(np.linalg.solve(loop.M_bar, loop.M)).real
     spread = float(np.log(ratios.max() / ratios.min()))
     if spread > 0:
@@ -352,7 +383,7 @@ def inertia_scale(
     def max_real(s: float) -> float:
         if s not in seen:
             scaled = loop.with_inertia(geodesic(loop.M_bar, loop.M, s), f"{loop.label}, s = {s:g}")
-            seen[s] = closed_loop_poles(scaled, observer).max_real
+            seen[s] = closed_loop_poles(scaled, obs).max_real
         return seen[s]
 
     grid = np.unique(np.concatenate([np.linspace(0.0, 2.0, 17), np.geomspace(2.0, 64.0, 21)]))
@@ -369,7 +400,7 @@ def inertia_scale(
             mid = 0.5 * (low + high)
             low, high = (mid, high) if max_real(mid) < 0 else (low, mid)
     return InertiaScale(
-        observer,
+        obs.name,
         low,
         high,
         float(s_max),
@@ -387,4 +418,5 @@ __all__ = [
     "closed_loop_matrix",
     "closed_loop_poles",
     "inertia_scale",
+    "rest_state",
 ]

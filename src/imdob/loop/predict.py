@@ -14,7 +14,8 @@ from typing import Any
 import numpy as np
 
 from imdob.errors import InputError
-from imdob.loop.linear import OBSERVERS, LinearLoop
+from imdob.loop.linear import LinearLoop
+from imdob.observer import Observer
 
 
 @dataclass(frozen=True)
@@ -90,7 +91,7 @@ class SteadyStatePrediction:
 
 def predict_steady_state(
     loop: LinearLoop,
-    observer: str,
+    observer: str | Observer,
     disturbance: Sequence[Any],
     reference: Sequence[Any] = (),
     *,
@@ -104,8 +105,8 @@ def predict_steady_state(
     ----------
     loop : LinearLoop
         The linearised loop.
-    observer : {"proposed", "chen"}
-        Which observer closes the inner loop.
+    observer : str or Observer
+        Which observer closes the inner loop (:meth:`LinearLoop.observer`).
     disturbance, reference : sequence of Signal
         One :class:`~imdob.scenario.model.Signal` per loop channel (``tau_d`` [N m], ``qd`` [rad]).
     window : (float, float)
@@ -129,6 +130,7 @@ def predict_steady_state(
     True
     """
     n = loop.n
+    obs = loop.observer(observer)
     if len(disturbance) != n or (reference and len(reference) != n):
         raise InputError.rule("signals", f"have one entry per loop channel ({n})", len(disturbance))
     t = np.linspace(window[0], window[1], samples)
@@ -139,7 +141,7 @@ def predict_steady_state(
         ("reference", reference, "e/qd"),
     ):
         for w, phasor in _phasors(signals, n).items():
-            G = loop.response(np.array([1j * w]), observer)[name][0]
+            G = loop.response(np.array([1j * w]), obs)[name][0]
             e = G @ phasor
             if w == 0.0:
                 totals[source] += np.real(e)[:, None]
@@ -149,7 +151,7 @@ def predict_steady_state(
     peak = np.max(np.abs(totals["disturbance"]), axis=1)
     both = np.max(np.abs(totals["disturbance"] + totals["reference"]), axis=1)
     return SteadyStatePrediction(
-        observer,
+        obs.name,
         tuple(rows),
         peak,
         both,
@@ -173,28 +175,31 @@ def _phasors(signals: Sequence[Any], n: int) -> dict[float, np.ndarray]:
     return dict(sorted(out.items()))
 
 
-def notch_depths(loop: LinearLoop) -> tuple[NotchDepth, ...]:
-    """:class:`NotchDepth` of both observers at each internal-model frequency (0 included).
+def notch_depths(loop: LinearLoop, frequencies: Sequence[float]) -> tuple[NotchDepth, ...]:
+    """:class:`NotchDepth` of every observer of the loop at each frequency (0 included).
 
     Parameters
     ----------
     loop : LinearLoop
         The linearised loop.
+    frequencies : sequence of float
+        ``w >= 0`` [rad/s] (the internal-model frequencies in
+        :func:`~imdob.loop.analysis.loop_analysis`).
 
     Returns
     -------
     tuple of NotchDepth
-        Proposed first, then Chen, each in the order of the frequency set.
+        Per observer of the loop, in its order, the frequencies in the given order.
     """
-    w = np.array(loop.internal_model.disturbance.frequencies)
+    w = np.array(frequencies, dtype=float)
     s = 1j * w
     ct_mag = np.linalg.svd(loop.computed_torque_error(s), compute_uv=False)[:, 0]
     out = []
-    for obs in OBSERVERS:
+    for obs in loop.observers:
         g = loop.response(s, obs)["e/tau_d"]
         mags = np.linalg.svd(g, compute_uv=False)[:, 0]
         out += [
-            NotchDepth(obs, float(wk), float(mk), float(ck))
+            NotchDepth(obs.name, float(wk), float(mk), float(ck))
             for wk, mk, ck in zip(w, mags, ct_mag, strict=True)
         ]
     return tuple(out)

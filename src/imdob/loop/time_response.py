@@ -4,10 +4,13 @@ The interconnection of :func:`imdob.loop.blocks.closed_loop_system` (fixed ``M(q
 ``M-bar(q*)``) is driven by the reference and by the *lumped* disturbance the linear model
 leaves out of the plant, evaluated along the reference:
 
-* proposed observer: ``tau_d - N(qd, qd')`` (``N-bar`` cancels inside the law);
-* Chen's observer: ``tau_d - N(qd, qd') + N-bar(qd, qd')`` (its law feeds ``N-bar`` forward);
+* ``tau_d - N(qd, qd')`` for an observer whose law cancels ``N-bar`` (the paper's);
+* ``tau_d - N(qd, qd') + N-bar(qd, qd')`` for one that feeds ``N-bar`` forward (Chen's:
+  :attr:`ErrorForm.uses_bias <imdob.observer.base.ErrorForm>` of its nonlinear law);
 
-from the scenario's initial state (``zeta(0) = q'(0)``, ``eta(0) = 0``, Chen's ``d-hat(0) = 0``).
+from the scenario's initial state, the observer at rest (``d-hat(0) = 0``: its state
+:func:`~imdob.loop.poles.rest_state` at ``q'(0)``; ``zeta(0) = q'(0)``, ``eta(0) = 0`` for the
+paper's, ``z(0) = -X q'(0)`` for Chen's).
 The nominal response ``q-bar`` is computed torque on the nominal linear plant,
 ``e'' + kd e' + kp e = 0``. Metrics follow ``imdob simulate`` (docs/theory.md, section 12): rms
 over the whole
@@ -28,12 +31,14 @@ from scipy.linalg import expm
 
 from imdob.loop import figures
 from imdob.loop.blocks import closed_loop_system
-from imdob.loop.linear import OBSERVERS, LinearLoop, Observer
+from imdob.loop.linear import LinearLoop
+from imdob.loop.poles import rest_state
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
+    from imdob.observer import Observer
     from imdob.scenario.model import Scenario
 
 
@@ -41,11 +46,13 @@ if TYPE_CHECKING:  # pragma: no cover
 class LinearTimeResponse:
     """Tracking error of the linear loop on the scenario's sample grid.
 
-    ``e`` and ``e_nominal`` have shape ``(n, samples)``; ``q - q-bar = e_nominal - e``.
+    ``observer`` is the observer's name, ``parameters`` its table
+    (:meth:`~imdob.observer.base.Observer.to_table`). ``e`` and ``e_nominal`` have shape ``(n,
+    samples)``; ``q - q-bar = e_nominal - e``.
     """
 
     observer: str
-    sigma: float
+    parameters: dict[str, Any]
     t: np.ndarray
     e: np.ndarray
     e_nominal: np.ndarray
@@ -76,7 +83,7 @@ class LinearTimeResponse:
         """
         return {
             "observer": self.observer,
-            "sigma": self.sigma,
+            "parameters": dict(self.parameters),
             "samples": int(self.t.size),
             "t_final": float(self.t[-1]),
             "rms_error": self.rms_error.tolist(),
@@ -85,15 +92,13 @@ class LinearTimeResponse:
             "wall_seconds": self.wall_seconds,
         }
 
-    def plot(
-        self, other: LinearTimeResponse | None = None, ax: Sequence[Axes] | None = None
-    ) -> Figure:
+    def plot(self, *others: LinearTimeResponse, ax: Sequence[Axes] | None = None) -> Figure:
         """``e(t)`` and ``max |e|`` against time: :func:`imdob.loop.figures.time_error`.
 
         Parameters
         ----------
-        other : LinearTimeResponse, optional
-            A second run on the same axes (e.g. Chen's: a linear Fig. 7).
+        *others : LinearTimeResponse
+            More runs on the same axes (e.g. Chen's: a linear Fig. 7).
         ax : pair of matplotlib.axes.Axes, optional
             Draw here (linear axis, log axis); default a new figure.
 
@@ -101,11 +106,11 @@ class LinearTimeResponse:
         -------
         matplotlib.figure.Figure
         """
-        return figures.time_error(self, other, ax=ax)
+        return figures.time_error(self, *others, ax=ax)
 
 
 def linear_time_response(
-    scenario: Scenario, observer: Observer = "proposed", *, loop: LinearLoop | None = None
+    scenario: Scenario, observer: str | Observer = "proposed", *, loop: LinearLoop | None = None
 ) -> LinearTimeResponse:
     """Simulate the linearised closed loop over the scenario's grid (see module docstring).
 
@@ -113,8 +118,8 @@ def linear_time_response(
     ----------
     scenario : Scenario
         Reference, disturbance, initial state, grid and the arm models.
-    observer : {"proposed", "chen"}
-        Which observer closes the inner loop.
+    observer : str or Observer
+        Which observer closes the inner loop (:meth:`LinearLoop.observer`).
     loop : LinearLoop, optional
         The coupled loop (default :meth:`LinearLoop.from_scenario` at the default ``q*``).
 
@@ -129,30 +134,29 @@ def linear_time_response(
     >>> bool(4e-4 < r.ss_max_error.max() < 7e-4)     # Fig. 7: about 5e-4 rad for Chen
     True
     """
-    observer = OBSERVERS.check(observer)
     start = time.perf_counter()
     loop = LinearLoop.from_scenario(scenario) if loop is None else loop
+    obs = loop.observer(observer)
     t = scenario.time_grid
     ref = scenario.reference
     qd, dqd, ddqd = (np.array([r.derivative(t, k) for r in ref]) for k in (0, 1, 2))
     lumped = np.array([d.derivative(t) for d in scenario.disturbance])
     actual = scenario.arm("actual")
     nominal = scenario.arm("nominal")
+    feeds_bias = obs.error_form(loop.n, loop.kp, loop.kd).uses_bias
     for k in range(t.size):
         lumped[:, k] -= actual.bias(qd[:, k], dqd[:, k])
-        if observer == "chen":
+        if feeds_bias:
             lumped[:, k] += nominal.bias(qd[:, k], dqd[:, k])
-    sys = closed_loop_system(loop, observer)
+    sys = closed_loop_system(loop, obs)
     x0 = np.zeros(sys.nstates)
     for i in range(loop.n):
         x0[sys.state_labels.index(f"plant_q[{i}]")] = scenario.q0[i]
         x0[sys.state_labels.index(f"plant_dq[{i}]")] = scenario.dq0[i]
-        if observer == "proposed":  # zeta(0) = q'(0): the filter starts at rest
-            x0[sys.state_labels.index(f"zeta_filter_zeta[{i}]")] = scenario.dq0[i]
-    if observer == "chen":  # d-hat(0) = z(0) + X q'(0) = 0
-        z0 = -loop.chen_X @ np.asarray(scenario.dq0, dtype=float)
-        for i in range(loop.n):
-            x0[sys.state_labels.index(f"chen_observer_z[{i}]")] = z0[i]
+    system = obs.linear_system(loop)
+    rest = rest_state(system) @ np.asarray(scenario.dq0, dtype=float)  # d-hat(0) = 0
+    for name, value in zip(system.state_names, rest, strict=True):
+        x0[sys.state_labels.index(f"observer_{name}")] = value
     u = np.vstack([qd, dqd, ddqd, lumped])
     e = control.forced_response(sys, t, u, X0=x0).outputs[: loop.n]
     A = np.array([[0.0, 1.0], [-scenario.kp, -scenario.kd]])
@@ -164,7 +168,7 @@ def linear_time_response(
     for k in range(1, t.size):  # uniform grid: powers of one step
         states[k] = step @ states[k - 1]
     return LinearTimeResponse(
-        observer, loop.sigma, t, e, states[:, 0, :].T, time.perf_counter() - start
+        obs.name, obs.to_table(), t, e, states[:, 0, :].T, time.perf_counter() - start
     )
 
 

@@ -16,7 +16,9 @@ cancellation from ``L_i = [C K_ii + C^2 det K] / (1 + C K_jj)``:
 
     L_i = Nc (P_ii Dc d + Nc det P) / (Dc d (Dc d + Nc P_jj)).
 
-These are the same transfer functions the :mod:`control` interconnections of
+The factors are exact formulas of these two observers (:data:`EXACT`); other observers have
+their state-space interconnections (:mod:`imdob.loop.blocks`) and imdob's own margins, which need
+no polynomials. These are the same transfer functions the :mod:`control` interconnections of
 :mod:`imdob.loop.blocks` realise (a test checks it), with exact coefficients, for use with
 python-control's tools. Those tools work on the expanded polynomials, whose internal-model
 factor ``prod (p^2 + sigma^2 w_k^2)`` loses its roots in rounding as ``sigma`` shrinks (below
@@ -32,9 +34,13 @@ import control
 import numpy as np
 
 from imdob.errors import InputError
-from imdob.loop.linear import OBSERVERS, LinearLoop, Observer
+from imdob.loop.linear import LinearLoop
+from imdob.observer import ChenObserver, InternalModelObserver, Observer
 
 Poly = np.ndarray  # coefficients, highest power first
+
+#: The observer classes whose loop polynomials have exact formulas here (module docstring).
+EXACT: tuple[type[Observer], ...] = (InternalModelObserver, ChenObserver)
 
 
 def _add(*polys: Poly) -> Poly:
@@ -70,7 +76,7 @@ class LoopPolynomials:
 
 def loop_polynomials(
     loop: LinearLoop,
-    observer: Observer = "proposed",
+    observer: str | Observer = "proposed",
     *,
     outer: bool = False,
     time_scale: float | None = None,
@@ -81,12 +87,13 @@ def loop_polynomials(
     ----------
     loop : LinearLoop
         The linearised loop.
-    observer : {"proposed", "chen"}
-        Which observer closes the inner loop.
+    observer : str or Observer
+        Which observer closes the inner loop (:meth:`LinearLoop.observer`): an instance of
+        one of :data:`EXACT`.
     outer : bool
         Close the computed-torque loop too (``L_full``); default: ``tau_r`` frozen (``L``).
     time_scale : float, optional
-        Default ``loop.sigma``.
+        Default the internal-model observer's ``sigma`` (the loop's, for Chen's).
 
     Returns
     -------
@@ -95,21 +102,29 @@ def loop_polynomials(
     n = loop.n
     if n > 2:
         raise InputError.rule("loop size", "be 1 or 2 for transfer functions", n)
-    t = loop.sigma if time_scale is None else float(time_scale)
+    obs = loop.observer(observer)
+    if not isinstance(obs, EXACT):
+        names = ", ".join(c.name for c in EXACT)
+        raise InputError.rule("observer", f"be one of {names} for loop polynomials", obs.name)
+    if time_scale is None:
+        sigma_of = obs if isinstance(obs, InternalModelObserver) else loop.observer("proposed")
+        t = sigma_of.sigma
+    else:
+        t = float(time_scale)
     M_inv = np.linalg.inv(loop.M)
     Mb = loop.M_bar
     eye = np.eye(n)
     # A matrix polynomial is an array of shape (degree + 1, n, n), highest power first.
     outer_num = np.array([loop.kd * t, loop.kp * t * t])  # (kd s + kp) s^-2 = this / p^2
-    if OBSERVERS.check(observer) == "proposed":
-        im = loop.internal_model
+    if isinstance(obs, InternalModelObserver):
+        im = obs.internal_model
         Nc = im.p_alpha * (t / im.sigma) ** np.arange(
             im.nu + 1
         )  # p_alpha(sigma p / t) / (sigma / t)^nu
         Dc = np.ones(1)
         for w in im.disturbance.frequencies:
             Dc = np.polymul(Dc, [1.0, 0.0] if w == 0.0 else [1.0, 0.0, (t * w) ** 2])
-        c = loop.sigma / (loop.mu * t)  # F = (I + c p M-bar)^-1
+        c = obs.sigma / (obs.mu * t)  # F = (I + c p M-bar)^-1
         if n == 1:
             adj = np.array([[[0.0]], [[1.0]]])
             d = np.array([c * Mb[0, 0], 1.0])
@@ -124,7 +139,8 @@ def loop_polynomials(
             P = np.einsum("ij,kjl,lm->kim", Mb, p2_adj + od[:, None, None] * eye, M_inv)
             d = np.polymul(d, [1.0, 0.0, 0.0])
     else:
-        X, Lc = loop.chen_X, loop.chen_L
+        X = obs.gain(n)
+        Lc = X @ np.linalg.inv(Mb)
         Nc, Dc = np.array([t]), np.array([1.0, 0.0])  # 1/s = t/p
         if outer:  # (X p^2 + (p I + t L) M-bar (kd p + kp t)) M^-1 / p^2
             first = np.array([eye, t * Lc]) @ Mb / t  # (p I + t L) M-bar / t, degree 1
@@ -145,7 +161,7 @@ def loop_polynomials(
 
 def loop_transfer_function(
     loop: LinearLoop,
-    observer: Observer = "proposed",
+    observer: str | Observer = "proposed",
     *,
     joint: int | None = None,
     outer: bool = False,
@@ -157,15 +173,16 @@ def loop_transfer_function(
     ----------
     loop : LinearLoop
         The linearised loop.
-    observer : {"proposed", "chen"}
-        Which observer closes the inner loop.
+    observer : str or Observer
+        Which observer closes the inner loop (:meth:`LinearLoop.observer`): an instance of
+        one of :data:`EXACT`.
     joint : int, optional
         For a 2x2 loop, the loop-at-a-time ``L_i`` (0-based ``i``, the other loop closed);
         required when ``loop.n == 2``.
     outer : bool
         Close the computed-torque loop too (``L_full``).
     time_scale : float, optional
-        Default ``loop.sigma``.
+        Default as :func:`loop_polynomials`.
 
     Returns
     -------
@@ -176,16 +193,18 @@ def loop_transfer_function(
     --------
     >>> from imdob.observer.filter import InternalModel
     >>> im = InternalModel.design([0, 2, 3, 5], sigma=1e-3)
-    >>> loop = LinearLoop.siso(1.0, 1.0, kp=45, kd=10, mu=50, internal_model=im, chen_c=1000)
+    >>> observers = (InternalModelObserver(50, im), ChenObserver(1000))
+    >>> loop = LinearLoop.siso(1.0, 1.0, kp=45, kd=10, observers=observers)
     >>> L = loop_transfer_function(loop)            # p_alpha(p) / (D_sigma(p) (1 + p / 50))
     >>> L.num[0][0].size, L.den[0][0].size
     (8, 9)
     """
-    pol = loop_polynomials(loop, observer, outer=outer, time_scale=time_scale)
+    obs = loop.observer(observer)
+    pol = loop_polynomials(loop, obs, outer=outer, time_scale=time_scale)
     Nc, Dc, P, d = pol.Nc, pol.Dc, pol.P, pol.d
     if loop.n == 1:
         num, den = _mul(Nc, P[0][0]), _mul(Dc, d)
-        name = f"L_{observer}"
+        name = f"L_{obs.name}"
     else:
         if joint not in (0, 1):
             raise InputError.rule("joint", "be 1 or 2 for the coupled loop-at-a-time", joint)
@@ -194,9 +213,9 @@ def loop_transfer_function(
         Dd = _mul(Dc, d)
         num = _mul(Nc, _add(_mul(P[i][i], Dd), _mul(Nc, det_p)))
         den = _mul(Dd, _add(Dd, _mul(Nc, P[j][j])))
-        name = f"L{joint + 1}_{observer}"
+        name = f"L{joint + 1}_{obs.name}"
     scale = den[np.flatnonzero(den)[0]]
     return control.tf(_trim(num) / scale, _trim(den) / scale, inputs="u", outputs="y", name=name)
 
 
-__all__ = ["LoopPolynomials", "loop_polynomials", "loop_transfer_function"]
+__all__ = ["EXACT", "LoopPolynomials", "loop_polynomials", "loop_transfer_function"]

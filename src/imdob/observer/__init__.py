@@ -6,9 +6,20 @@ the order every table and figure lists them.
 
 from imdob.observer.base import OBSERVERS, Observer
 from imdob.observer.chen import ChenObserver
+from imdob.observer.dob import ClassicalDOB
+from imdob.observer.eso import ExtendedStateObserver
 from imdob.observer.internal_model import InternalModelObserver
 
 OBSERVERS.register(InternalModelObserver)
 OBSERVERS.register(ChenObserver)
+OBSERVERS.register(ClassicalDOB)
+OBSERVERS.register(ExtendedStateObserver)
 
-__all__ = ["OBSERVERS", "ChenObserver", "InternalModelObserver", "Observer"]
+__all__ = [
+    "OBSERVERS",
+    "ChenObserver",
+    "ClassicalDOB",
+    "ExtendedStateObserver",
+    "InternalModelObserver",
+    "Observer",
+]

@@ -104,6 +104,13 @@ class DiscretizationMethod(Protocol):
         """``(Psi, Phi)`` of the low-pass ``x' = (S / T)(u - x)`` (see the module above)."""
         ...
 
+    def lowpass_2x2(
+        self, a: float, b: float, c: float, d: float
+    ) -> tuple[tuple[float, float, float, float], tuple[float, float, float, float]]:
+        """:meth:`lowpass` of ``S = [[a, b], [c, d]]`` in closed form, each a row-major
+        4-tuple (pure Python, for the sample loop)."""
+        ...
+
 
 @dataclass(frozen=True)
 class LinearObserver:
@@ -376,6 +383,35 @@ class TableContext:
     disturbance_frequencies: tuple[float, ...]
     number: Callable[[str, Any], float]
 
+    def number_list(self, key: str, value: Any) -> list[float]:
+        """A non-empty array of numbers (``key[i]`` named in errors)."""
+        if not isinstance(value, list) or not value:
+            raise InputError.rule(key, "be a non-empty array of numbers", value)
+        return [self.number(f"{key}[{i}]", v) for i, v in enumerate(value)]
+
+    def complex_list(self, key: str, value: Any) -> list[complex]:
+        """A non-empty array of numbers or ``{re = .., im = ..}`` tables (complex roots)."""
+        if not isinstance(value, list) or not value:
+            raise InputError.rule(key, "be a non-empty array of numbers or {re, im} tables", value)
+        out: list[complex] = []
+        for i, v in enumerate(value):
+            sub = f"{key}[{i}]"
+            if isinstance(v, Mapping):
+                extra = set(v) - {"re", "im"}
+                if extra:
+                    raise InputError(
+                        f"unknown scenario key {sub + '.' + sorted(extra)[0]!r} (known: im, re)"
+                    )
+                out.append(
+                    complex(
+                        self.number(sub + ".re", v.get("re", 0.0)),
+                        self.number(sub + ".im", v.get("im", 0.0)),
+                    )
+                )
+            else:
+                out.append(complex(self.number(sub, v)))
+        return out
+
     def integer(self, key: str, value: Any, low: int = 1, high: int | None = None) -> int:
         """An integer in ``[low, high]`` (TOML integers only; ``True`` is not one)."""
         if isinstance(value, bool) or not isinstance(value, int):
@@ -459,6 +495,13 @@ class Observer(ABC):
     @abstractmethod
     def linear_system(self, loop: LoopData) -> LinearObserver:
         """The observer at ``q*`` from ``(q', tau)`` to ``d-hat`` (:class:`LinearObserver`)."""
+
+    def axis_zeros(self) -> tuple[float, ...]:
+        """The ``w >= 0`` [rad/s] with ``a(j w) = 0`` exactly in :meth:`frequency_terms`: the
+        poles of the loop ``L = K / a`` on the imaginary axis, around which Nyquist's contour
+        detours (default ``(0.0,)``: ``a`` has the factor ``s``, an observer that integrates).
+        """
+        return (0.0,)
 
     def two_time_scale(self, loop: LoopData) -> TwoTimeScale | None:
         """The closed loop as a singularly perturbed system, or ``None`` (plain eigenvalues).

@@ -26,7 +26,8 @@ Digital (docs/theory.md, section 10): the zeta filter is a matrix low-pass of th
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+import dataclasses
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar, Literal
 
@@ -49,6 +50,7 @@ from imdob.observer.base import (
     Vector,
 )
 from imdob.observer.filter import (
+    DisturbanceModel,
     InternalModel,
     output_row,
     shift_matrix,
@@ -81,6 +83,9 @@ class InternalModelObserver(Observer):
         ``Q_chi``: frequency set, ``alpha`` and ``sigma``.
     realization : {"scaled", "paper"}
         Coordinates of the filter states in the nonlinear simulation.
+    alpha_poles : tuple of complex, optional
+        The roots of ``p_alpha`` as given (written back by :meth:`to_table`); default: the
+        roots computed from ``internal_model.alpha`` (rounded: a multiple root splits).
 
     Examples
     --------
@@ -92,6 +97,7 @@ class InternalModelObserver(Observer):
     mu: float
     internal_model: InternalModel
     realization: Realization = "scaled"
+    alpha_poles: tuple[complex, ...] | None = None
 
     name: ClassVar[str] = "proposed"
     table: ClassVar[str] = "internal_model"
@@ -115,9 +121,7 @@ class InternalModelObserver(Observer):
     ) -> InternalModelObserver:
         """``mu``, ``sigma``, ``alpha_poles`` and ``frequencies`` (defaults: the paper's)."""
         if "frequencies" in table:
-            values = [
-                context.number(f"{key}.frequencies", v) for v in _items(table, key, "frequencies")
-            ]
+            values = context.number_list(f"{key}.frequencies", table["frequencies"])
             frequencies = validate_frequencies(values, f"{key}.frequencies")
         else:
             if not context.disturbance_frequencies:
@@ -127,12 +131,9 @@ class InternalModelObserver(Observer):
             frequencies = validate_frequencies(
                 sorted(context.disturbance_frequencies), f"{key}.frequencies (from the disturbance)"
             )
-        nu = InternalModel.design(frequencies, 0.5).nu
+        nu = DisturbanceModel.from_frequencies(frequencies).nu
         if "alpha_poles" in table:
-            poles = [
-                _complex(f"{key}.alpha_poles", v, context)
-                for v in _items(table, key, "alpha_poles")
-            ]
+            poles = context.complex_list(f"{key}.alpha_poles", table["alpha_poles"])
             validate_alpha_poles(poles, nu, f"{key}.alpha_poles")
         else:
             poles = [-1.0 + 0j] * nu
@@ -142,6 +143,7 @@ class InternalModelObserver(Observer):
         return cls(
             require_positive(f"{key}.mu", mu),
             InternalModel.design(frequencies, sigma, alpha_poles=poles),
+            alpha_poles=tuple(poles),
         )
 
     def to_table(self) -> dict[str, Any]:
@@ -150,7 +152,9 @@ class InternalModelObserver(Observer):
         im = self.internal_model
         poles = [
             float(p.real) if p.imag == 0 else {"re": float(p.real), "im": float(p.imag)}
-            for p in np.asarray(im.alpha_poles, dtype=complex)
+            for p in np.asarray(
+                im.alpha_poles if self.alpha_poles is None else self.alpha_poles, dtype=complex
+            )
         ]
         return {
             "mu": self.mu,
@@ -163,15 +167,20 @@ class InternalModelObserver(Observer):
         """A copy with ``mu``, ``sigma``, ``alpha_poles``, ``frequencies`` or ``realization``
         changed (``sigma`` alone keeps ``alpha_poles``)."""
         im = self.internal_model
-        frequencies = changes.pop("frequencies", im.disturbance.frequencies)
+        frequencies = changes.pop("frequencies", None)
         sigma = changes.pop("sigma", im.sigma)
-        poles = changes.pop("alpha_poles", im.alpha_poles)
-        if (
-            frequencies is not im.disturbance.frequencies
-            or sigma != im.sigma
-            or poles is not im.alpha_poles
-        ):
-            changes["internal_model"] = InternalModel.design(frequencies, sigma, alpha_poles=poles)
+        poles = changes.pop("alpha_poles", None)
+        if frequencies is not None or poles is not None:
+            design = self.alpha_poles if poles is None else poles
+            changes["internal_model"] = InternalModel.design(
+                im.disturbance.frequencies if frequencies is None else frequencies,
+                sigma,
+                alpha_poles=design,
+            )
+            changes["alpha_poles"] = None if design is None else tuple(complex(p) for p in design)
+        elif sigma != im.sigma:  # the same alpha coefficients, exactly
+            validate_sigma(sigma, im.nu, "sigma")
+            changes["internal_model"] = dataclasses.replace(im, sigma=sigma)
         return super().replace(**changes)  # type: ignore[return-value]
 
     @property
@@ -211,6 +220,10 @@ class InternalModelObserver(Observer):
     def horizon_frequency(self) -> float:
         """The fastest internal-model frequency [rad/s]."""
         return float(max(self.internal_model.disturbance.frequencies))
+
+    def axis_zeros(self) -> tuple[float, ...]:
+        """The internal-model frequencies [rad/s]: the zeros of ``1 - Q_chi`` (exact)."""
+        return tuple(self.internal_model.disturbance.frequencies)
 
     # ------------------------------------------------------------------ linear
     def frequency_terms(
@@ -478,21 +491,3 @@ def spectral_lowpass(
         phi += [f1, f2]
     n = lam.size
     return (V * psi[:n]) @ V.T, (V * phi[:n]) @ V.T
-
-
-def _items(table: Mapping[str, Any], key: str, name: str) -> Sequence[Any]:
-    value = table[name]
-    if not isinstance(value, list) or not value:
-        raise InputError.rule(f"{key}.{name}", "be a non-empty list", value)
-    return value
-
-
-def _complex(key: str, value: Any, context: TableContext) -> complex:
-    """A real number, or a ``{re, im}`` table."""
-    if isinstance(value, Mapping):
-        if set(value) != {"re", "im"}:
-            raise InputError.rule(key, "hold numbers or {re, im} tables", dict(value))
-        return complex(
-            context.number(f"{key}.re", value["re"]), context.number(f"{key}.im", value["im"])
-        )
-    return complex(context.number(key, value))

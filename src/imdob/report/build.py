@@ -306,7 +306,7 @@ def _run_stages(
 def _reproducibility(command_line: str, seconds: dict[str, float]) -> list[Block]:
     versions = _versions()
     return [
-        Heading("8. Reproducibility", 2),
+        Heading("9. Reproducibility", 2),
         Table(("package", "version"), tuple((k, v) for k, v in versions.items())),
         Paragraph("Command line:"),
         Code(command_line or "imdob report"),

@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import tomllib
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -31,10 +32,7 @@ from imdob.errors import (
 from imdob.observer import OBSERVERS, ChenObserver, InternalModelObserver, Observer
 from imdob.observer.base import TableContext
 from imdob.observer.filter import (
-    DisturbanceModel,
     InternalModel,
-    validate_alpha_poles,
-    validate_frequencies,
     validate_sigma,
 )
 from imdob.plant.base import Manipulator
@@ -160,9 +158,9 @@ class Scenario:
                 "controller.kp, controller.kd must make Ae = [[0, I], [-kp I, -kd I]] Hurwitz "
                 f"(kp > 0 and kd > 0), got kp = {self.kp!r}, kd = {self.kd!r}"
             )
-        require_positive("controller.mu", self.mu)
-        require_positive("controller.chen_c", self.chen_c)
-        require_open_interval("controller.sigma", self.sigma, 0.0, 1.0)
+        require_positive("observer.internal_model.mu", self.mu)
+        require_positive("observer.chen.c", self.chen_c)
+        require_open_interval("observer.internal_model.sigma", self.sigma, 0.0, 1.0)
         require_positive("simulation.t_final", self.t_final)
         if self.samples < 2:
             raise InputError.rule("simulation.samples", "be >= 2", self.samples)
@@ -173,7 +171,7 @@ class Scenario:
         require_open_interval("simulation.rtol", self.rtol, 0.0, 1.0)
         require_positive("simulation.atol", self.atol)
         # validates frequencies and alpha_poles now, then sigma against their order
-        validate_sigma(self.sigma, self.internal_model.nu, "controller.sigma")
+        validate_sigma(self.sigma, self.internal_model.nu, "observer.internal_model.sigma")
         if self.robot is not None:
             self._check_joint_limits()
         if self.digital is not None:
@@ -211,7 +209,7 @@ class Scenario:
         """The filter ``Q_chi`` for this scenario's frequencies, ``alpha`` and ``sigma``."""
         return InternalModel.design(self.frequencies, self.sigma, alpha_poles=self.alpha_poles)
 
-    @cached_property
+    @property
     def observers(self) -> tuple[Observer, ...]:
         """One instance of every registered observer, in registry order, with this scenario's
         parameters (:data:`imdob.observer.OBSERVERS`)."""
@@ -220,7 +218,11 @@ class Scenario:
         out: list[Observer] = []
         for name, cls in OBSERVERS.items():
             if name == "proposed":
-                out.append(InternalModelObserver(self.mu, self.internal_model))
+                out.append(
+                    InternalModelObserver(
+                        self.mu, self.internal_model, alpha_poles=self.alpha_poles
+                    )
+                )
             elif name == "chen":
                 out.append(ChenObserver(self.chen_c))
             elif name in given:
@@ -236,8 +238,7 @@ class Scenario:
 
     def observer_context(self) -> TableContext:
         """What an observer's :meth:`~imdob.observer.base.Observer.from_table` may read."""
-        found = set().union(*(d.frequencies() for d in self.disturbance))
-        return TableContext(self.n, tuple(sorted(found)), parse_value)
+        return _observer_context(self.reference, self.disturbance)
 
     def arm(self, which: str) -> Manipulator:
         """The nominal (model, ``M-bar``) or actual (plant, ``M``) arm of the scenario.
@@ -329,6 +330,8 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
         raise InputError(
             f"--scenario must be a readable file, got {str(path)!r}: {exc.strerror}"
         ) from None
+    for note in move_legacy_keys(user, file.name):
+        warnings.warn(note, FutureWarning, stacklevel=2)
     plant = user.get("plant")
     if is_robot_plant(plant):
         base = robot_template(plant["robot"], file.parent)
@@ -383,7 +386,7 @@ def scenario_template_text() -> str:
         if line.startswith("name = "):
             lines += [
                 "# name: the report's title and folder (reports/<name>/). Left out, a scenario",
-                "# file is named after the file itself (mine.toml -> \"mine\").",
+                '# file is named after the file itself (mine.toml -> "mine").',
                 "# " + line,
             ]
         elif line.startswith("description = "):
@@ -394,7 +397,22 @@ def scenario_template_text() -> str:
             ]
         else:
             lines.append(line)
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines + observer_table_comments(load_scenario())) + "\n"
+
+
+def observer_table_comments(scenario: Scenario) -> list[str]:
+    """Commented ``[observer.<table>]`` tables, with the defaults and a line per key, for the
+    registered observers other than the internal-model one and Chen's (scenario templates)."""
+    lines: list[str] = []
+    for observer in scenario.observers:
+        if observer.name in ("proposed", "chen"):
+            continue
+        lines += ["", f"# {observer.help}; uncomment to change its defaults."]
+        lines.append(f"# [observer.{observer.table}]")
+        table = observer.to_table()
+        for key, doc in observer.keys.items():
+            lines.append(f"# {key} = {table[key]!r}   # {doc}")
+    return lines
 
 
 def scenario_from_mapping(data: Mapping[str, Any], base: Path | None = None) -> Scenario:
@@ -412,31 +430,33 @@ def scenario_from_mapping(data: Mapping[str, Any], base: Path | None = None) -> 
     Scenario
     """
     robot_arm = is_robot_plant(data.get("plant"))
-    _check_keys(data, "", _ROBOT_SCHEMA if robot_arm else _SCHEMA)
+    observer_schema = {cls.table: set(cls.keys) for cls in OBSERVERS.values()}
+    _check_keys(
+        data, "", {**(_ROBOT_SCHEMA if robot_arm else _SCHEMA), "observer": observer_schema}
+    )
     plant = data["plant"]
     robot = robot_plant_from_mapping(plant, base) if robot_arm else None
+    tables = data.get("observer", {})
     ctrl = data["controller"]
     initial = data["initial"]
     sim = data["simulation"]
     reference = tuple(_signal(r, f"reference[{i}]") for i, r in enumerate(data["reference"]))
     disturbance = tuple(_signal(r, f"disturbance[{i}]") for i, r in enumerate(data["disturbance"]))
-    if "frequencies" in ctrl:
-        key = "controller.frequencies"
-        frequencies = tuple(validate_frequencies(_number_list(ctrl["frequencies"], key), key))
-    else:
-        found = set().union(*(d.frequencies() for d in disturbance))
-        if not found:
-            raise InputError.rule(
-                "controller.frequencies", "be given when the disturbance is zero", []
-            )
-        key = "controller.frequencies (from the disturbance)"
-        frequencies = tuple(validate_frequencies(sorted(found), key))
-    nu = DisturbanceModel(frequencies).nu
-    if "alpha_poles" in ctrl:
-        alpha_poles = tuple(_complex_list(ctrl["alpha_poles"], "controller.alpha_poles"))
-        validate_alpha_poles(alpha_poles, nu, "controller.alpha_poles")
-    else:
-        alpha_poles = (-1.0 + 0j,) * nu
+    context = _observer_context(reference, disturbance)
+    # the internal-model observer and Chen's are read by their plug-ins, from their tables or
+    # from the older [controller] keys
+    legacy = {table: {} for table, _ in LEGACY_OBSERVER_KEYS.values()}
+    for old, (table, key) in LEGACY_OBSERVER_KEYS.items():
+        if old in ctrl:
+            legacy[table][key] = ctrl[old]
+    proposed = InternalModelObserver.from_table(
+        {**legacy["internal_model"], **tables.get("internal_model", {})},
+        "observer.internal_model",
+        context,
+    )
+    chen = ChenObserver.from_table(
+        {**legacy["chen"], **tables.get("chen", {})}, "observer.chen", context
+    )
     return Scenario(
         name=_string(data["name"], "name"),
         description=_string(data.get("description", ""), "description"),
@@ -456,11 +476,11 @@ def scenario_from_mapping(data: Mapping[str, Any], base: Path | None = None) -> 
         disturbance=disturbance,
         kp=parse_value("controller.kp", ctrl["kp"]),
         kd=parse_value("controller.kd", ctrl["kd"]),
-        mu=parse_value("controller.mu", ctrl["mu"]),
-        sigma=parse_value("controller.sigma", ctrl["sigma"]),
-        alpha_poles=alpha_poles,
-        frequencies=frequencies,
-        chen_c=parse_value("controller.chen_c", ctrl["chen_c"]),
+        mu=proposed.mu,
+        sigma=proposed.sigma,
+        alpha_poles=proposed.alpha_poles or (),
+        frequencies=proposed.internal_model.disturbance.frequencies,
+        chen_c=chen.c,
         q0=tuple(_number_list(initial["q"], "initial.q")),
         dq0=tuple(_number_list(initial["dq"], "initial.dq")),
         t_final=parse_value("simulation.t_final", sim["t_final"]),
@@ -469,7 +489,80 @@ def scenario_from_mapping(data: Mapping[str, Any], base: Path | None = None) -> 
         atol=parse_value("simulation.atol", sim["atol"]),
         robot=robot,
         digital=digital_from_mapping(data["digital"]) if "digital" in data else None,
+        observer_settings=_other_observers(tables, context),
     )
+
+
+#: The keys of ``[observer.internal_model]`` and ``[observer.chen]`` and their older spelling
+#: in ``[controller]`` (still read, with a deprecation note, by :func:`load_scenario`).
+LEGACY_OBSERVER_KEYS: dict[str, tuple[str, str]] = {
+    "mu": ("internal_model", "mu"),
+    "sigma": ("internal_model", "sigma"),
+    "alpha_poles": ("internal_model", "alpha_poles"),
+    "frequencies": ("internal_model", "frequencies"),
+    "chen_c": ("chen", "c"),
+}
+
+
+def _observer_context(reference: Sequence[Signal], disturbance: Sequence[Signal]) -> TableContext:
+    """What the observers' ``from_table`` read: joints, disturbance frequencies, the parser."""
+    found = set().union(*(d.frequencies() for d in disturbance))
+    return TableContext(len(reference), tuple(sorted(found)), parse_value)
+
+
+def _other_observers(tables: Mapping[str, Any], context: TableContext) -> tuple[Observer, ...]:
+    """The observers other than the internal-model one and Chen's, from their tables."""
+    return tuple(
+        cls.from_table(tables[cls.table], f"observer.{cls.table}", context)
+        for cls in OBSERVERS.values()
+        if cls.name not in ("proposed", "chen") and cls.table in tables
+    )
+
+
+def move_legacy_keys(user: dict[str, Any], source: str) -> list[str]:
+    """Move a file's ``[controller]`` observer keys into their ``[observer.*]`` tables.
+
+    Parameters
+    ----------
+    user : dict
+        The parsed file, changed in place.
+    source : str
+        The file, for the message.
+
+    Returns
+    -------
+    list of str
+        One deprecation note per key moved.
+
+    Raises
+    ------
+    InputError
+        A key given in both places.
+    """
+    ctrl = user.get("controller")
+    notes: list[str] = []
+    if not isinstance(ctrl, dict):
+        return notes
+    observer = user.setdefault("observer", {})
+    if not isinstance(observer, dict):
+        return notes
+    for old, (table, key) in LEGACY_OBSERVER_KEYS.items():
+        if old not in ctrl:
+            continue
+        target = observer.setdefault(table, {})
+        if not isinstance(target, dict):
+            continue
+        if key in target:
+            raise InputError(
+                f"controller.{old} and observer.{table}.{key} must not both be given "
+                f"(they are the same parameter), got both in {source}"
+            )
+        target[key] = ctrl.pop(old)
+        notes.append(
+            f"{source}: controller.{old} is deprecated; write it as observer.{table}.{key} "
+            "(read as such; the old spelling goes in the next release)"
+        )
+    return notes
 
 
 _LINK_KEYS = {"m1", "m2", "l1", "l2", "I1", "I2", "lc1", "lc2"}
@@ -538,30 +631,6 @@ def _number_list(value: Any, key: str) -> list[float]:
     if not isinstance(value, list):
         raise InputError.rule(key, "be an array of numbers", value)
     return [parse_value(f"{key}[{i}]", v) for i, v in enumerate(value)]
-
-
-def _complex_list(value: Any, key: str) -> list[complex]:
-    """Numbers, or ``{re = .., im = ..}`` tables for complex roots."""
-    if not isinstance(value, list):
-        raise InputError.rule(key, "be an array of numbers or {re, im} tables", value)
-    out: list[complex] = []
-    for i, v in enumerate(value):
-        sub = f"{key}[{i}]"
-        if isinstance(v, Mapping):
-            extra = set(v) - {"re", "im"}
-            if extra:
-                raise InputError(
-                    f"unknown scenario key {sub + '.' + sorted(extra)[0]!r} (known: im, re)"
-                )
-            out.append(
-                complex(
-                    parse_value(sub + ".re", v.get("re", 0.0)),
-                    parse_value(sub + ".im", v.get("im", 0.0)),
-                )
-            )
-        else:
-            out.append(complex(parse_value(sub, v)))
-    return out
 
 
 def _links(table: Mapping[str, Any], key: str) -> LinkParameters:

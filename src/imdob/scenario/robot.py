@@ -220,7 +220,11 @@ def robot_plant_from_mapping(plant: Mapping[str, Any], base: Path | None) -> Rob
     if payloads or mass_scale or armature is not None:
         changes = ArmChanges(tuple(payloads), mass_scale, armature, key="plant.actual")
     return RobotPlant(
-        source, gravity, actual_source, changes, tuple(mass_ranges)  # type: ignore[arg-type]
+        source,
+        gravity,
+        actual_source,
+        changes,
+        tuple(mass_ranges),  # type: ignore[arg-type]
     )
 
 
@@ -296,9 +300,7 @@ def robot_template(
             for w, f in TEMPLATE_DISTURBANCE[1:]
         ]
         disturbance.append({"offset": offset, "sinusoids": sinusoids})
-    q_start = [
-        round(float(home[i] + amplitude[i] * math.sin(phases[i])), 6) for i in range(n)
-    ]
+    q_start = [round(float(home[i] + amplitude[i] * math.sin(phases[i])), 6) for i in range(n)]
     name = resolved if resolved in ROBOTS else Path(resolved).stem
     return {
         "name": name,
@@ -306,13 +308,10 @@ def robot_template(
         "plant": {"robot": str(source), "gravity": list(DEFAULT_GRAVITY)},
         "reference": reference,
         "disturbance": disturbance,
-        "controller": {
-            "kp": 45.0,
-            "kd": 10.0,
-            "mu": 50.0,
-            "sigma": 0.01,
-            "chen_c": 1000.0,
-            "frequencies": [0.0, 2.0, 3.0, 5.0],
+        "controller": {"kp": 45.0, "kd": 10.0},
+        "observer": {
+            "internal_model": {"mu": 50.0, "sigma": 0.01, "frequencies": [0.0, 2.0, 3.0, 5.0]},
+            "chen": {"c": 1000.0},
         },
         "initial": {"q": q_start, "dq": [0.0] * n},
         "simulation": {"t_final": 10.0, "samples": 10001, "rtol": 1e-8, "atol": 1e-10},
@@ -340,7 +339,7 @@ def robot_template_text(source: str, key: str = "plant.robot") -> str:
         "(edit, then imdob report --scenario FILE).",
         "# Angles in rad, torques in N m, time in s.",
         "# name: the report's title and folder (reports/<name>/). Left out, a scenario file is",
-        "# named after the file itself (panda.toml -> \"panda\").",
+        '# named after the file itself (panda.toml -> "panda").',
         f"# name = {_toml(data['name'])}",
         f"# description = {_toml(data['description'])}",
         "",
@@ -372,9 +371,11 @@ def robot_template_text(source: str, key: str = "plant.robot") -> str:
                 f"offset = {_toml(entry['offset'])}",
                 f"sinusoids = {_toml(entry['sinusoids'])}",
             ]
-    for section in ("controller", "initial", "simulation"):
-        lines += ["", f"[{section}]"]
-        lines += [f"{k} = {_toml(v)}" for k, v in data[section].items()]
+    for section in ("controller", "observer", "initial", "simulation"):
+        tables = data[section] if section == "observer" else {"": data[section]}
+        for sub, table in tables.items():
+            lines += ["", f"[{section}.{sub}]" if sub else f"[{section}]"]
+            lines += [f"{k} = {_toml(v)}" for k, v in table.items()]
     return "\n".join(lines) + "\n"
 
 

@@ -1,16 +1,20 @@
-"""The closed loop plant + controller as an ODE: a fused fast form and a plain reference form.
+"""The fused 2-link closed loop, the fast paths of the simulator, and the run limits.
 
-:class:`FusedClosedLoop` compiles the 2-link arm of Section V and one controller of
-:mod:`imdob.controllers` into a scalar right-hand side with an analytic Jacobian -- what the
-simulator integrates. Its states are *error coordinates*,
+:class:`FusedClosedLoop` compiles the 2-link arm of Section V, the computed-torque outer loop
+and the paper's observer or Chen's (:mod:`imdob.observer.internal_model`,
+:mod:`imdob.observer.chen`) into a scalar right-hand side with an analytic Jacobian. It is a
+*fast path* (:data:`FAST_PATHS`): the simulator uses it where it is registered for the plant's
+type and the observer's name, and :class:`~imdob.simulation.generic_loop.GenericClosedLoop`,
+which runs any registered observer on any arm from its law in error coordinates, everywhere
+else; the tests check that both agree. Its states are the generic loop's *error
+coordinates*,
 
     y = (e1, e2, y_c),   e1 = qd - q,   e2 = qd' - q',
 
-with the controller state shifted the same way (``s = qd' - zeta`` for the proposed
-controller, ``z~ = z + X qd'`` for Chen's), so the small quantities every metric is about are
-integrated to the absolute tolerance itself rather than to ``rtol * |q|``. The filter states
-(``eta`` or ``chi``) are kept as they are. The laws are those of :mod:`imdob.controllers`,
-simplified only where the algebra is exact:
+with the observer state shifted the same way (``s = qd' - zeta`` for the proposed controller,
+``z~ = z + X qd'`` for Chen's), so the small quantities every metric is about are integrated
+to the absolute tolerance itself rather than to ``rtol * |q|``. The filter states (``eta``
+or ``chi``) are kept as they are. The laws, simplified only where the algebra is exact:
 
 * proposed controller: ``tau = tau_r - tau_p-hat + C x = M-bar v + (mu/sigma)(zeta - q') + C x``
   (``N-bar`` cancels), ``v = qd'' + kp e1 + kd e2``;
@@ -19,27 +23,22 @@ simplified only where the algebra is exact:
 
 The same code evaluates the torque on a whole sample grid (``numpy`` in place of ``math``), so
 the recorded ``tau`` is exactly the one integrated.
-
-:func:`reference_rhs` is the plain NumPy right-hand side in the paper's variables ``(q, q',
-x_c)``, built only from the controllers' readable methods: the oracle of the tests and the
-right-hand side of the python-control comparison in ``analysis/benchmark.py``.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from types import ModuleType
+from types import MappingProxyType, ModuleType
 
 import numpy as np
 
-from imdob.controllers import AnyController, ChenNDOB, ComputedTorque, InternalModelDOB
 from imdob.errors import InputError, require_positive
-from imdob.plant.base import Manipulator
+from imdob.observer import OBSERVERS, ChenObserver, InternalModelObserver, Observer
 from imdob.plant.two_link import TwoLinkArm
-from imdob.scenario.model import Signal, signals_at
+from imdob.scenario.model import Signal
 
 
 @dataclass(frozen=True)
@@ -172,14 +171,19 @@ class _Signals:
 
 
 class FusedClosedLoop:
-    """Plant (2-link arm) + controller + reference + disturbance as ``y' = f(t, y)``.
+    """Plant (2-link arm) + observer + reference + disturbance as ``y' = f(t, y)``.
 
     Parameters
     ----------
     plant : TwoLinkArm
         The arm the torque acts on (``actual``, or ``nominal`` for the paper's ``q-bar`` run).
-    controller : ComputedTorque or InternalModelDOB or ChenNDOB
-        Its model must be a :class:`TwoLinkArm` too.
+    observer : InternalModelObserver or ChenObserver or None
+        The paper's observer, Chen's, or ``None`` for computed torque alone; any other
+        observer has no fused path (one-line :class:`InputError`: use the generic loop).
+    model : TwoLinkArm
+        The controller's nominal arm (``M-bar``, ``N-bar``).
+    kp, kd : float
+        Gains of the outer loop (eq. 4).
     reference : sequence of Signal
         ``qd`` per joint.
     disturbance : sequence of Signal, optional
@@ -191,10 +195,9 @@ class FusedClosedLoop:
     Examples
     --------
     >>> from imdob.scenario.model import load_scenario
-    >>> from imdob.controllers import InternalModelDOB
     >>> s = load_scenario()
-    >>> loop = FusedClosedLoop(s.arm("actual"),
-    ...                        InternalModelDOB.from_scenario(s), s.reference, s.disturbance)
+    >>> loop = FusedClosedLoop(s.arm("actual"), s.observer("proposed"), s.arm("nominal"),
+    ...                        s.kp, s.kd, s.reference, s.disturbance)
     >>> y0 = loop.initial_state(np.array(s.q0), np.array(s.dq0))
     >>> loop.rhs(0.0, y0).shape, loop.jacobian(0.0, y0).shape
     ((20,), (20, 20))
@@ -203,34 +206,41 @@ class FusedClosedLoop:
     def __init__(
         self,
         plant: TwoLinkArm,
-        controller: AnyController,
+        observer: Observer | None,
+        model: TwoLinkArm,
+        kp: float,
+        kd: float,
         reference: Sequence[Signal],
         disturbance: Sequence[Signal] | None = None,
         *,
         limits: RunLimits | None = None,
     ) -> None:
-        outer = controller if isinstance(controller, ComputedTorque) else controller.outer
-        model = outer.model
         if not isinstance(plant, TwoLinkArm) or not isinstance(model, TwoLinkArm):
             raise InputError.rule("plant and model", "be TwoLinkArm instances", type(plant))
-        self.plant, self.model, self.controller = plant, model, controller
-        self.kp, self.kd = float(outer.kp), float(outer.kd)
+        if observer is not None:
+            OBSERVERS.check_instance(observer)
+            if type(observer) not in (InternalModelObserver, ChenObserver):  # not a subclass
+                raise InputError.rule(
+                    "observer", "have a fused 2-link path (proposed, chen or None)", observer.name
+                )
+        self.plant, self.model, self.observer = plant, model, observer
+        self.kp, self.kd = float(kp), float(kd)
         self.reference = _Signals(reference)
         self.disturbance = _Signals(disturbance)
         self.limits = RunLimits() if limits is None else limits
         self._plant_c = (plant.d1, plant.d3, plant.h, plant.k1, plant.k2)
         self._model_c = (model.d1, model.d3, model.h, model.k1, model.k2)
-        if isinstance(controller, InternalModelDOB):
-            self._setup_proposed(controller)
-        elif isinstance(controller, ChenNDOB):
-            self._setup_chen(controller)
+        if isinstance(observer, InternalModelObserver):
+            self._setup_proposed(observer)
+        elif isinstance(observer, ChenObserver):
+            self._setup_chen(observer)
         else:
             self.kind, self.n_obs, self.uses_bias = "ct", 0, True
         self.n_states = 4 + self.n_obs
         self._jac0 = self._constant_jacobian()
 
     # ------------------------------------------------------------------ set-up
-    def _setup_proposed(self, c: InternalModelDOB) -> None:
+    def _setup_proposed(self, c: InternalModelObserver) -> None:
         A, B, C = c.filter_matrices()
         nu = A.shape[0]
         shift, a = (A[0, 1] if nu > 1 else 1.0), -A[:, 0].copy()
@@ -242,9 +252,9 @@ class FusedClosedLoop:
         self._filter = (float(shift), tuple(a.tolist()), tuple(B[:, 0].tolist()))
         self._A, self._B = A, B[:, 0].copy()
 
-    def _setup_chen(self, c: ChenNDOB) -> None:
+    def _setup_chen(self, c: ChenObserver) -> None:
         self.kind, self.n_obs, self.uses_bias = "chen", 2, True
-        self.X = np.asarray(c.gain, dtype=float)
+        self.X = c.gain(2)
         self._X = tuple(self.X.ravel().tolist())
 
     def _constant_jacobian(self) -> np.ndarray:
@@ -261,9 +271,13 @@ class FusedClosedLoop:
 
     # ------------------------------------------------------------------ coordinates
     def initial_state(self, q0: np.ndarray, dq0: np.ndarray) -> np.ndarray:
-        """``y(0)`` for the arm at ``(q0, q0')`` and the controller's own initial state."""
-        xc = self.controller.initial_state(np.asarray(q0, float), np.asarray(dq0, float))
-        return self.to_error_coordinates(0.0, q0, dq0, xc)
+        """``y(0)`` for the arm at ``(q0, q0')`` and the observer's own initial state
+        (:class:`~imdob.observer.base.ErrorForm`'s ``x_c(0) = I_q q(0) + I_dq q'(0)``)."""
+        q0, dq0 = np.asarray(q0, float), np.asarray(dq0, float)
+        if self.observer is None:
+            return self.to_error_coordinates(0.0, q0, dq0, np.zeros(0))
+        form = self.observer.error_form(2, self.kp, self.kd)
+        return self.to_error_coordinates(0.0, q0, dq0, form.I_q @ q0 + form.I_dq @ dq0)
 
     def to_error_coordinates(
         self, t: float, q: np.ndarray, dq: np.ndarray, xc: np.ndarray
@@ -301,7 +315,7 @@ class FusedClosedLoop:
         }
         if self.kind == "proposed":
             out["zeta"] = dqd - np.array(rows[4:6])
-            label = self.controller.filter_state_name  # type: ignore[union-attr]
+            label = self.observer.filter_state_name  # type: ignore[union-attr]
             out[label] = Y[6:].reshape(2, self.nu, -1)
         elif self.kind == "chen":
             out["z"] = np.array(rows[4:6]) - self.X @ dqd
@@ -315,7 +329,7 @@ class FusedClosedLoop:
         """
         scale = np.ones(self.n_states)
         if self.kind == "proposed":
-            per_joint = self.controller.filter_state_scale()  # type: ignore[union-attr]
+            per_joint = self.observer.filter_state_scale()  # type: ignore[union-attr]
             scale[6:] = torque_scale * np.tile(per_joint, 2)
         elif self.kind == "chen":
             scale[4:] = torque_scale
@@ -458,32 +472,15 @@ def _inverse_2x2(m: np.ndarray) -> np.ndarray:
     return np.array([[d / det, -b / det], [-c / det, a / det]])
 
 
-def reference_rhs(
-    plant: Manipulator,
-    controller: AnyController,
-    reference: Sequence[Signal],
-    disturbance: Sequence[Signal] | None = None,
-) -> Callable[[float, np.ndarray], np.ndarray]:
-    """Plain NumPy ``x' = f(t, x)`` for ``x = (q, q', x_c)``, from the readable controllers.
-
-    Examples
-    --------
-    >>> from imdob.scenario.model import load_scenario
-    >>> from imdob.controllers import ChenNDOB
-    >>> s = load_scenario()
-    >>> f = reference_rhs(s.arm("actual"), ChenNDOB.from_scenario(s),
-    ...                   s.reference, s.disturbance)
-    >>> f(0.0, np.concatenate([s.q0, s.dq0, np.zeros(2)])).shape
-    (6,)
-    """
-    n = plant.n
-
-    def rhs(t: float, x: np.ndarray) -> np.ndarray:
-        q, dq, xc = x[:n], x[n : 2 * n], x[2 * n :]
-        ref = tuple(signals_at(reference, t, k) for k in range(3))
-        tau = controller.torque(q, dq, xc, ref)  # type: ignore[arg-type]
-        tau_d = signals_at(disturbance, t) if disturbance is not None else np.zeros(n)
-        ddq = np.linalg.solve(plant.inertia(q), tau + tau_d - plant.bias(q, dq))
-        return np.concatenate([dq, ddq, controller.state_derivative(q, dq, xc, tau)])
-
-    return rhs
+#: The fast paths of :func:`imdob.simulation.simulate.simulate`: ``(plant type, observer name
+#: or None for computed torque)`` -> a loop class with :class:`FusedClosedLoop`'s signature,
+#: used when the controller's model is of the plant's type too; every other pair runs on
+#: :class:`~imdob.simulation.generic_loop.GenericClosedLoop`. Each entry is tested against
+#: the generic loop (``tests/test_generic_loop.py``).
+FAST_PATHS: Mapping[tuple[type, str | None], type[FusedClosedLoop]] = MappingProxyType(
+    {
+        (TwoLinkArm, None): FusedClosedLoop,
+        (TwoLinkArm, "proposed"): FusedClosedLoop,
+        (TwoLinkArm, "chen"): FusedClosedLoop,
+    }
+)

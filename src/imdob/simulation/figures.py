@@ -99,14 +99,16 @@ def tracking(
 
 
 def _run_name(result: SimulationResult) -> str:
-    """The controller as a figure title names it."""
-    if result.controller == "proposed":
-        return f"proposed controller (σ = {result.sigma:g})"
-    if result.controller == "chen":
-        return f"Chen's controller (c = {result.scenario.chen_c:g})"
-    if result.controller == "nominal":
-        return "computed torque, nominal arm, no disturbance"
-    return "computed torque, actual disturbed arm"
+    """The controller as a figure title names it: the observer's label and its scalar
+    parameters (``proposed (internal model), mu = 50, sigma = 0.001``), or computed torque."""
+    observer = result.observer
+    if observer is None:
+        if result.controller == "nominal":
+            return "computed torque, nominal arm, no disturbance"
+        return "computed torque, actual disturbed arm"
+    table = observer.to_table().items()
+    scalars = [f"{k} = {v:g}" for k, v in table if isinstance(v, int | float)]
+    return ", ".join([observer.label, *scalars])
 
 
 def paper_figures(rep: PaperReproduction) -> dict[str, Figure]:

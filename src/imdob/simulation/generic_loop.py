@@ -1,28 +1,30 @@
-"""The closed loop plant + controller as an ODE for any ``n``-joint arm, with analytic Jacobian.
+"""The closed loop plant + observer as an ODE for any ``n``-joint arm, with analytic Jacobian.
 
-:class:`GenericClosedLoop` is :class:`~imdob.simulation.closed_loop.FusedClosedLoop` for any
-:class:`~imdob.plant.base.Manipulator` (the paper's arm, a URDF arm on Pinocchio): the same
-states, laws, methods and tolerance rules, written with ``(n,)`` vectors instead of the 2-link
-arm's scalars. The states are error coordinates,
+:class:`GenericClosedLoop` integrates any :class:`~imdob.plant.base.Manipulator` (the paper's
+arm, a URDF arm on Pinocchio) under computed torque and any registered observer
+(:data:`imdob.observer.OBSERVERS`), from the observer's law in error coordinates
+(:meth:`~imdob.observer.base.Observer.error_form`, :class:`~imdob.observer.base.ErrorForm`).
+The states are
 
     y = (e1, e2, y_c),   e1 = qd - q,   e2 = qd' - q'   (each ``(n,)``),
 
-with ``y_c = (s, x^1, ..., x^n)``, ``s = qd' - zeta``, for the proposed controller (``x^i`` the
-filter state of joint ``i``, ``eta^i`` or ``chi^i``, joint-major), ``y_c = z~ = z + X qd'`` for
-Chen's observer and nothing for computed torque. The laws of :mod:`imdob.controllers`, with the
-same exact simplifications:
+with the observer's ``k`` states ``y_c`` (``y_c = (s, x)``, ``s = qd' - zeta``, for the
+proposed controller, ``z~ = z + X qd'`` for Chen's, nothing for computed torque alone). With
+``v = qd'' + kp e1 + kd e2`` the right-hand side is the ErrorForm's,
 
-* proposed: ``tau = M-bar v + (mu/sigma)(zeta - q') + (I_n ⊗ C) x`` (``N-bar`` cancels),
-  ``s' = qd'' + (mu/sigma) M-bar^-1 (zeta - q')``, ``x^i' = A x^i + B tau^i``;
-* Chen: ``tau = M-bar v + N-bar - z~ + X e2``, ``z~' = -X (kp e1 + kd e2)``;
-* computed torque: ``tau = M-bar v + N-bar``,
+* ``m = M-bar(q) (v + P y) [+ N-bar(q, q')]``, ``tau = m + T y``, ``p = M-bar(q)^-1 W y``,
+* the plant's forward dynamics ``q'' = M(q)^-1 (tau + tau_d - N(q, q'))``
+  (``Manipulator.acceleration``, ``aba`` on Pinocchio),
+* ``e1' = e2``, ``e2' = qd'' - q''``, ``y_c' = A y + R (qd, qd', qd'') + G_acc q'' + G_p p +
+  G_m m``;
 
-with ``v = qd'' + kp e1 + kd e2``; the plant's acceleration is its forward dynamics
-(``Manipulator.acceleration``, ``aba`` on Pinocchio). The Jacobian follows by the chain rule
-through ``M``, ``N``, ``M-bar``, ``N-bar`` from the protocol's ``inertia_jacobian`` and
-``bias_jacobian``: with ``T = d tau/dy`` and ``q'' = M^-1 (tau + tau_d - N)``,
+computed torque alone is ``m = M-bar v + N-bar``, ``tau = m``. The Jacobian follows by the
+chain rule through ``M``, ``N``, ``M-bar``, ``N-bar`` from the protocol's ``inertia_jacobian``
+and ``bias_jacobian`` (``q = qd - e1``, ``q' = qd' - e2``):
 
-    d q''/dy = M^-1 T - (d q''/dq, d q''/dq', 0)   (q = qd - e1, q' = qd' - e2),
+    dm/dy = M-bar (dv/dy + P) - (d(M-bar u)/dq, 0, 0) [- (dN-bar/dq, dN-bar/dq', 0)],
+    u = v + P y,   d tau/dy = dm/dy + T,   dp/dy = M-bar^-1 W + (M-bar^-1 d(M-bar p)/dq, 0, 0),
+    d q''/dy = M^-1 d tau/dy - (d q''/dq, d q''/dq', 0),
     d q''/dq = -M^-1 (dN/dq + d(M q'')/dq),   d q''/dq' = -M^-1 dN/dq';
 
 :func:`acceleration_jacobian` takes ``d q''/dq``, ``d q''/dq'`` and ``M^-1`` from the plant in
@@ -33,14 +35,16 @@ scenario's tolerances), each a few dozen NumPy and Pinocchio calls whose Python-
 (about 4k instructions each) outweighs their arithmetic. So every part of ``f`` that is affine
 in ``y`` is one matrix-vector product (:meth:`GenericClosedLoop._affine_map`), the reference and
 disturbance one product with a basis of cosines and sines (:class:`SignalBank`), and the
-nonlinear parts enter ``f`` by one more product. Measured on the Panda with a payload, proposed
+nonlinear parts ``(q'', p, m)`` enter ``f`` by one more product (only ``q''`` when the
+observer needs neither ``p`` nor ``m``). Measured on the Panda with a payload, proposed
 controller, sigma = 0.01 (callgrind, instructions per call): ``rhs`` 225k -> 139k,
 ``jacobian`` 747k -> 451k, :meth:`GenericClosedLoop.from_error_coordinates` 371M -> 214M.
 
 The object has the interface :func:`imdob.simulation.simulate.simulate` integrates
 (``rhs``, ``jacobian``, ``initial_state``, ``tolerance_scale``,
-``from_error_coordinates``, ``n_obs``), so either loop can be handed to the same integrator;
-:class:`~imdob.simulation.closed_loop.DivergenceError` is raised the same way.
+``from_error_coordinates``, ``n_obs``), as the fast paths of
+:data:`imdob.simulation.closed_loop.FAST_PATHS` do, so any of them can be handed to the same
+integrator; :class:`~imdob.simulation.closed_loop.DivergenceError` is raised the same way.
 """
 
 from __future__ import annotations
@@ -53,8 +57,9 @@ from typing import NamedTuple
 import numpy as np
 from scipy.linalg.lapack import dposv
 
-from imdob.controllers import AnyController, ChenNDOB, ComputedTorque, InternalModelDOB
 from imdob.errors import InputError
+from imdob.observer import OBSERVERS, Observer
+from imdob.observer.base import ErrorForm
 from imdob.plant.base import Manipulator
 from imdob.scenario.model import Signal
 from imdob.simulation.closed_loop import DivergenceError, RunLimits
@@ -140,15 +145,44 @@ class SignalBank:
         return self.matrix @ self.basis(t)
 
 
+def computed_torque_form(n: int) -> ErrorForm:
+    """Computed torque alone as an :class:`ErrorForm` without observer states: ``tau = m =
+    M-bar v + N-bar``."""
+    none = np.zeros((0, n))
+    return ErrorForm(
+        T=np.zeros((n, 2 * n)),
+        P=np.zeros((n, 2 * n)),
+        W=None,
+        uses_bias=True,
+        A=np.zeros((0, 2 * n)),
+        R=np.zeros((0, 3 * n)),
+        G_acc=none,
+        G_p=none,
+        G_m=none,
+        E=np.zeros((0, 0)),
+        F_r=none,
+        F_dr=none,
+        I_q=none,
+        I_dq=none,
+        blocks=(),
+        state_scale=np.zeros(0),
+    )
+
+
 class GenericClosedLoop:
-    """Plant (any Manipulator) + controller + reference + disturbance as ``y' = f(t, y)``.
+    """Plant (any Manipulator) + observer + reference + disturbance as ``y' = f(t, y)``.
 
     Parameters
     ----------
     plant : Manipulator
         The arm the torque acts on (``actual``, or ``nominal`` for the paper's ``q-bar`` run).
-    controller : ComputedTorque or InternalModelDOB or ChenNDOB
-        Its model must have as many joints as the plant.
+    observer : Observer or None
+        An instance of a registered observer (:data:`imdob.observer.OBSERVERS`); ``None`` for
+        computed torque alone.
+    model : Manipulator
+        The controller's nominal arm (``M-bar``, ``N-bar``), with the plant's number of joints.
+    kp, kd : float
+        Gains of the outer loop (eq. 4).
     reference : sequence of Signal
         ``qd`` per joint.
     disturbance : sequence of Signal, optional
@@ -163,8 +197,8 @@ class GenericClosedLoop:
 
     >>> from imdob.scenario.model import load_scenario
     >>> paper = load_scenario()
-    >>> chen = GenericClosedLoop(paper.arm("actual"), ChenNDOB.from_scenario(paper),
-    ...                          paper.reference, paper.disturbance)
+    >>> chen = GenericClosedLoop(paper.arm("actual"), paper.observer("chen"), paper.arm("nominal"),
+    ...                          paper.kp, paper.kd, paper.reference, paper.disturbance)
     >>> chen.n_states, chen.jacobian(1.0, np.zeros(6)).shape
     (6, (6, 6))
     """
@@ -172,17 +206,21 @@ class GenericClosedLoop:
     def __init__(
         self,
         plant: Manipulator,
-        controller: AnyController,
+        observer: Observer | None,
+        model: Manipulator,
+        kp: float,
+        kd: float,
         reference: Sequence[Signal],
         disturbance: Sequence[Signal] | None = None,
         *,
         limits: RunLimits | None = None,
     ) -> None:
-        outer = controller if isinstance(controller, ComputedTorque) else controller.outer
-        self.plant, self.model, self.controller = plant, outer.model, controller
+        if observer is not None:
+            OBSERVERS.check_instance(observer)
+        self.plant, self.model, self.observer = plant, model, observer
         n = self.n = plant.n
-        if self.model.n != n:
-            raise InputError.rule("controller model", f"have the plant's {n} joints", self.model.n)
+        if model.n != n:
+            raise InputError.rule("model", f"have the plant's {n} joints", model.n)
         if len(reference) != n:
             raise InputError.rule("reference", f"have one entry per joint ({n})", len(reference))
         disturbance = [Signal(0.0)] * n if disturbance is None else list(disturbance)
@@ -190,8 +228,10 @@ class GenericClosedLoop:
             raise InputError.rule(
                 "disturbance", f"have one entry per joint ({n})", len(disturbance)
             )
-        self.kind = controller.name
-        self.kp, self.kd = float(outer.kp), float(outer.kd)
+        self.kind = "ct" if observer is None else observer.name
+        self.kp, self.kd = float(kp), float(kd)
+        form = computed_torque_form(n) if observer is None else observer.error_form(n, kp, kd)
+        self.form = form
         # rows (qd, qd', qd'', tau_d) over the basis; _affine_map folds them into L
         self.drive = SignalBank([(reference, 0), (reference, 1), (reference, 2), (disturbance, 0)])
         self.limits = RunLimits() if limits is None else limits
@@ -199,80 +239,60 @@ class GenericClosedLoop:
         # e1, e2, tau; a list, compared in Python (measured: 12k -> 8k instructions per check
         # against np.abs, <= and count_nonzero)
         self._bounds = np.repeat([lim.angle_error, lim.rate_error, lim.torque], n).tolist()
-        self.uses_bias = not isinstance(controller, InternalModelDOB)
-        if isinstance(controller, InternalModelDOB):
-            A, B, C = controller.filter_matrices()
-            self.nu = A.shape[0]
-            self.gain = controller.mu / controller.sigma
-            # all joints' filters: x' = (I_n ⊗ A) x + (I_n ⊗ B) tau, output (I_n ⊗ C) x
-            eye = np.eye(n)
-            self._A, self._B, self._C = np.kron(eye, A), np.kron(eye, B), np.kron(eye, C)
-            self.n_obs = n * (1 + self.nu)
-        elif isinstance(controller, ChenNDOB):
-            self.X = np.asarray(controller.gain, dtype=float)
-            self.n_obs = n
-        else:
-            self.n_obs = 0
-        self.n_states = 2 * n + self.n_obs
-        self._jac_lin, self._torque0 = self._linear_parts()
+        self.uses_bias = form.uses_bias
+        self.n_obs = form.k
+        self.n_states = 2 * n + form.k
+        self._uses_p = form.W is not None
+        self._uses_P = bool(np.any(form.P))
+        self._jac_lin = self._linear_jacobian()
         self._affine, self._rows = self._affine_map()
+        self._G, self._parts = self._nonlinear_map()
+        self._A0 = np.zeros((0, 0))  # A - G_m T where G_m reaches (set by _observer_terms)
+        if form.W is not None:
+            nonzero = np.flatnonzero(np.any(form.W != 0, axis=0))
+            self._W_head = form.W[:, : max(n, int(nonzero[-1]) + 1 if nonzero.size else 0)]
+        self._jacobian_terms = self._observer_terms()
         self._eye = np.eye(n)
-        if isinstance(controller, InternalModelDOB):
-            self._G = self._nonlinear_map()
+        self._E_inv = np.linalg.inv(form.E) if form.k else form.E
 
-    def _linear_parts(self) -> tuple[np.ndarray, np.ndarray]:
-        """The parts of ``df/dy`` and of ``T = d tau/dy`` that do not depend on the state.
-
-        The observer's part of the torque is linear in ``y``: it is ``T0 y`` with this ``T0``
-        (``(mu/sigma)(e2 - s) + (I_n ⊗ C) x`` or ``X e2 - z~``). The ``df/dy`` is that of the
-        affine part of ``f``: ``(I_n ⊗ A) + (I_n ⊗ B) T0`` in the filter rows.
-        """
+    def _linear_jacobian(self) -> np.ndarray:
+        """The part of ``df/dy`` that does not depend on the state: ``e1' = e2`` and the
+        observer's ``A``."""
         n, N = self.n, self.n_states
-        J, T = np.zeros((N, N)), np.zeros((n, N))
-        eye = np.eye(n)
-        J[:n, n : 2 * n] = eye
-        if isinstance(self.controller, InternalModelDOB):
-            T[:, n : 2 * n] = self.gain * eye
-            T[:, 2 * n : 3 * n] = -self.gain * eye
-            T[:, 3 * n :] = self._C
-            J[3 * n :, 3 * n :] = self._A
-            J[3 * n :] += self._B @ T
-        elif isinstance(self.controller, ChenNDOB):
-            J[2 * n :, :n] = -self.kp * self.X
-            J[2 * n :, n : 2 * n] = -self.kd * self.X
-            T[:, n : 2 * n] = self.X
-            T[:, 2 * n :] = -eye
-        return J, T
+        J = np.zeros((N, N))
+        J[:n, n : 2 * n] = np.eye(n)
+        J[2 * n :] = self.form.A
+        return J
 
     def _affine_map(self) -> tuple[np.ndarray, _Rows]:
         """``L`` and its row blocks: every quantity of :meth:`_evaluate` that is affine in ``y``
         is a block of ``L (y, basis(t))``, so one matrix-vector product replaces a dozen small
         NumPy operations per evaluation.
 
-        The blocks (:class:`_Rows`): ``(e1, e2, T0 y)``, what the run limits bound, then
-        ``T0 y + tau_d`` (so that one addition of the model torque completes the controller's
-        and the plant's torque); ``q``, ``q'``, ``v``; ``w = (mu/sigma)(zeta - q') =
-        (mu/sigma)(e2 - s)`` for the proposed controller; the affine part of ``f``. Entries
-        are exact copies where ``L`` has a single 1 in a row (``e1``, ``e2``).
+        The blocks (:class:`_Rows`): ``(e1, e2, T y)``, what the run limits bound, then
+        ``T y + tau_d`` (so that one addition of ``m`` completes the controller's and the
+        plant's torque); ``q``, ``q'``, ``u = v + P y``; ``W y`` when the observer has a ``p``;
+        the affine part of ``f``. Entries are exact copies where ``L`` has a single 1 in a row
+        (``e1``, ``e2``).
         """
-        n, N = self.n, self.n_states
+        n, N, form = self.n, self.n_states, self.form
         S = self.drive.matrix  # rows (qd, qd', qd'', tau_d) over the basis
         qd, dqd, ddqd, taud = (S[k * n : (k + 1) * n] for k in range(4))
         e1, e2, none = np.eye(n, N), np.eye(n, N, n), np.zeros_like(qd)
         f_drive = np.zeros((N, S.shape[1]))
         f_drive[n : 2 * n] = ddqd  # e2' = qd'' - q''
+        f_drive[2 * n :] = form.R @ S[: 3 * n]  # R (qd, qd', qd'')
         blocks = [
             (e1, none),
             (e2, none),
-            (self._torque0, none),
-            (self._torque0, taud),
+            (form.T, none),
+            (form.T, taud),
             (-e1, qd),
             (-e2, dqd),
-            (self.kp * e1 + self.kd * e2, ddqd),
+            (self.kp * e1 + self.kd * e2 + form.P, ddqd),
         ]
-        if isinstance(self.controller, InternalModelDOB):
-            f_drive[2 * n : 3 * n] = ddqd  # s' = qd'' + M-bar^-1 w
-            blocks.append((self.gain * (e2 - np.eye(n, N, 2 * n)), none))
+        if form.W is not None:
+            blocks.append((form.W, none))
         blocks.append((self._jac_lin, f_drive))
         L = np.block([[y_part, basis_part] for y_part, basis_part in blocks])
         w_end = L.shape[0] - N
@@ -283,91 +303,123 @@ class GenericClosedLoop:
             plant_tau=slice(3 * n, 4 * n),
             q=slice(4 * n, 5 * n),
             dq=slice(5 * n, 6 * n),
-            v=slice(6 * n, 7 * n),
+            u=slice(6 * n, 7 * n),
             w=slice(7 * n, w_end),
             f=slice(w_end, None),
         )
         return L, rows
 
-    def _nonlinear_map(self) -> np.ndarray:
-        """``G`` with ``f = (affine part) + G (q'', M-bar^-1 w, M-bar v)`` for the proposed
-        controller: ``-I`` into ``e2'``, ``I`` into ``s'``, ``I_n ⊗ B`` into the filters (one
-        product in place of three updates; measured: 27k -> 19k instructions)."""
-        n, N = self.n, self.n_states
-        G = np.zeros((N, 3 * n))
-        G[n : 2 * n, :n] = -np.eye(n)
-        G[2 * n : 3 * n, n : 2 * n] = np.eye(n)
-        G[3 * n :, 2 * n :] = self._B
-        return G
+    def _nonlinear_map(self) -> tuple[np.ndarray, tuple[str, ...]]:
+        """``G`` with ``f = (affine part) + G (q'', p, m)``: ``-I`` into ``e2'``, ``G_acc``,
+        ``G_p`` and ``G_m`` into ``y_c'`` (one product in place of three updates; measured:
+        27k -> 19k instructions), with the columns of ``p`` and ``m`` only when the observer
+        uses them. Without them ``f`` takes ``q''`` by one subtraction."""
+        n, form = self.n, self.form
+        columns = [np.vstack([np.zeros((n, n)), -np.eye(n), form.G_acc])]
+        parts = ["acc"]
+        if self._uses_p:
+            columns.append(np.vstack([np.zeros((2 * n, n)), form.G_p]))
+            parts.append("p")
+        if np.any(form.G_m):
+            columns.append(np.vstack([np.zeros((2 * n, n)), form.G_m]))
+            parts.append("m")
+        if parts == ["acc"] and not np.any(form.G_acc):
+            parts = []
+        return np.hstack(columns), tuple(parts)
+
+    def _observer_terms(self) -> list[tuple[str, slice, np.ndarray | None]]:
+        """``(name, rows, block)`` of ``G_m``, ``G_acc``, ``G_p`` (in this order): the span of
+        ``y_c'`` rows each reaches and its rows there, so that :meth:`jacobian` adds ``block (dm/dy,
+        d q''/dy, dp/dy)`` to those rows only (the proposed controller's ``G_p`` reaches the ``s``
+        rows, its ``G_m`` the filter rows and only the ``(e1, e2)`` columns of ``dm/dy``); a
+        block that is the identity is ``None`` (added without a product).
+
+        An observer's ``A`` holds ``G_m T`` (the torque's ``T y`` through ``G_m``): the ``G_m``
+        term is written as ``A_0 + G_m d tau/dy`` with ``A_0 = A - G_m T`` (:attr:`_A0`, in the
+        columns of ``dm/dy``), the torque's derivative summed before the product as the fused
+        loop does, which keeps the internal-model filter rows' Jacobian the same to the last bit
+        (LSODA's step count at sigma = 0.001 changes by tens of percent under perturbations of
+        ``df/dy`` of 1e-16 relative)."""
+        n, form = self.n, self.form
+        terms = []
+        for name, G in (("m", form.G_m), ("acc", form.G_acc), ("p", form.G_p)):
+            found = np.flatnonzero(np.any(G != 0, axis=1))
+            if found.size and (name != "p" or self._uses_p):
+                start, stop = int(found[0]), int(found[-1]) + 1
+                block = G[start:stop].copy()
+                identity = block.shape == (n, n) and np.array_equal(block, np.eye(n))
+                span = slice(2 * n + start, 2 * n + stop)
+                terms.append((name, span, None if identity and name != "m" else block))
+                if name == "m":
+                    width = self.n_states if self._uses_P else 2 * n
+                    self._A0 = form.A[start:stop, :width] - block @ form.T[:, :width]
+        return terms
 
     # ------------------------------------------------------------------ coordinates
     def initial_state(self, q0: np.ndarray, dq0: np.ndarray) -> np.ndarray:
-        """``y(0)`` for the arm at ``(q0, q0')`` and the controller's own initial state."""
+        """``y(0)`` for the arm at ``(q0, q0')`` and the observer's own initial state."""
         q0, dq0 = np.asarray(q0, dtype=float), np.asarray(dq0, dtype=float)
-        xc = self.controller.initial_state(q0, dq0)
+        xc = self.form.I_q @ q0 + self.form.I_dq @ dq0
         return self.to_error_coordinates(0.0, q0, dq0, xc)
 
     def to_error_coordinates(
         self, t: float, q: np.ndarray, dq: np.ndarray, xc: np.ndarray
     ) -> np.ndarray:
-        """``y`` from the paper's variables ``(q, q', x_c)`` at time ``t`` (one sample)."""
-        n = self.n
+        """``y`` from the physical variables ``(q, q', x_c)`` at time ``t`` (one sample):
+        ``y_c = E x_c + F_r qd + F_dr qd'``."""
+        n, form = self.n, self.form
         drive = self.drive.evaluate(t)
         r, dr = drive[:n], drive[n : 2 * n]
-        xc = np.asarray(xc, dtype=float)
-        head = [r - q, dr - dq]
-        if isinstance(self.controller, InternalModelDOB):
-            head += [dr - xc[:n], xc[n:]]
-        elif isinstance(self.controller, ChenNDOB):
-            head.append(xc + self.X @ dr)
-        return np.concatenate(head)
+        yc = form.E @ np.asarray(xc, dtype=float) + form.F_r @ r + form.F_dr @ dr
+        return np.concatenate([r - q, dr - dq, yc])
 
     def from_error_coordinates(self, t: np.ndarray, Y: np.ndarray) -> dict[str, np.ndarray]:
-        """The paper's variables on a grid: ``Y`` is ``(n_states, K)``; arrays are ``(n, K)``.
+        """The physical variables on a grid: ``Y`` is ``(n_states, K)``; arrays are ``(n, K)``.
 
         Returns ``q``, ``dq``, ``qd``, ``e`` (``= qd - q``), ``tau``, ``tau_d`` and the
-        controller states (``zeta`` and ``eta``/``chi`` of shape ``(n, nu, K)``, or ``z``). The
-        torque is :meth:`_model_torques` plus ``T0 Y``, as in :meth:`rhs`.
+        observer's named state blocks (:attr:`ErrorForm.blocks`: ``(n, K)`` or ``(n, width,
+        K)``, e.g. ``zeta`` and ``eta``, or Chen's ``z``), ``x_c = E^-1 (y_c - F_r qd - F_dr
+        qd')``. The torque is :meth:`_model_torques` plus ``T Y``, as in :meth:`rhs`.
         """
-        n, rows = self.n, self._rows
+        n, rows, form = self.n, self._rows, self.form
         basis = self.drive.basis(t)
         drive = self.drive.matrix @ basis
         r, dr = drive[:n], drive[n : 2 * n]
-        lin = self._affine[: rows.v.stop] @ np.vstack([Y, basis])  # the blocks up to v
-        q, dq, v = lin[rows.q], lin[rows.dq], lin[rows.v]
-        tau = lin[rows.tau] + self._model_torques(q, dq, v)
+        lin = self._affine[: rows.u.stop] @ np.vstack([Y, basis])  # the blocks up to u
+        q, dq, u = lin[rows.q], lin[rows.dq], lin[rows.u]
+        tau = lin[rows.tau] + self._model_torques(q, dq, u)
         out = {"q": q, "dq": dq, "qd": r, "e": Y[:n], "tau": tau, "tau_d": drive[3 * n :]}
-        if isinstance(self.controller, InternalModelDOB):
-            out["zeta"] = dr - Y[2 * n : 3 * n]
-            out[self.controller.filter_state_name] = Y[3 * n :].reshape(n, self.nu, -1)
-        elif isinstance(self.controller, ChenNDOB):
-            out["z"] = Y[2 * n :] - self.X @ dr
+        if form.k:
+            xc = self._E_inv @ (Y[2 * n :] - form.F_r @ r - form.F_dr @ dr)
+            start = 0
+            for block in form.blocks:
+                size = block.size(n)
+                shape = (n, -1) if block.width is None else (n, block.width, -1)
+                out[block.name] = xc[start : start + size].reshape(shape)
+                start += size
         return out
 
     def tolerance_scale(self, torque_scale: float) -> np.ndarray:
-        """The factor of ``atol`` per state (the simulator's rule, as for the fused loop).
+        """The factor of ``atol`` per state (the simulator's rule).
 
-        ``e1``, ``e2`` and ``s`` get 1; states in N m get ``torque_scale``, times the
-        realization's factor for the filter states (``chi = sigma Delta^-1 eta``) so that either
-        realization is integrated to one accuracy in ``eta`` units.
+        ``e1``, ``e2`` and the observer's states of scale 0 (angles, rates) get 1; the others
+        ``torque_scale`` times their :attr:`ErrorForm.state_scale` (the internal-model
+        filter's realization factor, so that either realization is integrated to one
+        accuracy in ``eta`` units).
         """
         scale = np.ones(self.n_states)
-        n = self.n
-        if isinstance(self.controller, InternalModelDOB):
-            per_joint = self.controller.filter_state_scale()
-            scale[3 * n :] = torque_scale * np.tile(per_joint, n)
-        elif isinstance(self.controller, ChenNDOB):
-            scale[2 * n :] = torque_scale
+        s = self.form.state_scale
+        scale[2 * self.n :] = np.where(s == 0, 1.0, torque_scale * s)
         return scale
 
     # ------------------------------------------------------------------ evaluation
-    def _model_torques(self, q: np.ndarray, dq: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """The torque's nonlinear part ``M-bar v [+ N-bar]`` (as in :meth:`_evaluate`) at ``K``
-        samples, ``(n, K)`` arrays: one ``M-bar`` (and ``N-bar``) per sample, the products in
-        one call (measured: 248M -> 172M instructions for the 10001 samples of a Panda run)."""
+    def _model_torques(self, q: np.ndarray, dq: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """``m = M-bar u [+ N-bar]`` (as in :meth:`_evaluate`) at ``K`` samples, ``(n, K)``
+        arrays: one ``M-bar`` (and ``N-bar``) per sample, the products in one call (measured:
+        248M -> 172M instructions for the 10001 samples of a Panda run)."""
         qs = q.T.copy()  # contiguous rows
         Mb = np.array([self.model.inertia(x) for x in qs])
-        tau = np.einsum("kij,jk->ik", Mb, v)
+        tau = np.einsum("kij,jk->ik", Mb, u)
         if self.uses_bias:
             biases = [self.model.bias(x, w) for x, w in zip(qs, dq.T.copy(), strict=True)]
             tau += np.transpose(biases)
@@ -375,69 +427,85 @@ class GenericClosedLoop:
 
     def _evaluate(self, t: float, y: np.ndarray) -> tuple[np.ndarray, ...]:
         """What :meth:`rhs` and :meth:`jacobian` share, the run limits checked: ``L (y,
-        basis(t))`` with the torque's nonlinear part ``M-bar v [+ N-bar]`` added to its torque
-        blocks, ``q``, ``q'`` (views of it), ``M-bar``, and that part."""
+        basis(t))`` with ``m = M-bar u [+ N-bar]`` added to its torque blocks, ``q``, ``q'``
+        (views of it), ``M-bar`` and ``m``."""
         n, N, rows = self.n, self.n_states, self._rows
         z = np.empty(self._affine.shape[1])
         z[:N] = y
         self.drive.basis(t, out=z[N:])
         lin = self._affine.dot(z)  # ndarray.dot: measured 15k -> 12k instructions against @
-        q, dq, v = lin[rows.q], lin[rows.dq], lin[rows.v]
+        q, dq, u = lin[rows.q], lin[rows.dq], lin[rows.u]
         Mb = self.model.inertia(q)
-        model_tau = Mb.dot(v)
+        m = Mb.dot(u)
         if self.uses_bias:
-            model_tau += self.model.bias(q, dq)
+            m += self.model.bias(q, dq)
         torques = lin[rows.torques].reshape(2, n)  # (tau, tau + tau_d)
-        torques += model_tau
+        torques += m
         # |x| <= bound for e1, e2, tau; NaN compares False
         if not all(map(operator.le, map(abs, lin[rows.check].tolist()), self._bounds)):
             tau = lin[rows.tau]
             raise DivergenceError(t, str(self.limits.violation(y[:n], y[n : 2 * n], tau)))
-        return lin, q, dq, Mb, model_tau
+        return lin, q, dq, Mb, m
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         """``y' = f(t, y)``; raises :class:`DivergenceError` outside the :class:`RunLimits`."""
         n, rows = self.n, self._rows
-        lin, q, dq, Mb, model_tau = self._evaluate(t, y)
+        lin, q, dq, Mb, m = self._evaluate(t, y)
         acc = self.plant.acceleration(q, dq, lin[rows.plant_tau])
         out = lin[rows.f]  # the affine part of f, a fresh array
-        if isinstance(self.controller, InternalModelDOB):
-            # s' = qd'' + M-bar^-1 w, by Cholesky (M-bar is SPD); x' += (I_n ⊗ B) M-bar v
-            _, p, info = dposv(Mb, lin[rows.w])
+        if not self._parts:
+            out[n : 2 * n] -= acc
+            return out
+        values = {"acc": acc, "m": m}
+        if self._uses_p:
+            # p = M-bar^-1 W y by Cholesky (M-bar is SPD)
+            _, values["p"], info = dposv(Mb, lin[rows.w])
             if info != 0:
                 raise DivergenceError(t, "M-bar(q) is not positive definite")
-            out += self._G.dot(np.concatenate((acc, p, model_tau)))
-        else:
-            out[n : 2 * n] -= acc
+        out += self._G.dot(np.concatenate([values[k] for k in self._parts]))
         return out
 
     def jacobian(self, t: float, y: np.ndarray) -> np.ndarray:
         """Analytic ``df/dy`` (chain rule through ``M``, ``N``, ``M-bar``, ``N-bar``)."""
-        n, rows = self.n, self._rows
+        n, rows, form = self.n, self._rows, self.form
         lin, q, dq, Mb, _ = self._evaluate(t, y)
-        v = lin[rows.v]
-        T = np.empty((n, 2 * n))  # d tau/d(e1, e2) less T0's part; the rest of d tau/dy is T0
-        T[:, :n] = self.kp * Mb - self.model.inertia_jacobian(q, v)
-        T[:, n:] = self.kd * Mb
+        u = lin[rows.u]
+        # dm/dy; without P only its (e1, e2) columns are nonzero
+        d_outer = self.kp * Mb - self.model.inertia_jacobian(q, u)
+        if self._uses_P:
+            dm = Mb.dot(form.P)
+            dm[:, :n] += d_outer
+            dm[:, n : 2 * n] += self.kd * Mb
+        else:
+            dm = np.empty((n, 2 * n))
+            dm[:, :n] = d_outer
+            dm[:, n : 2 * n] = self.kd * Mb
         if self.uses_bias:
             dn_dq, dn_ddq = self.model.bias_jacobian(q, dq)
-            T[:, :n] -= dn_dq
-            T[:, n:] -= dn_ddq
-        R = self._torque0.copy()  # d tau/dy
-        R[:, : 2 * n] += T
+            dm[:, :n] -= dn_dq
+            dm[:, n : 2 * n] -= dn_ddq
+        R = form.T.copy()  # d tau/dy
+        R[:, : dm.shape[1]] += dm
         da_dq, da_ddq, M_inv = acceleration_jacobian(self.plant, q, dq, lin[rows.plant_tau], t)
+        d_acc = M_inv.dot(R)  # d q''/dy with q = qd - e1, q' = qd' - e2
+        d_acc[:, :n] -= da_dq
+        d_acc[:, n : 2 * n] -= da_ddq
         J = self._jac_lin.copy()
-        e2_rows = J[n : 2 * n]  # e2' = qd'' - q''(q, q', tau) with q = qd - e1, q' = qd' - e2
-        np.dot(-M_inv, R, out=e2_rows)
-        e2_rows[:, :n] += da_dq
-        e2_rows[:, n : 2 * n] += da_ddq
-        if isinstance(self.controller, InternalModelDOB):
+        J[n : 2 * n] -= d_acc
+        values = {"acc": d_acc}
+        if self._uses_p:
             Mb_inv = _spd_solve(Mb, self._eye, t)
-            p = Mb_inv.dot(lin[rows.w])  # M-bar^-1 w
-            J[2 * n : 3 * n, :n] = Mb_inv.dot(self.model.inertia_jacobian(q, p))
-            J[2 * n : 3 * n, n : 2 * n] = self.gain * Mb_inv
-            J[2 * n : 3 * n, 2 * n : 3 * n] = -self.gain * Mb_inv
-            J[3 * n :, : 2 * n] = self._B.dot(R[:, : 2 * n])  # (I_n ⊗ B) d tau/d(e1, e2)
+            p = Mb_inv.dot(lin[rows.w])  # M-bar^-1 W y
+            dp = Mb_inv.dot(self._W_head)  # the columns up to W's last nonzero one
+            dp[:, :n] += Mb_inv.dot(self.model.inertia_jacobian(q, p))
+            values["p"] = dp
+        for name, span, block in self._jacobian_terms:
+            if name == "m":  # A = A_0 + G_m T: (A_0 + G_m d tau/dy) in dm/dy's columns
+                width = dm.shape[1]
+                np.add(self._A0, block.dot(R[:, :width]), out=J[span, :width])
+            else:
+                d = values[name]
+                J[span, : d.shape[1]] += d if block is None else block.dot(d)
         return J
 
 
@@ -450,7 +518,7 @@ class _Rows(NamedTuple):
     plant_tau: slice
     q: slice
     dq: slice
-    v: slice
+    u: slice
     w: slice
     f: slice
 

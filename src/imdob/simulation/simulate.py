@@ -1,10 +1,13 @@
 """Closed-loop simulation of a scenario's arm (paper, Section V; any URDF arm) and its metrics.
 
-:func:`simulate` assembles plant, controller, reference and disturbance of a scenario into a
-closed loop -- :class:`~imdob.simulation.closed_loop.FusedClosedLoop` for the paper's 2-link
-arm, :class:`~imdob.simulation.generic_loop.GenericClosedLoop` for any other
-:class:`~imdob.plant.base.Manipulator` (a URDF arm on Pinocchio), with the same states,
-tolerance rules and limits -- integrates it with a stiff solver and the analytic Jacobian,
+:func:`simulate` assembles plant, controller (computed torque alone or with any registered
+observer, :data:`imdob.controllers.CONTROLLERS`), reference and disturbance of a scenario into
+a closed loop -- a fast path where one is registered for the plant's type and the observer
+(:data:`~imdob.simulation.closed_loop.FAST_PATHS`: the fused 2-link loop of the paper's arm
+for computed torque, the proposed observer and Chen's),
+:class:`~imdob.simulation.generic_loop.GenericClosedLoop` for every other pair (a URDF arm on
+Pinocchio, an observer without a fast path), with the same states, tolerance rules and limits
+-- integrates it with a stiff solver and the analytic Jacobian,
 samples it on the scenario's uniform grid and returns a :class:`SimulationResult`. A run that
 does not work is a result too: its ``status`` says how it ended (SciPy's ``OdeResult``
 convention), its arrays hold what was computed up to then.
@@ -20,9 +23,10 @@ What a run can resolve is checked before any work (:func:`check_resolution`): th
 must sample every frequency of the reference, of the disturbance and the outer loop's fastest
 mode at least :data:`MIN_SAMPLES_PER_PERIOD` times per period (else the metrics, a max and an
 rms over samples, would not be of the signal), and the horizon may hold at most
-:data:`MAX_PERIODS` periods of the fastest internal-model frequency (the integrator follows
-each period with about 13 steps: ``frequencies = [0, 2, 3, 5, 1e4]`` at sigma = 0.1 takes
-213 000 steps over 16 000 periods).
+:data:`MAX_PERIODS` periods of the fastest frequency of the observer's own states
+(:meth:`~imdob.observer.base.Observer.horizon_frequency`; the integrator follows each period
+with about 13 steps, for the internal-model observer: ``frequencies = [0, 2, 3, 5, 1e4]`` at
+sigma = 0.1 takes 213 000 steps over 16 000 periods).
 
 Integrators (:data:`~imdob.simulation.integrators.INTEGRATORS`, ``method="LSODA"`` by default):
 ODEPACK's LSODA through :func:`scipy.integrate.odeint` -- the whole integration and the grid
@@ -44,14 +48,15 @@ exception would end :func:`~scipy.integrate.odeint` too, but it discards every s
 States are error coordinates (:mod:`imdob.simulation.closed_loop`), so ``atol`` bounds the error
 of the small tracking errors themselves. ``rtol`` and ``atol`` apply to ``e``, ``e'`` and
 ``zeta`` (rad, rad/s). States in N m -- the filter states ``eta`` and Chen's ``z`` -- get
-``atol * torque_scale``: a torque error ``delta`` that lives for the observer's time scale ``T``
-moves ``q'`` by about ``delta T / m`` (``m`` ~ 1-4 kg m^2 here), so the default is ``10 / sigma``
-for the proposed controller (``T = sigma``) and ``10`` for Chen's slow integral state. A
-uniform ``1e-10`` on ``eta`` makes the solver resolve components that sit near the rounding
-level of ``F eta + G tau``: ten times the steps (0.7 s instead of 0.07 s at sigma = 0.001)
-for angles that were already within 4e-9 rad of a 1000x tighter run, which leaves every
-reported metric stable to 3 digits. ``analysis/benchmark.py`` (accuracy section) has the
-measurements.
+``atol * torque_scale`` (times the observer's :attr:`~imdob.observer.base.ErrorForm.state_scale`): a
+torque error ``delta`` that lives for the observer's time scale ``T`` moves ``q'`` by about
+``delta T / m`` (``m`` ~ 1-4 kg m^2 here), so the default is the observer's
+:meth:`~imdob.observer.base.Observer.default_torque_scale` of ``10``: ``10 / sigma`` for the
+proposed controller (``T = sigma``) and ``10`` for Chen's slow integral state. A uniform
+``1e-10`` on ``eta`` makes the solver resolve components that sit near the rounding level of
+``F eta + G tau``: ten times the steps (0.7 s instead of 0.07 s at sigma = 0.001) for angles that
+were already within 4e-9 rad of a 1000x tighter run, which leaves every reported metric stable
+to 3 digits. ``analysis/benchmark.py`` (accuracy section) has the measurements.
 
 Metrics (``docs/theory.md``), on the scenario grid, of a finished run only: ``rms_error`` -- per
 joint, rms of ``e = qd - q`` over the whole horizon; ``ss_max_error`` -- per joint, ``max |e|``
@@ -65,6 +70,7 @@ paper states none), reported and not enforced.
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import math
 import time
@@ -79,12 +85,13 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from imdob._io import write_text_atomic
-from imdob.controllers import CONTROLLERS, Realization, build_controller
+from imdob.controllers import CONTROLLERS, Run
 from imdob.errors import InputError, SimulationError, require_positive
-from imdob.plant.two_link import TwoLinkArm
+from imdob.observer import OBSERVERS, InternalModelObserver, Observer
+from imdob.observer.internal_model import Realization
 from imdob.scenario.model import Scenario, load_scenario
 from imdob.simulation import figures
-from imdob.simulation.closed_loop import DivergenceError, FusedClosedLoop, RunLimits
+from imdob.simulation.closed_loop import FAST_PATHS, DivergenceError, FusedClosedLoop, RunLimits
 from imdob.simulation.generic_loop import GenericClosedLoop
 from imdob.simulation.integrators import (
     DEFAULT_MAX_SECONDS,
@@ -215,7 +222,7 @@ class SimulationResult:
     Attributes
     ----------
     controller : str
-        A name of :data:`imdob.controllers.CONTROLLERS`.
+        A name of :data:`imdob.controllers.CONTROLLERS` (the observer's name for an observer).
     scenario : Scenario
         The scenario actually simulated (``sigma``, ``alpha_poles`` overrides applied).
     t : ndarray, shape (K,)
@@ -232,6 +239,8 @@ class SimulationResult:
         How the run ended, one sentence (time and quantity for a failure).
     t_failure : float or None
         Simulation time [s] at which the failure was detected; ``None`` when finished.
+    observer : Observer or None
+        The observer run (``None`` for ``nominal`` and ``ct``).
     """
 
     controller: str
@@ -248,6 +257,7 @@ class SimulationResult:
     status: int = FINISHED
     message: str = "finished"
     t_failure: float | None = None
+    observer: Observer | None = None
 
     @property
     def success(self) -> bool:
@@ -266,8 +276,9 @@ class SimulationResult:
 
     @property
     def sigma(self) -> float | None:
-        """``sigma`` of the proposed controller, ``None`` for the others."""
-        return self.scenario.sigma if self.controller == "proposed" else None
+        """``sigma`` of an observer that has one (the proposed controller's), else ``None``."""
+        sigma = getattr(self.observer, "sigma", None)
+        return None if sigma is None else float(sigma)
 
     def raise_for_status(self) -> SimulationResult:
         """This result if it finished; else :class:`~imdob.errors.SimulationError` with the time.
@@ -341,7 +352,9 @@ class SimulationResult:
             ``None`` when the arm states no limits (the paper's arm); its ``peak`` is ``None``
             for a run that did not finish.
         """
-        effort = self.scenario.arm(CONTROLLERS[self.controller].arm).effort
+        # an observer's run drives the actual arm (its class may be unregistered by now)
+        run = CONTROLLERS.get(self.controller)
+        effort = self.scenario.arm("actual" if run is None else run.arm).effort
         if effort is None:
             return None
         peak = tuple(float(x) for x in np.max(np.abs(self.tau), axis=1)) if self.success else None
@@ -388,7 +401,7 @@ class SimulationResult:
             out.update(use.to_dict())
         out["wall_seconds"] = self.solver.wall_seconds
         out["solver"] = self.solver.to_dict()
-        if self.controller == "proposed":
+        if isinstance(self.observer, InternalModelObserver):  # the roots as given, exactly
             out["alpha_poles"] = [complex(p) for p in self.scenario.alpha_poles]
         return out
 
@@ -422,22 +435,43 @@ def _rms(x: np.ndarray) -> tuple[float, ...]:
 
 
 # ---------------------------------------------------------------------------- resolution
-def check_resolution(scenario: Scenario, controller: str = "proposed") -> None:
+def resolve_controller(
+    scenario: Scenario, controller: str | Observer
+) -> tuple[str, Run, Observer | None]:
+    """``(name, run, observer)`` of a run: a name of :data:`imdob.controllers.CONTROLLERS`
+    (``nominal``, ``ct`` or an observer's name, the scenario's instance of it) or an instance of
+    a registered observer (one line for anything else).
+
+    Examples
+    --------
+    >>> name, run, observer = resolve_controller(load_scenario(), "chen")
+    >>> name, run.arm, observer.c
+    ('chen', 'actual', 1000.0)
+    """
+    if isinstance(controller, str):
+        run = CONTROLLERS.choose(controller)
+        observer = None if run.observer is None else scenario.observer(run.observer)
+        return controller, run, observer
+    observer = OBSERVERS.check_instance(controller, "controller")
+    return observer.name, CONTROLLERS[observer.name], observer
+
+
+def check_resolution(scenario: Scenario, controller: str | Observer = "proposed") -> None:
     """Refuse, before any work, a run that its grid or horizon cannot resolve.
 
     Two rules (module docstring): the output grid gives at least
     :data:`MIN_SAMPLES_PER_PERIOD` samples per period of every reference and disturbance
     frequency and of the outer loop's fastest mode ``max |s|``, ``s^2 + kd s + kp = 0``
-    (``w dt <= 2 pi / 8``); for the proposed controller, the horizon holds at most
-    :data:`MAX_PERIODS` periods of the fastest internal-model frequency.
+    (``w dt <= 2 pi / 8``); for an observer whose own states oscillate
+    (:meth:`~imdob.observer.base.Observer.horizon_frequency`: the internal-model
+    frequencies), the horizon holds at most :data:`MAX_PERIODS` periods of the fastest.
 
     Parameters
     ----------
     scenario : Scenario
-        Grid, signals, gains and internal model.
-    controller : str
-        A name of :data:`imdob.controllers.CONTROLLERS`; the internal-model rule applies to
-        ``proposed`` only.
+        Grid, signals, gains and observers.
+    controller : str or Observer
+        As for :func:`simulate`.
 
     Raises
     ------
@@ -451,7 +485,7 @@ def check_resolution(scenario: Scenario, controller: str = "proposed") -> None:
     ...
     imdob.errors.InputError: simulation.samples must give 8 samples per period ... got 20
     """
-    CONTROLLERS.check(controller)
+    _, _, observer = resolve_controller(scenario, controller)
     dt = scenario.t_final / (scenario.samples - 1)
     outer = float(np.max(np.abs(np.roots([1.0, scenario.kd, scenario.kp]))))
     sources = [(outer, "the outer loop's fastest mode")]
@@ -466,11 +500,14 @@ def check_resolution(scenario: Scenario, controller: str = "proposed") -> None:
             f"{w:.4g} rad/s, {source}, needs samples >= {needed} on [0, {scenario.t_final:g}] "
             f"s), got {scenario.samples}"
         )
-    w_model = max(scenario.frequencies)
+    w_model = None if observer is None else observer.horizon_frequency()
+    if w_model is None:
+        return
     periods = w_model * scenario.t_final / (2 * math.pi)
-    if controller == "proposed" and periods > MAX_PERIODS:
+    if periods > MAX_PERIODS:
         raise InputError(
-            f"controller.frequencies must hold at most {MAX_PERIODS} periods of the fastest "
+            f"observer.{observer.table}.frequencies must hold at most {MAX_PERIODS} periods of "
+            "the fastest "
             f"frequency on the horizon (max w * t_final / (2 pi) <= {MAX_PERIODS}: the "
             f"integrator follows each period), got max w = {w_model:g} rad/s, "
             f"{periods:.3g} periods on [0, {scenario.t_final:g}] s"
@@ -480,7 +517,7 @@ def check_resolution(scenario: Scenario, controller: str = "proposed") -> None:
 # ---------------------------------------------------------------------------- simulate
 def simulate(
     scenario: Scenario | None = None,
-    controller: str = "proposed",
+    controller: str | Observer = "proposed",
     *,
     sigma: float | None = None,
     alpha_poles: Sequence[complex] | None = None,
@@ -488,7 +525,7 @@ def simulate(
     atol: float | None = None,
     torque_scale: float | None = None,
     method: str = "LSODA",
-    realization: Realization = "scaled",
+    realization: Realization | None = None,
     limits: RunLimits | None = None,
     max_seconds: float = DEFAULT_MAX_SECONDS,
 ) -> SimulationResult:
@@ -501,22 +538,28 @@ def simulate(
     ----------
     scenario : Scenario, optional
         Default: the paper scenario.
-    controller : {"nominal", "ct", "proposed", "chen"}
-        ``nominal``: computed torque on the nominal plant, no disturbance (the paper's
-        ``q-bar``); ``ct``: computed torque on the actual plant with the disturbance;
-        ``proposed``: the paper's controller; ``chen``: Chen's observer [11]
-        (:data:`imdob.controllers.CONTROLLERS`).
+    controller : str or Observer
+        A name of :data:`imdob.controllers.CONTROLLERS`: ``nominal``, computed torque on the
+        nominal plant, no disturbance (the paper's ``q-bar``); ``ct``, computed torque on the
+        actual plant with the disturbance; an observer's name (``proposed``: the paper's
+        controller; ``chen``: Chen's observer [11]; ...), the scenario's instance of it. Or an
+        instance of a registered observer (:data:`imdob.observer.OBSERVERS`), run as given on
+        the actual, disturbed plant.
     sigma, alpha_poles : optional
-        Override the scenario's ``sigma`` and roots of ``p_alpha``.
+        Override the scenario's ``sigma`` and roots of ``p_alpha`` (and so its proposed
+        observer's).
     rtol, atol : float, optional
         Default: the scenario's (``1e-8``, ``1e-10`` for the paper).
     torque_scale : float, optional
-        ``atol`` factor for states in N m; default ``10 / sigma`` (proposed controller) or
-        ``10`` (Chen) -- see the module docstring.
+        ``atol`` factor for states in N m; default the observer's
+        :meth:`~imdob.observer.base.Observer.default_torque_scale` of ``10``: ``10 / sigma``
+        (proposed controller) or ``10`` (Chen) -- see the module docstring.
     method : {"LSODA", "Radau", "BDF"}
         Integrator (:data:`imdob.simulation.integrators.INTEGRATORS`).
-    realization : {"scaled", "paper"}
-        Coordinates of the internal-model filter: ``eta`` (default) or the paper's ``chi``.
+    realization : {"scaled", "paper"}, optional
+        Coordinates of the internal-model filter: ``eta`` or the paper's ``chi``
+        (``observer.replace(realization=...)``; default: the observer's own, ``eta``); only
+        for an observer with that parameter.
     limits : RunLimits, optional
         Physical sanity bounds; outside them the run has diverged (default
         :class:`~imdob.simulation.closed_loop.RunLimits`).
@@ -530,8 +573,8 @@ def simulate(
     Raises
     ------
     InputError
-        Bad controller, method, tolerance or budget, or a grid or horizon the run cannot
-        resolve (:func:`check_resolution`).
+        Bad controller, method, tolerance, budget or realization, or a grid or horizon the run
+        cannot resolve (:func:`check_resolution`).
 
     Examples
     --------
@@ -547,7 +590,15 @@ def simulate(
         changes["alpha_poles"] = tuple(complex(p) for p in alpha_poles)
     if changes:
         scenario = scenario.replace(**changes)
-    choice = CONTROLLERS.choose(controller)
+    name, run_choice, observer = resolve_controller(scenario, controller)
+    if realization is not None:
+        if observer is None or "realization" not in {f.name for f in dataclasses.fields(observer)}:
+            raise InputError.rule(
+                "realization",
+                f"be given for an observer with that parameter, not {name}",
+                realization,
+            )
+        observer = observer.replace(realization=realization)  # type: ignore[union-attr]
     integrate = INTEGRATORS.choose(method)
     rtol = scenario.rtol if rtol is None else rtol
     atol = scenario.atol if atol is None else atol
@@ -556,16 +607,26 @@ def simulate(
     require_positive("atol", atol)
     require_positive("max_seconds", max_seconds)
     if torque_scale is None:
-        torque_scale = TORQUE_SCALE / scenario.sigma if controller == "proposed" else TORQUE_SCALE
+        torque_scale = (
+            TORQUE_SCALE if observer is None else observer.default_torque_scale(TORQUE_SCALE)
+        )
     require_positive("torque_scale", torque_scale)
-    check_resolution(scenario, controller)
+    check_resolution(scenario, controller if observer is None else observer)
 
-    law = build_controller(scenario, controller, realization=realization)
-    disturbance = scenario.disturbance if choice.disturbed else None
-    plant = scenario.arm(choice.arm)
-    fused = isinstance(plant, TwoLinkArm) and isinstance(scenario.arm("nominal"), TwoLinkArm)
-    closed_loop = FusedClosedLoop if fused else GenericClosedLoop
-    loop = closed_loop(plant, law, scenario.reference, disturbance, limits=limits)
+    disturbance = scenario.disturbance if run_choice.disturbed else None
+    plant, model = scenario.arm(run_choice.arm), scenario.arm("nominal")
+    fast = FAST_PATHS.get((type(plant), None if observer is None else observer.name))
+    closed_loop = fast if fast is not None and type(model) is type(plant) else GenericClosedLoop
+    loop = closed_loop(
+        plant,
+        observer,
+        model,
+        scenario.kp,
+        scenario.kd,
+        scenario.reference,
+        disturbance,
+        limits=limits,
+    )
     grid = scenario.time_grid
     y0 = loop.initial_state(np.array(scenario.q0), np.array(scenario.dq0))
     guard = _Guard(loop, max_seconds)
@@ -596,7 +657,7 @@ def simulate(
     keys = ("q", "dq", "qd", "e", "tau", "tau_d")
     states = MappingProxyType({k: v for k, v in data.items() if k not in keys})
     return SimulationResult(
-        controller,
+        name,
         scenario,
         t,
         *(data[k] for k in keys),
@@ -605,6 +666,7 @@ def simulate(
         status=status,
         message=message,
         t_failure=t_failure,
+        observer=observer,
     )
 
 

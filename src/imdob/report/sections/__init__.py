@@ -14,6 +14,7 @@ from imdob.report.sections.common import SectionBuilder, SectionOutput
 from imdob.report.sections.digital import digital_section
 from imdob.report.sections.frequency import frequency_section
 from imdob.report.sections.internal_model import internal_model_section
+from imdob.report.sections.observers import observers_section
 from imdob.report.sections.robustness import robustness_section
 from imdob.report.sections.scenario import scenario_section
 from imdob.report.sections.time_domain import time_section
@@ -26,7 +27,8 @@ SECTIONS: tuple[tuple[str, str, SectionBuilder], ...] = (
     ("robustness", "4. Robustness", robustness_section),
     ("time_domain", "5. Time domain", time_section),
     ("digital", "6. Digital implementation", digital_section),
-    ("choices", "7. Choices and ambiguities", choices_section),
+    ("observers", "7. Observers compared", observers_section),
+    ("choices", "8. Choices and ambiguities", choices_section),
 )
 
 __all__ = ["SECTIONS", "SectionBuilder", "SectionOutput"]

@@ -10,7 +10,7 @@ from imdob.scenario.model import Scenario
 
 
 def choices_section(scenario: Scenario, context: dict[str, Any]) -> SectionOutput:
-    """7. Choices and ambiguities: each point the paper leaves open and the choice made here.
+    """8. Choices and ambiguities: each point the paper leaves open and the choice made here.
 
     Parameters
     ----------

@@ -2,14 +2,15 @@
 
 The scenario's ``[digital]`` table, or a 1 kHz zero-order-hold default for a scenario without
 one (the paper's controller is continuous-time, and the section says so): stability limits of
-the sampled loop, a check of the prediction by the nonlinear sampled-data simulation (any arm,
-over at most :data:`VERIFY_SAMPLES` samples), the sigma trade-off and the frequency-mismatch
-study. The last two run when their estimated cost -- runs x samples x the seconds per sample
-measured in the check -- is within :data:`STUDY_BUDGET`: always for the paper's 2-link arm
-(about 3 s at 1 kHz), rarely for a URDF arm (a 6-joint arm costs about ten times more per
-sample, and the rates where it is stable are ten times higher); otherwise the text says what
-was skipped, why, and the ``imdob digital`` command of each run. Figures are
-``figures/digital_*.png``.
+the sampled loop for every registered observer and computed torque, a check of the prediction
+by the nonlinear sampled-data simulation (any arm, over at most :data:`VERIFY_SAMPLES`
+samples), the sigma trade-off (the observers with a sigma pairing,
+:data:`~imdob.digital.tradeoff.PAIRINGS`) and the frequency-mismatch study (every observer).
+The last two run when their estimated cost -- runs x samples x the seconds per sample measured
+in the check -- is within :data:`STUDY_BUDGET`: always for the paper's 2-link arm (about 3 s at
+1 kHz), rarely for a URDF arm (a 6-joint arm costs about ten times more per sample, and the
+rates where it is stable are ten times higher); otherwise the text says what was skipped, why,
+and the ``imdob digital`` command of each run. Figures are ``figures/digital_*.png``.
 """
 
 from __future__ import annotations
@@ -19,12 +20,12 @@ from dataclasses import replace
 from typing import Any
 
 from imdob.digital import figures
-from imdob.digital.analysis import DigitalAnalysis, digital_analysis, scenario_settings
+from imdob.digital.analysis import DigitalAnalysis, describe, digital_analysis, scenario_settings
 from imdob.digital.linear import sample_period_limit, with_sigma
 from imdob.digital.simulate import MAX_STEP, simulate_digital
 from imdob.digital.tradeoff import (
     DEFAULT_MISMATCHES,
-    OBSERVERS,
+    PAIRINGS,
     MismatchStudy,
     SigmaSweep,
     mismatch_study,
@@ -32,6 +33,7 @@ from imdob.digital.tradeoff import (
     sweep_sigmas,
 )
 from imdob.loop.linear import LinearLoop
+from imdob.observer import OBSERVERS
 from imdob.report.document import Code, Image, Paragraph, Table
 from imdob.report.sections.common import SectionOutput
 from imdob.scenario.digital import TOML_EXAMPLE, DigitalSettings
@@ -92,6 +94,8 @@ def digital_section(
     if settings is None:
         settings, notes = scenario_settings(scenario)
     analysis = digital_analysis(scenario, settings, notes=notes)
+    if context is not None:
+        context["digital"] = analysis
     sigma = design_sigma(analysis)
     blocks: list[Any] = [Paragraph(_intro(analysis))]
     blocks += _stability_blocks(analysis)
@@ -179,14 +183,9 @@ def _period(value: float | None) -> str:
 
 def _stability_blocks(a: DigitalAnalysis) -> list[Any]:
     rate = a.settings.sample_rate
-    names = {
-        "proposed": f"proposed, sigma = {a.sigma:g}",
-        "chen": f"Chen, c = {a.chen_c:g}",
-        "ct": "computed torque alone",
-    }
     rows = tuple(
         (
-            names[c],
+            a.name(c),
             f"{a.spectral_radius[c]:.6g}",
             "yes" if a.stable(c) else "**no**",
             _period(a.limits[c].value),
@@ -291,8 +290,9 @@ def _study_cost(
     """Estimated seconds of the sigma sweep and the mismatch study at the rate of ``settings``:
     their runs times the samples of the horizon times :data:`NOMINAL_SECONDS_PER_SAMPLE` of the
     path the check ran on (``None`` without a check run)."""
-    runs = points * len(OBSERVERS) * (1 if settings.exact_sensors else 2)
-    runs += len(DEFAULT_MISMATCHES) * len(OBSERVERS)
+    swept = sum(type(o) in PAIRINGS for o in scenario.observers)
+    runs = points * swept * (1 if settings.exact_sensors else 2)
+    runs += len(DEFAULT_MISMATCHES) * len(scenario.observers)
     samples = math.floor(scenario.t_final / settings.sample_period) + 1
     stable = check["runs"].get("0.8")
     per_sample = None
@@ -342,15 +342,24 @@ def _sweep_blocks(sweep: SigmaSweep) -> list[Any]:
                 "-" if p.saturated_share is None else f"{100 * p.saturated_share:.1f}",
             )
         )
-    b = sweep.boundaries
+    pairings = ", ".join(
+        f"{OBSERVERS[name].label} at {note}" for name, note in sweep.notes.items() if note
+    )
+    bounds = "; ".join(f"{name} sigma >= {_boundary(b)}" for name, b in sweep.boundaries.items())
+    unswept = [OBSERVERS[name].label for name in OBSERVERS.names if name not in sweep.notes]
     return [
         Paragraph(
             f"The trade-off at {sweep.settings.sample_rate:g} Hz: each sigma simulated on the "
-            "nonlinear arm for the proposed observer and for Chen's at the same observer "
-            "bandwidth (c = mu / sigma). Torque noise is the rms difference of the applied "
-            "torque to the same run with exact sensors. Predicted stability boundaries: "
-            f"proposed sigma >= {_boundary(b['proposed'])}, Chen sigma >= "
-            f"{_boundary(b['chen'])} (c <= {_chen_c(b['chen'], sweep.mu)})."
+            "nonlinear arm for every observer with a sigma pairing, the proposed one in sigma "
+            f"itself{', ' + pairings if pairings else ''} (the same observer bandwidth). "
+            "Torque noise is the rms difference of the applied torque to the same run with "
+            f"exact sensors. Predicted stability boundaries: {bounds}."
+            + (
+                f" Not swept (no parameter paired with sigma): {', '.join(unswept)}; the "
+                "stability table above and the mismatch study below have them."
+                if unswept
+                else ""
+            )
         ),
         Table(
             (
@@ -380,10 +389,6 @@ def _boundary(b: Any) -> str:
     return f"{b.value:.4g}" if b.value else "(none found)"
 
 
-def _chen_c(b: Any, mu: float) -> str:
-    return f"{mu / b.value:.4g}" if b.value else "-"
-
-
 def _mismatch_blocks(study: MismatchStudy) -> list[Any]:
     grid = list(study.grid)
     rows = []
@@ -394,8 +399,7 @@ def _mismatch_blocks(study: MismatchStudy) -> list[Any]:
             (
                 f"{100 * m:g}",
                 ", ".join("unstable" if v is None else f"{v:.2e}" for v in depth),
-                _optional(study.error["proposed"][i]),
-                _optional(study.error["chen"][i]),
+                *(_optional(study.error[o.name][i]) for o in study.observers),
             )
         )
     freqs = ", ".join(f"{w:g}" for w in study.frequencies)
@@ -404,8 +408,7 @@ def _mismatch_blocks(study: MismatchStudy) -> list[Any]:
             (
                 "mismatch [%]",
                 f"proposed ||e/tau_d|| at w = {freqs} (1 + m)",
-                "proposed ss error [rad]",
-                f"Chen (c = {study.chen_c:.3g}) ss error [rad]",
+                *(f"{describe(o)}: ss error [rad]" for o in study.observers),
             ),
             tuple(rows),
             caption=f"Frequency mismatch at sigma = {study.sigma:.3g}: every disturbance "

@@ -15,7 +15,7 @@ _NYQUIST = {True: "agrees", False: "**disagrees**", None: "not determined"}
 _MORE_CAPTIONS = {
     "loop_admissible_scale": "Coupled loop: largest real part of the closed-loop poles against "
     "the scale s of the inertia error (s = 1: the actual arm)",
-    "loop_time_error": "Tracking error of the linear loop in the time domain, both observers",
+    "loop_time_error": "Tracking error of the linear loop in the time domain, every observer",
 }
 
 
@@ -36,6 +36,8 @@ def frequency_section(scenario: Scenario, context: dict[str, Any]) -> SectionOut
     analysis = loop_analysis(scenario)
     context["loop"] = analysis
     loop = analysis.loop
+    observers = loop.observers
+    proposed = loop.observer("proposed")  # the paper's observer, the subject of the report
     # more than two joints: the coupled rows name the loop once (above), not per row
     where = loop.label if loop.n > 2 else None
     margin_rows = tuple(
@@ -49,11 +51,12 @@ def frequency_section(scenario: Scenario, context: dict[str, Any]) -> SectionOut
             _NYQUIST[m.nyquist_agrees]
             + ("" if m.nyquist_agrees is not False else f" (Z = {m.closed_loop_rhp_poles})"),
         )
-        for key in ("proposed L", "chen L_full")
+        for key in (f"{proposed.name} L", *(f"{o.name} L_full" for o in observers))
         for m in analysis.margins[key]
     )
     verdicts = []
-    for observer, name in (("proposed", "the proposed observer"), ("chen", "Chen's observer")):
+    for obs in observers:
+        observer, name = obs.name, obs.label
         poles, scale = analysis.poles[observer], analysis.scale[observer]
         verdict = "stable" if poles.stable else "**UNSTABLE**"
         if scale.admissible is None:
@@ -66,7 +69,7 @@ def frequency_section(scenario: Scenario, context: dict[str, Any]) -> SectionOut
                 f"admissible for s < {fmt(scale.admissible)}; the actual arm (s = 1) is {inside}"
             )
         verdicts.append(
-            f"With {name} the coupled linear loop is {verdict} (largest pole real part "
+            f"With {name}: the coupled linear loop is {verdict} (largest pole real part "
             f"{fmt(poles.max_real)} 1/s; Nyquist {_NYQUIST[analysis.nyquist_agrees(observer)]}); "
             f"scaling the inertia error by s: {reach}."
         )
@@ -87,13 +90,13 @@ def frequency_section(scenario: Scenario, context: dict[str, Any]) -> SectionOut
             fmt(c["frequency"]),
             ", ".join(fmt(a) for a in c["amplitude"]),
         )
-        for observer in ("proposed", "chen")
+        for observer in analysis.predictions
         for c in analysis.predictions[observer].components
     )
-    peaks = {
-        observer: ", ".join(fmt(v) for v in analysis.predictions[observer].peak_with_reference)
-        for observer in ("proposed", "chen")
-    }
+    peaks = "; ".join(
+        f"{name} " + ", ".join(fmt(v) for v in p.peak_with_reference)
+        for name, p in analysis.predictions.items()
+    )
     ratio_rows = tuple(
         (
             str(j.joint + 1),
@@ -109,7 +112,7 @@ def frequency_section(scenario: Scenario, context: dict[str, Any]) -> SectionOut
     )
     blocks: tuple[Block, ...] = (
         Paragraph(
-            f"Linear loop of the {loop.label}, sigma = {fmt(loop.sigma)}. "
+            f"Linear loop of the {loop.label}, sigma = {fmt(proposed.sigma)}. "
             + " ".join(note[0].upper() + note[1:].rstrip(".") + "." for note in analysis.notes)
         ),
         Paragraph(
@@ -145,12 +148,12 @@ def frequency_section(scenario: Scenario, context: dict[str, Any]) -> SectionOut
         ),
         Image(
             "figures/loop_bode_q.png",
-            "Q_chi (magnitude and phase) and |1 - Q_chi| for joint 1, both observers: the "
+            "Q (magnitude and phase) and |1 - Q| for joint 1, every observer: the "
             "proposed filter's 1 - Q_chi vanishes at 0 and at each w_k",
         ),
         Image(
             "figures/loop_bode_error.png",
-            "|e/tau_d| per joint for both observers and computed torque alone; the gaps are "
+            "|e/tau_d| per joint for every observer and computed torque alone; the gaps are "
             "exact zeros",
         ),
         Image(
@@ -166,7 +169,7 @@ def frequency_section(scenario: Scenario, context: dict[str, Any]) -> SectionOut
             ),
             prediction_rows,
             caption="Linear prediction of the steady-state error per disturbance sinusoid "
-            f"(peak incl. reference: proposed {peaks['proposed']}; Chen {peaks['chen']} rad)",
+            f"(peak incl. reference: {peaks} rad)",
         ),
         Table(
             (

@@ -63,20 +63,21 @@ def scenario_section(scenario: Scenario, context: dict[str, Any]) -> SectionOutp
                 f"inertia model `{scenario.inertia_model}`)",
             ),
         )
+    outer = (
+        "computed torque (eq. 4)",
+        "[controller]",
+        f"kp = {fmt(scenario.kp)}, kd = {fmt(scenario.kd)}",
+    )
     gains = Table(
-        ("kp", "kd", "mu", "sigma", "Chen c", "alpha poles", "frequencies [rad/s]"),
+        ("observer", "table", "parameters"),
         (
-            (
-                fmt(scenario.kp),
-                fmt(scenario.kd),
-                fmt(scenario.mu),
-                fmt(scenario.sigma),
-                fmt(scenario.chen_c),
-                ", ".join(complex_text(p) for p in scenario.alpha_poles),
-                ", ".join(fmt(w) for w in scenario.frequencies),
+            outer,
+            *(
+                (o.label, f"[observer.{o.table}]", _parameters(o.to_table()))
+                for o in scenario.observers
             ),
         ),
-        caption="Controller",
+        caption="Controller: the outer loop, shared, and each observer's parameters",
     )
     signals = Table(
         ("joint", "reference q_d", "disturbance tau_d"),
@@ -180,3 +181,16 @@ def robot_blocks(scenario: Scenario, robot: RobotPlant) -> tuple[Block, ...]:
             caption="How the actual arm differs from the model (`[plant.actual]`)",
         ),
     )
+
+
+def _parameters(table: dict[str, Any]) -> str:
+    """``key = value`` pairs of an observer's table, numbers by :func:`fmt`."""
+
+    def text(value: Any) -> str:
+        if isinstance(value, list):
+            return ", ".join(text(v) for v in value)
+        if isinstance(value, dict):  # a complex root {re, im}
+            return complex_text(complex(value["re"], value["im"]))
+        return fmt(value) if isinstance(value, int | float) else str(value)
+
+    return "; ".join(f"{k} = {text(v)}" for k, v in table.items())
