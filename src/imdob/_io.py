@@ -1,19 +1,50 @@
 """Atomic file writes: a temporary file in the target's folder, flushed, then renamed.
 
 A reader never sees a half-written file, and an interrupted write leaves the old file (or
-nothing) in place, never a partial one.
+nothing) in place, never a partial one. With ``may_replace`` a write never replaces a file it
+may not: a new file is linked into place only if the name is still free (``os.link`` fails on
+an existing name), and an existing one is checked at the moment of replacing, not only when
+the command started.
+
+Also here: :func:`signals_held` (SIGINT and SIGTERM wait until a block is done) and
+:func:`sigterm_raises` (SIGTERM raises :class:`Terminated` in a block, so the clean-up of an
+interrupted write runs for both signals).
 """
 
 from __future__ import annotations
 
+import errno
 import os
+import signal
 import tempfile
-from collections.abc import Callable
+import threading
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import IO, Any
 
 
-def write_atomic(path: str | Path, write: Callable[[IO[Any]], None], *, binary: bool) -> Path:
+class Terminated(KeyboardInterrupt):
+    """SIGTERM arrived inside :func:`sigterm_raises` (what was being written has been removed).
+
+    Parameters
+    ----------
+    signum : int
+        The signal (``signal.SIGTERM``).
+    """
+
+    def __init__(self, signum: int) -> None:
+        self.signum = signum
+        super().__init__(f"signal {signum}: the output was not written")
+
+
+def write_atomic(
+    path: str | Path,
+    write: Callable[[IO[Any]], None],
+    *,
+    binary: bool,
+    may_replace: Callable[[Path], bool] | None = None,
+) -> Path:
     """Call ``write(stream)`` on a temporary file beside ``path``, then rename it to ``path``.
 
     Parameters
@@ -24,6 +55,11 @@ def write_atomic(path: str | Path, write: Callable[[IO[Any]], None], *, binary: 
         Writes the content to the open stream it is given.
     binary : bool
         Open the stream in binary mode (else text, UTF-8, newlines as written).
+    may_replace : callable, optional
+        Given: ``path`` is created only if it is still absent at the moment of the rename
+        (a hard link, which fails on an existing name), and an existing ``path`` is replaced
+        only if ``may_replace(path)``, called at that moment, is true; otherwise
+        :class:`FileExistsError` and nothing is changed.
 
     Returns
     -------
@@ -34,6 +70,8 @@ def write_atomic(path: str | Path, write: Callable[[IO[Any]], None], *, binary: 
     ------
     FileNotFoundError
         If the folder of ``path`` does not exist.
+    FileExistsError
+        ``may_replace`` was given and ``path`` exists and may not be replaced.
     """
     path = Path(path)
     if not path.parent.is_dir():
@@ -48,23 +86,84 @@ def write_atomic(path: str | Path, write: Callable[[IO[Any]], None], *, binary: 
             stream.flush()
             os.fsync(stream.fileno())
         os.chmod(tmp, 0o666 & ~_umask())
-        os.replace(tmp, path)
+        if may_replace is None or not _link_new(tmp, path, may_replace):
+            os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
 
 
-def write_text_atomic(path: str | Path, text: str) -> Path:
+def _link_new(tmp: str, path: Path, may_replace: Callable[[Path], bool]) -> bool:
+    """Link ``tmp`` to a still-absent ``path`` (True: done, ``tmp`` removed); False: ``path``
+    exists and may be replaced (the caller renames); raise if it may not."""
+    try:
+        os.link(tmp, path)
+    except FileExistsError:
+        if may_replace(path):
+            return False
+        raise FileExistsError(
+            errno.EEXIST, "exists and is not imdob's to replace", str(path)
+        ) from None
+    except OSError:  # a file system without hard links: check, then rename
+        if path.exists() and not may_replace(path):
+            raise FileExistsError(
+                errno.EEXIST, "exists and is not imdob's to replace", str(path)
+            ) from None
+        return False
+    Path(tmp).unlink()
+    return True
+
+
+def write_text_atomic(
+    path: str | Path, text: str, *, may_replace: Callable[[Path], bool] | None = None
+) -> Path:
     """Write ``text`` (UTF-8) to ``path`` atomically; see :func:`write_atomic`."""
-    return write_atomic(path, lambda stream: stream.write(text), binary=False)
+    return write_atomic(
+        path, lambda stream: stream.write(text), binary=False, may_replace=may_replace
+    )
 
 
-def write_npz_atomic(path: str | Path, arrays: dict[str, Any]) -> Path:
+def write_npz_atomic(
+    path: str | Path, arrays: dict[str, Any], *, may_replace: Callable[[Path], bool] | None = None
+) -> Path:
     """``numpy.savez`` of ``arrays`` to ``path`` atomically; see :func:`write_atomic`."""
     import numpy as np
 
-    return write_atomic(path, lambda stream: np.savez(stream, **arrays), binary=True)
+    return write_atomic(
+        path, lambda stream: np.savez(stream, **arrays), binary=True, may_replace=may_replace
+    )
+
+
+@contextmanager
+def sigterm_raises() -> Iterator[None]:
+    """Within the block SIGTERM raises :class:`Terminated` (main thread only; restored after)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def terminate(signum: int, frame: object) -> None:
+        raise Terminated(signum)
+
+    previous = signal.signal(signal.SIGTERM, terminate)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+@contextmanager
+def signals_held() -> Iterator[None]:
+    """SIGINT and SIGTERM wait until the block is done (they are delivered after it; POSIX)."""
+    if not hasattr(signal, "pthread_sigmask"):  # pragma: no cover - Windows
+        yield
+        return
+    held = {signal.SIGINT, signal.SIGTERM}
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def _umask() -> int:
@@ -72,3 +171,41 @@ def _umask() -> int:
     mask = os.umask(0)
     os.umask(mask)
     return mask
+
+
+class _Deferred:
+    """Signals recorded by :func:`signals_deferred`, raised by :meth:`check`."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+
+    def check(self) -> None:
+        """Raise what a recorded signal would have raised (once)."""
+        signum, self.signum = self.signum, None
+        if signum == signal.SIGTERM:
+            raise Terminated(signum)
+        if signum is not None:
+            raise KeyboardInterrupt
+
+
+@contextmanager
+def signals_deferred() -> Iterator[_Deferred]:
+    """SIGINT and SIGTERM are recorded, not acted on, inside the block; ``check()`` raises
+    for a recorded one (:class:`KeyboardInterrupt`, :class:`Terminated`), and so does the end
+    of the block. Unlike :func:`signals_held` this holds whichever thread the signal reaches
+    (Python runs its handlers in the main thread); main thread only, else a no-op."""
+    deferred = _Deferred()
+    if threading.current_thread() is not threading.main_thread():
+        yield deferred
+        return
+
+    def record(signum: int, frame: object) -> None:
+        deferred.signum = signum
+
+    previous = {n: signal.signal(n, record) for n in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield deferred
+    finally:
+        for n, handler in previous.items():
+            signal.signal(n, handler)
+    deferred.check()

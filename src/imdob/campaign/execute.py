@@ -62,6 +62,8 @@ WORKER_TIMEOUT = 30.0
 TASK_SECONDS = 1.0
 #: Tasks in flight per worker.
 _IN_FLIGHT = 2
+#: ``--workers`` may ask for at most this many local worker processes per core.
+MAX_WORKERS_PER_CORE = 4
 
 ProgressCallback = Callable[["Progress"], None]
 
@@ -137,10 +139,7 @@ def connect(
     ]
     if len(given) > 1:
         raise InputError(f"{given[0]} and {given[1]} exclude each other: give one of them")
-    if workers is not None and (
-        isinstance(workers, bool) or not isinstance(workers, int) or workers < 1
-    ):
-        raise InputError.rule("--workers", "be a positive integer", workers)
+    check_workers(workers)
     local = None
     if scheduler_file is not None:
         client = _client(
@@ -179,7 +178,33 @@ def connect(
             local.close()
 
 
+def check_workers(workers: int | None) -> None:
+    """Refuse a local worker count that is not a positive integer or exceeds
+    :data:`MAX_WORKERS_PER_CORE` per core (each worker is a process of about 200 MB)."""
+    if workers is None:
+        return
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise InputError.rule("--workers", "be a positive integer", workers)
+    cores = os.cpu_count() or 1
+    if workers > MAX_WORKERS_PER_CORE * cores:
+        raise InputError.rule(
+            "--workers",
+            f"be at most {MAX_WORKERS_PER_CORE} x the {cores} cores = "
+            f"{MAX_WORKERS_PER_CORE * cores} (one worker process per case at a time)",
+            workers,
+        )
+
+
 def _client(parameter: str, address: str, timeout: float, given: object) -> Any:
+    from distributed.comm.addressing import get_address_host_port, parse_address
+
+    try:  # checked before a Client exists: a failed Client's __del__ prints a traceback
+        if parse_address(address, strict=False)[0] in ("tcp", "tls"):
+            get_address_host_port(address)
+    except (ValueError, TypeError) as exc:
+        raise InputError.rule(
+            parameter, f"be a scheduler address such as tcp://host:8786 ({exc})", given
+        ) from None
     try:
         return distributed.Client(address, timeout=f"{timeout}s", set_as_default=False)
     except (OSError, TimeoutError) as exc:

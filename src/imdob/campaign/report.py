@@ -28,6 +28,7 @@ from imdob.campaign.runner import STATUSES
 from imdob.campaign.spec import Campaign
 from imdob.campaign.store import MANIFEST, RESULTS, update_manifest
 from imdob.campaign.summary import CampaignSummary, quantile_rows
+from imdob.errors import InputError
 from imdob.report.document import (
     Block,
     BulletList,
@@ -79,31 +80,16 @@ def write_report(
     """
     out = execution.out_dir
     written: list[str] = []
-    for stem, figure in summary.plot().items():
-        buffer = io.BytesIO()
-        figure.savefig(buffer, format="png", dpi=110)
-        written.append(_write_bytes(out, f"figures/{stem}.png", buffer.getvalue()))
-    for worst in summary.worst:
-        case = case_at(campaign, worst.case)
-        mapping = apply_values(campaign.mapping, case.parameters)
-        mapping["name"] = case_name(campaign, worst.case)
-        comment = (
-            f"Case {worst.case} of campaign {campaign.name} ({worst.status}), as it ran.\n"
-            f"Run it with: {worst.command}"
-        )
-        written.append(
-            _write_text(out, f"cases/case-{worst.case}.toml", scenario_toml(mapping, comment))
-        )
-    blocks = _blocks(campaign, summary, execution, command_line)
-    title = f"imdob campaign report: {campaign.name}"
-    written.append(_write_text(out, "report.md", to_markdown(blocks)))
-    written.append(_write_text(out, "report.html", to_html(blocks, out, title)))
-    data = {"campaign": campaign.to_dict(), "execution": execution.to_dict(), **summary.to_dict()}
-    written.append(
-        _write_text(
-            out, "summary.json", json.dumps(to_jsonable(data), indent=1, allow_nan=False) + "\n"
-        )
-    )
+    mine = set(previous)
+    try:
+        _write_all(campaign, summary, execution, command_line, out, mine, written)
+    except FileExistsError as exc:  # a user's file that appeared during the run is kept
+        name = str(Path(exc.filename).relative_to(out))
+        raise InputError(
+            f"--out must hold only the campaign's own files, got {str(out)!r} with {name!r}, "
+            "which appeared while the campaign ran (it was left alone; the results are in "
+            f"{RESULTS}: move the file and run again with --resume to write the report)"
+        ) from None
     files = sorted({MANIFEST, RESULTS, *written})
     for stale in set(previous) - set(files):
         if stale.startswith(("figures/", "cases/")):
@@ -112,15 +98,53 @@ def write_report(
     return tuple(files)
 
 
-def _write_text(out: Path, name: str, text: str) -> str:
+def _write_all(
+    campaign: Campaign,
+    summary: CampaignSummary,
+    execution: ExecutionResult,
+    command_line: str,
+    out: Path,
+    mine: set[str],
+    written: list[str],
+) -> None:
+    """Write the report's files, each replacing only a file of ``mine`` (else new)."""
+    for stem, figure in summary.plot().items():
+        buffer = io.BytesIO()
+        figure.savefig(buffer, format="png", dpi=110)
+        written.append(_write_bytes(out, f"figures/{stem}.png", buffer.getvalue(), mine))
+    for worst in summary.worst:
+        case = case_at(campaign, worst.case)
+        mapping = apply_values(campaign.mapping, case.parameters)
+        mapping["name"] = case_name(campaign, worst.case)
+        comment = (
+            f"Case {worst.case} of campaign {campaign.name} ({worst.status}), as it ran.\n"
+            f"Run it with: {worst.command}"
+        )
+        text = scenario_toml(mapping, comment)
+        written.append(_write_text(out, f"cases/case-{worst.case}.toml", text, mine))
+    blocks = _blocks(campaign, summary, execution, command_line)
+    title = f"imdob campaign report: {campaign.name}"
+    written.append(_write_text(out, "report.md", to_markdown(blocks), mine))
+    written.append(_write_text(out, "report.html", to_html(blocks, out, title), mine))
+    data = {"campaign": campaign.to_dict(), "execution": execution.to_dict(), **summary.to_dict()}
+    text = json.dumps(to_jsonable(data), indent=1, allow_nan=False) + "\n"
+    written.append(_write_text(out, "summary.json", text, mine))
+
+
+def _write_text(out: Path, name: str, text: str, mine: set[str]) -> str:
     (out / name).parent.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(out / name, text)
+    write_text_atomic(out / name, text, may_replace=lambda _p: name in mine)
     return name
 
 
-def _write_bytes(out: Path, name: str, data: bytes) -> str:
+def _write_bytes(out: Path, name: str, data: bytes, mine: set[str]) -> str:
     (out / name).parent.mkdir(parents=True, exist_ok=True)
-    write_atomic(out / name, lambda stream: stream.write(data), binary=True)
+    write_atomic(
+        out / name,
+        lambda stream: stream.write(data),
+        binary=True,
+        may_replace=lambda _p: name in mine,
+    )
     return name
 
 

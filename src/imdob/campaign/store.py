@@ -29,6 +29,7 @@ import math
 import os
 from collections import Counter
 from collections.abc import Iterable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -247,12 +248,30 @@ def start_folder(
     """
     state.path.mkdir(parents=True, exist_ok=True)
     results = state.path / RESULTS
-    if not state.resumed:
-        write_manifest(state.path, {**manifest, "files": [MANIFEST, RESULTS]})
-    if not results.exists():
-        write_text_atomic(results, _csv_line([c.name for c in columns]))
-    else:
-        _drop_torn_line(results)
+    header = _csv_line([c.name for c in columns])
+    if state.resumed:
+        if results.exists():
+            _drop_torn_line(results)
+        else:
+            write_text_atomic(results, header)
+        return results
+    # a new campaign: a file of these names that appeared since inspect_folder is kept
+    name = MANIFEST
+    try:
+        write_manifest(state.path, {**manifest, "files": [MANIFEST, RESULTS]}, new=True)
+        name = RESULTS
+        try:
+            write_text_atomic(results, header, may_replace=lambda _p: False)
+        except BaseException:
+            (state.path / MANIFEST).unlink(missing_ok=True)
+            raise
+    except FileExistsError:
+        raise InputError.rule(
+            "--out",
+            f"not hold {name!r} unless a campaign wrote it (it appeared after the folder was "
+            "checked; it was left alone)",
+            str(state.path),
+        ) from None
     return results
 
 
@@ -274,10 +293,50 @@ def _drop_torn_line(path: Path) -> None:
             position -= step
 
 
-def write_manifest(path: Path, manifest: Mapping[str, Any]) -> None:
-    """Write ``campaign.json`` (atomically) with the kind and the imdob version added."""
+def write_manifest(path: Path, manifest: Mapping[str, Any], *, new: bool = False) -> None:
+    """Write ``campaign.json`` (atomically) with the kind and the imdob version added;
+    ``new``: only if no file of that name exists at the moment of writing
+    (:class:`FileExistsError`)."""
     data = {"kind": _KIND, "imdob": __version__, **manifest}
-    write_text_atomic(path / MANIFEST, json.dumps(data, indent=1, allow_nan=False) + "\n")
+    write_text_atomic(
+        path / MANIFEST,
+        json.dumps(data, indent=1, allow_nan=False) + "\n",
+        may_replace=(lambda _p: False) if new else None,
+    )
+
+
+@contextmanager
+def locked_folder(path: Path) -> Iterator[bool]:
+    """Hold an exclusive lock on the campaign folder ``path`` (``flock`` on the folder itself,
+    released when the process ends, however it ends): two campaigns in one folder would both
+    run every case. The folder is created if needed; yields whether it was.
+
+    Raises
+    ------
+    InputError
+        Another process holds the lock (another campaign is running in ``path``).
+    """
+    created = not path.exists()
+    path.mkdir(parents=True, exist_ok=True)
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - Windows: no lock
+        yield created
+        return
+    fd = os.open(path, os.O_RDONLY)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            raise InputError.rule(
+                "--out",
+                "not be in use by another imdob campaign (one is running in it now; wait for "
+                "it, or choose another folder)",
+                str(path),
+            ) from None
+        yield created
+    finally:
+        os.close(fd)
 
 
 def update_manifest(path: Path, **changes: Any) -> None:

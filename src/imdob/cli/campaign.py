@@ -12,8 +12,10 @@ interrupted campaign (or starts it, if DIR holds none). Needs the ``campaign`` e
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 import time
+from pathlib import Path
 from typing import Any
 
 from imdob.cli.common import CommandOutput, output_folder
@@ -72,11 +74,10 @@ def register(subparsers: Any, parents: list[argparse.ArgumentParser]) -> None:
 def run(args: argparse.Namespace) -> CommandOutput:
     """Check everything, run the cases left, write the report when every case is in."""
     from imdob.campaign import execute, store
-    from imdob.campaign.report import write_report
     from imdob.campaign.runner import columns
     from imdob.campaign.spec import MAX_CASES, load_campaign
-    from imdob.campaign.summary import summarize
 
+    execute.check_workers(args.workers)
     campaign = load_campaign(args.file, args.scenario)
     if campaign.cases > MAX_CASES and not args.yes:
         raise InputError(
@@ -85,8 +86,33 @@ def run(args: argparse.Namespace) -> CommandOutput:
             f"{len(campaign.controllers)} controllers)"
         )
     out = output_folder("--out", args.out)
+    assert out is not None  # --out is required
     table_columns = columns(campaign)
-    state = store.inspect_folder(out, campaign.fingerprint, table_columns, resume=args.resume)
+    # checked before anything is written, then again under the folder's lock
+    first = store.inspect_folder(out, campaign.fingerprint, table_columns, resume=args.resume)
+    if len(first.done) < campaign.cases:
+        execute.require_dask()
+    with store.locked_folder(out) as created:
+        try:
+            state = store.inspect_folder(
+                out, campaign.fingerprint, table_columns, resume=args.resume
+            )
+            return _run(args, campaign, out, table_columns, state)
+        except BaseException:
+            if created:  # a folder this run made and left empty goes again
+                with contextlib.suppress(OSError):
+                    out.rmdir()
+            raise
+
+
+def _run(
+    args: argparse.Namespace, campaign: Any, out: Path, table_columns: Any, state: Any
+) -> CommandOutput:
+    """The campaign's cases and report, with the folder locked and checked."""
+    from imdob.campaign import execute, store
+    from imdob.campaign.report import write_report
+    from imdob.campaign.summary import summarize
+
     printer = _ProgressPrinter(None if args.quiet else sys.stderr)
     printer.done = len(state.done)
     try:

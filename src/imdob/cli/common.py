@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import IO, TYPE_CHECKING, Any
 
-from imdob._io import write_text_atomic
+from imdob._io import signals_deferred, signals_held, write_atomic, write_text_atomic
 from imdob._json import to_jsonable
 from imdob.errors import InputError
 from imdob.observer.filter import DisturbanceModel, validate_sigma
@@ -29,6 +30,7 @@ __all__ = [
     "parse_list",
     "record_outputs",
     "to_jsonable",
+    "write_outputs",
 ]
 
 
@@ -206,3 +208,103 @@ def _owned(folder: Path) -> set[str]:
     except (OSError, UnicodeDecodeError):
         return set()
     return {line for line in text.splitlines() if line}
+
+
+#: What :func:`write_outputs` writes: a relative name and (writer of the stream, binary).
+Outputs = Mapping[str, tuple[Callable[[IO[Any]], None], bool]]
+
+
+def write_outputs(name: str, folder: Path, outputs: Outputs) -> list[str]:
+    """Write ``outputs`` into ``folder`` (the ``--out`` of ``simulate`` and ``loop``).
+
+    The folder's files are checked again at this moment (:func:`claim_outputs`), the names
+    are recorded in :data:`OUTPUTS_MANIFEST` first and then each file is written atomically;
+    a new name is created only if it is still free when its file is put in place (a file a
+    user put there meanwhile is kept, and the command refuses). If anything fails or SIGINT or
+    SIGTERM arrives, the new files, the new manifest entries and the folders this call made
+    are removed again, so the folder is as it was (files imdob had written there before and
+    has replaced stay replaced).
+
+    Parameters
+    ----------
+    name : str
+        The option, for the error message.
+    folder : Path
+        The output folder (it may not exist yet).
+    outputs : mapping
+        Relative name -> (function writing the content to a stream, binary stream or not).
+
+    Returns
+    -------
+    list of str
+        The paths written.
+
+    Raises
+    ------
+    InputError
+        A name is taken by a file imdob did not write (also one that appeared while the
+        command ran), or the folder is not writable.
+    """
+    names = list(outputs)
+    claim_outputs(name, folder, names)
+    owned = _owned(folder)
+    had_manifest = (folder / OUTPUTS_MANIFEST).exists()
+    created: list[Path] = []
+    written: list[str] = []
+    try:
+        with signals_deferred() as signals:  # acted on between files, so ``written`` is exact
+            for rel in names:
+                _make_folders((folder / rel).parent, created)
+            record_outputs(folder, names)  # first: a file on disk is always listed
+            for rel, (write, binary) in outputs.items():
+                signals.check()
+                mine = rel in owned
+                write_atomic(folder / rel, write, binary=binary, may_replace=lambda _p, m=mine: m)
+                written.append(rel)
+    except BaseException as exc:
+        with signals_held():
+            _undo_outputs(folder, owned, had_manifest, written, created)
+        if isinstance(exc, FileExistsError):
+            rel = names[len(written)]
+            raise InputError(
+                f"{name} must not hold files imdob did not write, got {str(folder)!r} with "
+                f"{rel!r}, which appeared while the command ran (it was left alone and nothing "
+                "was written; move it or choose another folder)"
+            ) from None
+        if isinstance(exc, OSError):
+            raise InputError.rule(
+                name, "be a writable folder", f"{folder} ({exc.strerror})"
+            ) from None
+        raise
+    return [str(folder / rel) for rel in names]
+
+
+def _make_folders(path: Path, created: list[Path]) -> None:
+    """``mkdir -p path``, appending each folder made to ``created`` (outermost first)."""
+    missing = [p for p in (path, *path.parents) if not p.exists()]
+    for folder in reversed(missing):
+        try:
+            folder.mkdir()
+        except FileExistsError:
+            continue
+        created.append(folder)
+
+
+def _undo_outputs(
+    folder: Path, owned: set[str], had_manifest: bool, written: list[str], created: list[Path]
+) -> None:
+    """Put ``folder`` back as :func:`write_outputs` found it (best effort, never raises)."""
+    try:
+        for rel in written:
+            if rel not in owned:
+                (folder / rel).unlink(missing_ok=True)
+        kept = sorted(owned)
+        if kept or had_manifest:
+            write_text_atomic(folder / OUTPUTS_MANIFEST, "".join(f"{n}\n" for n in kept))
+        else:
+            (folder / OUTPUTS_MANIFEST).unlink(missing_ok=True)
+    except OSError:
+        pass
+    for path in reversed(created):
+        with contextlib.suppress(OSError):
+            path.rmdir()  # only if empty: a user's file keeps its folder

@@ -162,8 +162,14 @@ def run(args: argparse.Namespace) -> CommandOutput:
     data = to_jsonable(result.to_dict())  # a non-finite number fails before the file
     files: tuple[str, ...] = ()
     if certificate is not None:
-        try:
-            path = result.save_certificate(certificate)
+        try:  # checked again at the moment of replacing: a file put there meanwhile is kept
+            path = result.save_certificate(certificate, may_replace=_is_certificate)
+        except FileExistsError:
+            raise InputError(
+                f"--certificate must be a new file or a certificate imdob wrote, got "
+                f"{str(certificate)!r}: another file appeared there while the search ran (it "
+                "was left alone and the certificate was not written)"
+            ) from None
         except OSError as exc:
             raise InputError(
                 f"--certificate must be a writable file, got {str(certificate)!r}: {exc.strerror}"

@@ -13,18 +13,18 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections.abc import Callable
 from pathlib import Path
+from typing import IO, Any
 
-from imdob._io import write_text_atomic
 from imdob.cli.common import (
     CommandOutput,
     apply_design_options,
-    claim_outputs,
     load_scenario_from_args,
     output_folder,
     parse_list,
-    record_outputs,
     to_jsonable,
+    write_outputs,
 )
 from imdob.errors import InputError, require_positive
 from imdob.scenario.expressions import parse_expression
@@ -122,20 +122,19 @@ def run(args: argparse.Namespace) -> CommandOutput:
 
 
 def _write(out: Path, result: object, data: dict) -> list[str]:
-    """Write ``loop.json`` and the figures; everything is computed before the first write."""
+    """Write ``loop.json`` and the figures (:func:`~imdob.cli.common.write_outputs`: checked
+    again, manifest first, nothing left half-written); everything is computed before."""
     text = json.dumps(data, indent=1, allow_nan=False)
     figures = result.plot()  # type: ignore[attr-defined]
-    names = ["loop.json", *(f"figures/{stem}.png" for stem in figures)]
-    claim_outputs("--out", out, names)
-    try:
-        (out / "figures").mkdir(parents=True, exist_ok=True)
-        write_text_atomic(out / "loop.json", text)
-        for stem, fig in figures.items():
-            fig.savefig(out / "figures" / f"{stem}.png", dpi=120)
-        record_outputs(out, names)
-    except OSError as exc:
-        raise InputError.rule("--out", "be a writable folder", f"{out} ({exc.strerror})") from None
-    return [str(out / n) for n in names]
+    outputs: dict[str, tuple[Callable[[IO[Any]], None], bool]] = {
+        "loop.json": (lambda stream: stream.write(text), False)
+    }
+    for stem, fig in figures.items():
+        outputs[f"figures/{stem}.png"] = (
+            lambda stream, fig=fig: fig.savefig(stream, format="png", dpi=120),
+            True,
+        )
+    return write_outputs("--out", out, outputs)
 
 
 _NAMES = {"proposed": "proposed observer", "chen": "Chen's observer"}

@@ -31,8 +31,8 @@ from imdob.cli.common import (
     apply_design_options,
     load_scenario_from_args,
     output_folder,
-    record_outputs,
     to_jsonable,
+    write_outputs,
 )
 from imdob.controllers import CONTROLLERS
 from imdob.errors import InputError, require_open_interval, require_positive
@@ -108,15 +108,12 @@ def run(args: argparse.Namespace) -> CommandOutput:
     data = to_jsonable(result.to_dict(nominal))  # a non-finite number fails before any file
     files: tuple[str, ...] = ()
     if out_dir is not None:
-        try:
-            path = result.write_trajectory(out_dir / "trajectory.csv")
-            record_outputs(out_dir, ["trajectory.csv"])
-        except OSError as exc:
-            raise InputError(
-                f"--out must be a writable directory, got {str(out_dir)!r}: {exc.strerror}"
-            ) from None
-        files = (str(path),)
-        data["trajectory"] = str(path)
+        csv_text = result.trajectory_csv()
+        (path,) = write_outputs(
+            "--out", out_dir, {"trajectory.csv": (lambda stream: stream.write(csv_text), False)}
+        )
+        files = (path,)
+        data["trajectory"] = path
     return CommandOutput(data=data, text=_text(data), files=files)
 
 

@@ -23,16 +23,14 @@ import json
 import platform
 import secrets
 import shutil
-import signal
 import sys
-import threading
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from imdob._io import Terminated, signals_held, sigterm_raises
 from imdob._json import to_jsonable
 from imdob._version import __version__
 from imdob.errors import InputError, ReportError
@@ -53,26 +51,21 @@ from imdob.simulation.simulate import check_resolution
 
 ProgressCallback = Callable[[str], None]
 
+__all__ = [
+    "MARKER",
+    "ReportResult",
+    "Terminated",
+    "build_report",
+    "check_replaceable",
+    "default_out_dir",
+]
+
 #: The file that marks a folder as written by ``imdob report``; it lists the files written.
 MARKER = ".imdob-report"
 _MARKER_HEAD = (
     "# Written by imdob report. The next `imdob report` to this folder replaces it as long as\n"
     "# it holds only the files listed here; add a file of your own and it is refused instead.\n"
 )
-
-
-class Terminated(KeyboardInterrupt):
-    """SIGTERM arrived while a report was being built (the partial report has been removed).
-
-    Parameters
-    ----------
-    signum : int
-        The signal (``signal.SIGTERM``).
-    """
-
-    def __init__(self, signum: int) -> None:
-        self.signum = signum
-        super().__init__(f"signal {signum}: the report was not written")
 
 
 @dataclass(frozen=True)
@@ -140,7 +133,7 @@ def build_report(
     target = Path(out_dir) if out_dir is not None else default_out_dir(scenario)
     check_replaceable(target)
     check_resolution(scenario, "proposed")
-    with _sigterm_raises():
+    with sigterm_raises():
         return _build(scenario, target, command_line, progress, {"max_seconds": max_seconds})
 
 
@@ -153,7 +146,7 @@ def _build(
 ) -> ReportResult:
     tmp: Path | None = None
     try:
-        with _signals_held():  # a signal right after the folder exists still finds ``tmp`` set
+        with signals_held():  # a signal right after the folder exists still finds ``tmp`` set
             tmp = _temporary_folder(target)
         (tmp / "figures").mkdir()
         blocks, results, seconds = _run_stages(scenario, tmp, progress, simulate_options)
@@ -174,11 +167,11 @@ def _build(
         written = sorted(str(p.relative_to(tmp)) for p in tmp.rglob("*") if p.is_file())
         (tmp / MARKER).write_text(_MARKER_HEAD + "".join(f"{f}\n" for f in written), "utf-8")
         files = tuple(sorted([*written, MARKER]))
-        with _signals_held():
+        with signals_held():
             _replace_dir(tmp, target)
     except BaseException:
         if tmp is not None:
-            with _signals_held():
+            with signals_held():
                 shutil.rmtree(tmp, ignore_errors=True)
         raise
     return ReportResult(target, files, seconds)
@@ -195,9 +188,14 @@ def check_replaceable(target: Path) -> None:
     Raises
     ------
     InputError
-        ``target`` is a file, or a folder holding anything an earlier report did not write
-        (no :data:`MARKER`, or an entry the marker does not list).
+        ``target`` is a symbolic link or a file, or a folder holding anything an earlier
+        report did not write (no :data:`MARKER`, or an entry the marker does not list).
     """
+    if target.is_symlink():
+        raise InputError(
+            f"--out must not be a symbolic link, got {str(target)!r} (it points to "
+            f"{str(target.resolve())!r}: give that folder, which the report then replaces)"
+        )
     if not target.exists():
         return
     if not target.is_dir():
@@ -228,37 +226,6 @@ def check_replaceable(target: Path) -> None:
             f"--out must hold only what an earlier imdob report wrote (listed in {MARKER}), got "
             f"{str(target)!r}: {foreign[0]!r} is not the report's, and the report would remove it"
         )
-
-
-@contextmanager
-def _sigterm_raises() -> Iterator[None]:
-    """Within the block SIGTERM raises :class:`Terminated` (main thread only; restored after)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def terminate(signum: int, frame: object) -> None:
-        raise Terminated(signum)
-
-    previous = signal.signal(signal.SIGTERM, terminate)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-
-
-@contextmanager
-def _signals_held() -> Iterator[None]:
-    """SIGINT and SIGTERM wait until the block is done (they are delivered after it; POSIX)."""
-    if not hasattr(signal, "pthread_sigmask"):  # pragma: no cover - Windows
-        yield
-        return
-    held = {signal.SIGINT, signal.SIGTERM}
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def _run_stages(
@@ -363,11 +330,34 @@ def _fresh_folder(parent: Path, prefix: str) -> Path:
 
 
 def _replace_dir(new: Path, target: Path) -> None:
-    """Move ``new`` to ``target``, replacing an existing folder with two renames."""
-    if target.exists():
-        old = _fresh_folder(target.parent, f".{target.name}.old.")
-        target.rename(old)  # onto the empty folder just made
-        new.rename(target)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        new.rename(target)
+    """Move ``new`` to ``target``, replacing an existing folder with two renames.
+
+    The check of :func:`check_replaceable` is made again here, at the moment of replacing,
+    and once more on the old folder after it has been moved aside (nothing can be added to it
+    through ``target`` any more): a file a user added to ``target`` while the report was being
+    built puts the old folder back as it was and refuses (:class:`InputError`), nothing lost.
+    """
+    check_replaceable(target)
+    if not target.exists():
+        try:
+            new.rename(target)
+            return
+        except OSError:  # created in the meantime: replace it only if it may be replaced
+            check_replaceable(target)
+    old = _fresh_folder(target.parent, f".{target.name}.old.")
+    target.rename(old)  # onto the empty folder just made
+    try:
+        check_replaceable(old)
+    except InputError:
+        try:
+            old.rename(target)
+            where = "it was left as it was"
+        except OSError:  # ``target`` was made again meanwhile: keep the old folder beside it
+            where = f"its previous content is in {str(old)!r}"
+        raise InputError(
+            f"--out must hold only what an earlier imdob report wrote, got {str(target)!r}: "
+            f"something was added to it while the report was being built; {where} and the "
+            "new report was not written"
+        ) from None
+    new.rename(target)
+    shutil.rmtree(old, ignore_errors=True)

@@ -652,8 +652,14 @@ class RobustResult:
         )
         return fig
 
-    def save_certificate(self, path: str | Path) -> Path:
+    def save_certificate(
+        self, path: str | Path, *, may_replace: Callable[[Path], bool] | None = None
+    ) -> Path:
         """Write the proof with the searched ``M``, ``M_bar``, ``alpha``, ``mu`` to ``.npz``.
+
+        With ``may_replace``, an existing file is replaced only if ``may_replace(path)`` is
+        true at the moment of replacing, and a new one only while its name is still free
+        (else :class:`FileExistsError`; :func:`imdob._io.write_atomic`).
 
         Atomic (temporary file + rename). The proof is ``P`` (condition (15) holds), the
         factors ``Z_factor`` of the dual matrices on the samples ``Z_samples`` (no ``P``
@@ -691,7 +697,7 @@ class RobustResult:
             arrays["H"] = search.witness
             arrays["H_sample"] = np.array(search.least_stable)
         try:
-            return write_npz_atomic(path, arrays)
+            return write_npz_atomic(path, arrays, may_replace=may_replace)
         except FileNotFoundError:
             raise InputError.rule("certificate", "be in an existing directory", str(path)) from None
 
