@@ -306,7 +306,7 @@ def test_campaign_files_that_appear_during_the_run_are_kept(tmp_path):
     summary = summarize(campaign, runner_table(results, cols), out)
     execution = ExecutionResult(out, campaign.cases, campaign.cases, campaign.cases, {}, 1.0)
     (out / "report.md").write_text(MINE)
-    with pytest.raises(InputError, match="'report.md', which appeared while the campaign ran"):
+    with pytest.raises(InputError, match=r"'report\.md', which appeared while the campaign ran"):
         write_report(campaign, summary, execution)
     assert (out / "report.md").read_text() == MINE
 

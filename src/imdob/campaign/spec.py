@@ -80,6 +80,8 @@ DEFAULT_OUTPUTS: tuple[str, ...] = ("simulation", "loop", "a_psi")
 DISTRIBUTIONS: tuple[str, ...] = ("uniform", "loguniform", "normal", "integers")
 #: Most cases a campaign runs without ``--yes``.
 MAX_CASES = 1_000_000
+#: Most values one grid axis may have, with ``--yes`` too (counted before the axis is built).
+MAX_AXIS_VALUES = 1_000_000
 #: Version of the campaign definition (part of the fingerprint).
 FORMAT = 1
 
@@ -250,8 +252,14 @@ class Campaign:
 
 
 # ---------------------------------------------------------------------------- loading
-def load_campaign(path: str | Path, scenario: str | Path | None = None) -> Campaign:
+def load_campaign(
+    path: str | Path, scenario: str | Path | None = None, *, max_cases: int | None = MAX_CASES
+) -> Campaign:
     """Read and check a campaign file.
+
+    The cases are counted from the file before any axis is built (a range's ``num``, a
+    list's length): a campaign of more than ``max_cases`` cases, or a grid axis of more than
+    :data:`MAX_AXIS_VALUES` values, is refused at once.
 
     Parameters
     ----------
@@ -260,6 +268,9 @@ def load_campaign(path: str | Path, scenario: str | Path | None = None) -> Campa
     scenario : str or Path, optional
         Base scenario file; overrides the file's ``scenario`` key (which is relative to the
         campaign file).
+    max_cases : int or None
+        Most cases accepted (``None``: no limit but :data:`MAX_AXIS_VALUES` per axis; the
+        command line's ``--yes``).
 
     Returns
     -------
@@ -287,6 +298,7 @@ def load_campaign(path: str | Path, scenario: str | Path | None = None) -> Campa
             f"campaign FILE must be a readable file, got {str(path)!r}: {exc.strerror}"
         ) from None
     _check_names("campaign key", data, _FILE_KEYS)
+    _count_first(data, max_cases)
     if scenario is None and "scenario" in data:
         scenario = file.parent / _text(data["scenario"], "scenario")
     base = load_scenario(scenario)
@@ -331,6 +343,34 @@ def load_campaign(path: str | Path, scenario: str | Path | None = None) -> Campa
         controllers=controllers,
         outputs=outputs,
     )
+
+
+def _count_first(data: Mapping[str, Any], max_cases: int | None) -> None:
+    """Refuse too many cases from the counts the file gives, before anything is built."""
+    sizes: list[int] = []
+    for name, spec in _axes(data.get("grid", {}), "grid", _RANGE_KEYS).items():
+        if isinstance(spec, Mapping) and "num" in spec:
+            size = _integer(spec["num"], f"grid.{name}.num", low=2)
+        elif isinstance(spec, list):
+            size = len(spec)
+        else:
+            continue  # refused with its own rule when the axis is built
+        if size > MAX_AXIS_VALUES:
+            raise InputError.rule(
+                f"grid.{name}", f"have at most {MAX_AXIS_VALUES} values (counted first)", size
+            )
+        sizes.append(size)
+    grid_points = math.prod(sizes)
+    samples = _integer(data.get("samples", 1), "samples", low=1)
+    controllers = data.get("controllers", ["proposed"])
+    n_controllers = len(controllers) if isinstance(controllers, list) else 1
+    cases = grid_points * samples * n_controllers
+    if max_cases is not None and cases > max_cases:
+        raise InputError(
+            f"campaign FILE must have at most {max_cases} cases without --yes, got {cases} "
+            f"({grid_points} grid points x {samples} draws x {n_controllers} controllers; "
+            "counted before the grid is built)"
+        )
 
 
 def _check_names(what: str, table: Mapping[str, Any], known: tuple[str, ...]) -> None:

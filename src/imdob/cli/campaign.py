@@ -19,7 +19,6 @@ from pathlib import Path
 from typing import Any
 
 from imdob.cli.common import CommandOutput, output_folder
-from imdob.errors import InputError
 
 
 def register(subparsers: Any, parents: list[argparse.ArgumentParser]) -> None:
@@ -78,13 +77,8 @@ def run(args: argparse.Namespace) -> CommandOutput:
     from imdob.campaign.spec import MAX_CASES, load_campaign
 
     execute.check_workers(args.workers)
-    campaign = load_campaign(args.file, args.scenario)
-    if campaign.cases > MAX_CASES and not args.yes:
-        raise InputError(
-            f"campaign FILE must have at most {MAX_CASES} cases without --yes, got "
-            f"{campaign.cases} ({campaign.grid_points} grid points x {campaign.samples} draws x "
-            f"{len(campaign.controllers)} controllers)"
-        )
+    # the cases are counted before the grid is built (spec.load_campaign)
+    campaign = load_campaign(args.file, args.scenario, max_cases=None if args.yes else MAX_CASES)
     out = output_folder("--out", args.out)
     assert out is not None  # --out is required
     table_columns = columns(campaign)

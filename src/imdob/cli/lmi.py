@@ -31,7 +31,7 @@ from imdob.cli.common import (
     to_jsonable,
 )
 from imdob.errors import InputError, require_positive
-from imdob.robust.certificate import CertificateFormatError, check_arrays, check_certificate
+from imdob.robust.certificate import CertificateFormatError, check_arrays, load_arrays
 from imdob.robust.defaults import DEFAULT_TIME_LIMIT, ROBOT_DENSE, STATEMENT
 from imdob.robust.sets import SETS
 from imdob.scenario.expressions import parse_expression
@@ -44,6 +44,13 @@ if TYPE_CHECKING:
 MAX_PAIRS = 100_000
 #: Seconds a search runs before its progress is shown, and between two progress lines.
 PROGRESS_AFTER, PROGRESS_EVERY = 3.0, 2.0
+
+
+#: ``--check``'s note: it re-checks the pairs it names and nothing denser.
+CHECK_STATEMENT = STATEMENT.replace(
+    "It holds here for the sampled pairs, verified on a denser grid,",
+    "--check re-checks the proof on exactly the pairs named above (no denser grid):",
+)
 
 
 class CertificateError(RuntimeError):
@@ -142,8 +149,12 @@ def run(args: argparse.Namespace) -> CommandOutput:
     elif stored is not None:
         set_scale = float(_stored(stored, "scale_of_set", 1.0))
     if stored is not None:
-        if samples is None:
-            samples = int(_stored(stored, "samples", len(stored["M"])))
+        if samples is None:  # the file's, held to the option's bound (no dense grid here)
+            samples = _stored_count(stored, "samples", largest_dense) or min(
+                len(stored["M"]), largest_dense
+            )
+        if "dense" in stored:
+            _stored_count(stored, "dense", largest_dense)
         return _check(args.check, stored, scenario, set_name, samples, set_scale, alpha, mu,
                       options)  # fmt: skip
     result = robust_analysis(
@@ -282,13 +293,33 @@ def _is_certificate(path: Path) -> bool:
 
 # ------------------------------------------------------------------------------- --check
 def _read_certificate(text: str) -> dict[str, np.ndarray]:
-    """The arrays of a certificate file, checked on its own pairs first (malformed: exit 2)."""
+    """The arrays of a certificate file, checked on its own pairs first (malformed: exit 2).
+
+    The file is read once, only the arrays a certificate holds, each bounded before it is
+    inflated (:func:`imdob.robust.certificate.load_arrays`)."""
     try:
-        check_certificate(text)  # reads and validates every array it needs
-        with np.load(text, allow_pickle=False) as npz:
-            return {key: npz[key] for key in npz.files}
+        stored = load_arrays(text)
+        check_arrays(stored)  # validates every array it needs
     except CertificateFormatError as exc:
         raise InputError(f"--check: {exc}") from None
+    return stored
+
+
+def _stored_count(stored: dict[str, np.ndarray], key: str, largest: int) -> int | None:
+    """The file's sample count ``key``, held to the same bound as the option."""
+    if key not in stored:
+        return None
+    value = stored[key]
+    if value.ndim != 0 or value.dtype.kind not in "iu":
+        raise InputError.rule(f"--check: the file's {key!r}", "be an integer", value.tolist())
+    count = int(value)
+    if not 2 <= count <= largest:
+        raise InputError.rule(
+            f"--check: the file's {key!r}",
+            f"be in 2..{largest} (at most {MAX_PAIRS} inertia pairs)",
+            count,
+        )
+    return count
 
 
 def _stored(stored: dict[str, np.ndarray] | None, key: str, default: Any) -> Any:
@@ -344,7 +375,7 @@ def _check(
         "n_samples": requested.n_samples,
         "same_pairs_as_file": same,
         "on_stored_pairs": own,
-        "statement": STATEMENT,
+        "statement": CHECK_STATEMENT,
     }
     data = to_jsonable(data)
     if not data["holds"]:

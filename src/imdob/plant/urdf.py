@@ -57,6 +57,15 @@ INERTIA_KEYS: tuple[str, ...] = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 INERTIA_TOLERANCE = 1e-9
 #: Name stem of the links that carry payloads in the edited URDF.
 PAYLOAD_LINK = "imdob_payload"
+#: Largest URDF file read [bytes], checked before reading (the Panda's is about 20 kB).
+MAX_URDF_BYTES = 10 * 2**20
+#: Most joints (revolute or prismatic, after locking) of an arm. ``imdob loop`` took 25 s on
+#: an 8-joint chain and 121 s on a 16-joint one (2 shared cores, 2026-12-22), growing about
+#: as n^2.3: a 60-joint arm would run for hours, so it is refused up front.
+MAX_JOINTS = 16
+#: Largest condition number of the inertia matrix at the neutral configuration: beyond it
+#: ``M^-1`` (in every analysis) is not resolved in double precision.
+MAX_INERTIA_CONDITION = 1e12
 
 
 # ----------------------------------------------------------------------------- inputs
@@ -219,7 +228,18 @@ def read_urdf_file(path: str | Path, key: str = "plant.urdf") -> str:
     if not p.is_file():
         raise InputError.rule(key, "be an existing URDF file", str(path))
     try:
-        return p.read_text(encoding="utf-8")
+        size = p.stat().st_size
+        if size > MAX_URDF_BYTES:
+            raise InputError.rule(
+                key, f"be a URDF file of at most {MAX_URDF_BYTES} bytes (it has {size})", str(path)
+            )
+        with open(p, "rb") as stream:  # at most the bound, even if the file grows meanwhile
+            data = stream.read(MAX_URDF_BYTES + 1)
+        if len(data) > MAX_URDF_BYTES:
+            raise InputError.rule(
+                key, f"be a URDF file of at most {MAX_URDF_BYTES} bytes", str(path)
+            )
+        return data.decode("utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError.rule(key, f"be a readable UTF-8 file ({exc})", str(path)) from None
 
@@ -411,6 +431,21 @@ class UrdfArm:
                 )
         if self._model.nv == 0:
             raise InputError.rule(key, "have at least one revolute or prismatic joint", name)
+        if self._model.nv > MAX_JOINTS:
+            raise InputError.rule(
+                key,
+                f"have at most {MAX_JOINTS} revolute or prismatic joints (the analyses grow "
+                "about as n^2.3; make the others fixed joints in the URDF)",
+                f"{name} with {self._model.nv}",
+            )
+        lower, upper = self._model.lowerPositionLimit, self._model.upperPositionLimit
+        for j in range(self._model.nv):
+            if lower[j] > upper[j]:
+                raise InputError.rule(
+                    f"{key} joint {self._model.names[j + 1]!r} limit",
+                    "have lower <= upper",
+                    f"lower = {lower[j]:g} > upper = {upper[j]:g}",
+                )
         self._model0 = pin.Model(self._model)
         self._model0.gravity = pin.Motion.Zero()
         self._local = _PerThreadData(self._model, self._model0)
@@ -421,6 +456,8 @@ class UrdfArm:
         q = self._pin.neutral(self._model)
         M = self.inertia(q)
         try:
+            if not np.all(np.isfinite(M)):
+                raise np.linalg.LinAlgError("non-finite")
             np.linalg.cholesky(M)
         except np.linalg.LinAlgError:
             weakest = self.joint_names[int(np.argmin(np.diag(M)))]
@@ -430,6 +467,17 @@ class UrdfArm:
                 f"(joint {weakest!r} has the smallest diagonal entry)",
                 np.diag(M).tolist(),
             ) from None
+        eigenvalues = np.linalg.eigvalsh(M)
+        if not eigenvalues[0] * MAX_INERTIA_CONDITION >= eigenvalues[-1]:
+            weakest = self.joint_names[int(np.argmin(np.diag(M)))]
+            raise InputError.rule(
+                key,
+                f"give an inertia matrix at the neutral configuration with condition number "
+                f"<= {MAX_INERTIA_CONDITION:g} (eigenvalues {eigenvalues[0]:.3g} to "
+                f"{eigenvalues[-1]:.3g}; joint {weakest!r} has the smallest diagonal entry: "
+                "a link mass or inertia too small for double precision)",
+                self._name,
+            )
 
     # ------------------------------------------------------------------ construction
     @classmethod

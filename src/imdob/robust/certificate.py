@@ -98,8 +98,19 @@ def check_certificate(path: str | Path) -> dict[str, Any]:
     CertificateFormatError
         If the file cannot be read as a certificate.
     """
-    data = _load(path)
-    return check_arrays(data)
+    return check_arrays(load_arrays(path))
+
+
+def load_arrays(path: str | Path) -> dict[str, np.ndarray]:
+    """The arrays of a certificate file (only :data:`MEMBERS`; each bounded by
+    :data:`MAX_MEMBER_BYTES` from its zip header before it is inflated).
+
+    Raises
+    ------
+    CertificateFormatError
+        If the file cannot be read as a certificate, or an array is over the bound.
+    """
+    return _load(path)
 
 
 def check_arrays(data: dict[str, np.ndarray]) -> dict[str, Any]:
@@ -268,21 +279,78 @@ def _wrong_shape(name: str, got: tuple[int, ...], want: tuple[int, ...]) -> dict
 
 
 # ------------------------------------------------------------------------------- reading
+#: The arrays a certificate may hold; any other member of the archive is never read.
+MEMBERS = (
+    "M", "M_bar", "alpha", "mu", "nu", "n", "found", "status", "proof", "set", "description",
+    "reserve", "samples", "scale_of_set", "added", "dense", "P", "Z_factor", "Z_samples", "H",
+    "H_sample",
+)  # fmt: skip
+#: Most bytes one member may hold uncompressed (from its zip header, checked before inflating).
+MAX_MEMBER_BYTES = 256 * 2**20
+#: Most bytes all members read may hold together.
+MAX_TOTAL_BYTES = 512 * 2**20
+#: Most inertia pairs a certificate may hold (as ``imdob lmi`` may write).
+MAX_PAIRS = 100_000
+
+
 def _load(path: str | Path) -> dict[str, np.ndarray]:
+    """The :data:`MEMBERS` of the archive, each checked against its zip header's uncompressed
+    size and its ``.npy`` header before a byte of it is inflated; other members are skipped."""
     try:
-        loaded = np.load(path, allow_pickle=False)
-        if not isinstance(loaded, np.lib.npyio.NpzFile):
-            raise ValueError(path)
-        with loaded as npz:
-            return {key: npz[key] for key in npz.files}
+        with zipfile.ZipFile(path) as archive:
+            infos = {
+                info.filename[:-4]: info
+                for info in archive.infolist()
+                if info.filename.endswith(".npy") and info.filename[:-4] in MEMBERS
+            }
+            total = sum(info.file_size for info in infos.values())
+            for name, info in infos.items():
+                if info.file_size > MAX_MEMBER_BYTES or total > MAX_TOTAL_BYTES:
+                    raise CertificateFormatError(
+                        f"certificate array {name!r} holds {info.file_size} bytes uncompressed "
+                        f"(zip header; {total} for all arrays read), more than the "
+                        f"{MAX_MEMBER_BYTES} per array and {MAX_TOTAL_BYTES} in all a "
+                        "certificate may hold: not read"
+                    )
+            return {name: _member(archive, info, name) for name, info in infos.items()}
+    except CertificateFormatError:
+        raise
     except FileNotFoundError:
         raise CertificateFormatError(f"certificate file {str(path)!r} does not exist") from None
     except IsADirectoryError:
         raise CertificateFormatError(f"certificate {str(path)!r} is a directory") from None
-    except (ValueError, OSError, EOFError, zipfile.BadZipFile):
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile, KeyError):
         raise CertificateFormatError(
             f"{str(path)!r} is not a certificate file (an .npz archive of arrays)"
         ) from None
+
+
+def _member(archive: zipfile.ZipFile, info: zipfile.ZipInfo, name: str) -> np.ndarray:
+    """One ``.npy`` member, its declared shape checked against its size before reading."""
+    with archive.open(info) as stream:
+        version = np.lib.format.read_magic(stream)
+        if version == (1, 0):
+            shape, fortran, dtype = np.lib.format.read_array_header_1_0(stream)
+        elif version == (2, 0):
+            shape, fortran, dtype = np.lib.format.read_array_header_2_0(stream)
+        else:
+            raise ValueError(f"npy format {version}")
+        if dtype.hasobject:
+            raise ValueError("object arrays are not read")
+        count = 1
+        for size in shape:
+            count *= int(size)
+        nbytes = count * dtype.itemsize
+        if nbytes > info.file_size:
+            raise CertificateFormatError(
+                f"certificate array {name!r} declares shape {shape} ({nbytes} bytes) but its "
+                f"member holds {info.file_size}"
+            )
+        data = stream.read(nbytes)
+        if len(data) != nbytes:
+            raise EOFError(name)
+    array = np.frombuffer(data, dtype=dtype, count=count)
+    return array.reshape(shape, order="F" if fortran else "C").copy()
 
 
 def _array(data: dict[str, np.ndarray], key: str, ndim: int) -> np.ndarray:
@@ -330,6 +398,10 @@ def _pairs(data: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndar
         raise CertificateFormatError(
             f"certificate arrays 'M' and 'M_bar' must both be (K, n, n), got {M.shape} and "
             f"{M_bar.shape}"
+        )
+    if M.shape[0] > MAX_PAIRS:
+        raise CertificateFormatError(
+            f"certificate must hold at most {MAX_PAIRS} inertia pairs, got {M.shape[0]}"
         )
     if len(alpha) == 0 or not mu > 0:
         raise CertificateFormatError("certificate needs a non-empty 'alpha' and 'mu' > 0")
