@@ -8,6 +8,7 @@ failed (named). The last two exit with code 1.
 
 from __future__ import annotations
 
+import difflib
 import math
 from collections.abc import Iterable
 
@@ -100,3 +101,18 @@ def require_finite(name: str, value: object) -> float:
     if not math.isfinite(v):
         raise InputError.rule(name, "be a finite real number", value)
     return v
+
+
+def unknown_key(path: str, key: str, known: Iterable[str]) -> InputError:
+    """The one-line error for an unknown scenario key ``key`` at ``path``: the known keys and
+    the closest of them (:func:`difflib.get_close_matches`, as campaign files do).
+
+    Examples
+    --------
+    >>> print(unknown_key("controller.sigm", "sigm", ["mu", "sigma"]))
+    unknown scenario key 'controller.sigm' (known keys here: mu, sigma; closest: 'sigma')
+    """
+    names = sorted(str(k) for k in known)
+    close = difflib.get_close_matches(str(key), names, n=1, cutoff=0.0)
+    hint = f"; closest: {close[0]!r}" if close else ""
+    return InputError(f"unknown scenario key {path!r} (known keys here: {', '.join(names)}{hint})")

@@ -13,6 +13,7 @@ from __future__ import annotations
 import io
 import json
 import platform
+import shlex
 from collections.abc import Sequence
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
@@ -294,7 +295,10 @@ def _reproducibility(
     return [
         Heading("6. Reproducibility", 2),
         Paragraph("Command line (the last run; `--resume` continues an interrupted one):"),
-        Code(command_line or f"imdob campaign {campaign.source} --out {e.out_dir}"),
+        Code(
+            command_line
+            or shlex.join(["imdob", "campaign", str(campaign.source), "--out", str(e.out_dir)])
+        ),
         Paragraph(f"Campaign file `{campaign.source}`:"),
         Code(campaign.text, "toml"),
         Table(("package", "version"), tuple(versions.items())),

@@ -17,6 +17,7 @@ draws itself (``plot(ax=None)``, through :mod:`imdob.campaign.figures`) and save
 from __future__ import annotations
 
 import re
+import shlex
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -353,9 +354,10 @@ def _worst(
         row = table.row(int(i))
         case = int(row["case"])
         file = out_dir / "cases" / f"case-{case}.toml"
-        command = (
-            f"imdob simulate --scenario {file} --controller {simulate_kind(row['controller'])}"
-        )
+        command = shlex.join(  # quoted: a path with spaces runs as printed
+            ["imdob", "simulate", "--scenario", str(file), "--controller",
+             simulate_kind(row["controller"])]
+        )  # fmt: skip
         out.append(
             WorstCase(
                 case=case,

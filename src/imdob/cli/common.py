@@ -12,7 +12,7 @@ from typing import IO, TYPE_CHECKING, Any
 from imdob._io import signals_deferred, signals_held, write_atomic, write_text_atomic
 from imdob._json import to_jsonable
 from imdob.errors import InputError
-from imdob.observer.filter import DisturbanceModel, validate_sigma
+from imdob.observer.filter import MAX_DEFAULT_NU, DisturbanceModel, validate_sigma
 from imdob.scenario.expressions import parse_expression
 
 if TYPE_CHECKING:
@@ -97,7 +97,14 @@ def apply_design_options(scenario: Scenario, args: argparse.Namespace) -> Scenar
     if getattr(args, "frequencies", None) is not None:
         frequencies = tuple(parse_list("--frequencies", args.frequencies))
         changes["frequencies"] = frequencies
-        changes["alpha_poles"] = (-1.0 + 0j,) * DisturbanceModel(frequencies).nu
+        nu = DisturbanceModel(frequencies).nu
+        if getattr(args, "alpha_poles", None) is None and nu > MAX_DEFAULT_NU:
+            raise InputError(
+                f"--frequencies must give a model order nu <= {MAX_DEFAULT_NU} with the default "
+                f"alpha (p_alpha = (s + 1)^nu is not Hurwitz in double precision beyond), got "
+                f"{len(frequencies)} frequencies (nu = {nu})"
+            )
+        changes["alpha_poles"] = (-1.0 + 0j,) * nu
     if getattr(args, "alpha_poles", None) is not None:
         changes["alpha_poles"] = tuple(parse_complex_list("--alpha-poles", args.alpha_poles))
     if getattr(args, "sigma", None) is not None:

@@ -15,6 +15,7 @@ section).
 from __future__ import annotations
 
 import argparse
+import re
 from dataclasses import asdict, replace
 from typing import Any
 
@@ -135,7 +136,8 @@ def _merged(base: Any, args: argparse.Namespace) -> dict[str, Any]:
         if key in _TEXT:
             mapping[key] = text
         elif key in _INTEGERS:
-            mapping[key] = int(text) if text.strip().isdigit() else text
+            # a signed integer is read as one, so its range rule speaks ("--delay -1": 0 or 1)
+            mapping[key] = int(text) if re.fullmatch(r"[+-]?[0-9]+", text.strip()) else text
         elif key in _LISTS:
             mapping[key] = parse_list(option, text)
         else:

@@ -91,8 +91,19 @@ def run(args: argparse.Namespace) -> CommandOutput:
         )
     m_bar = None
     if args.m_bar is not None:
-        m_bar = require_positive("--m-bar", parse_expression("--m-bar", args.m_bar))
-    m = None if args.m is None else require_positive("--m", parse_expression("--m", args.m))
+        m_bar = _inertia("--m-bar", args.m_bar)
+    m = None if args.m is None else _inertia("--m", args.m)
+    if (
+        m is not None
+        and m_bar is not None
+        and not (1 / MAX_INERTIA_RATIO <= m / m_bar <= MAX_INERTIA_RATIO)
+    ):
+        raise InputError.rule(
+            "--m",
+            f"be within a factor {MAX_INERTIA_RATIO:g} of --m-bar = {m_bar:g} (m / m-bar in "
+            f"[{1 / MAX_INERTIA_RATIO:g}, {MAX_INERTIA_RATIO:g}])",
+            m,
+        )
     for option, text in (("--m", args.m), ("--joint", args.joint)):
         if text is not None and m_bar is None:
             raise InputError.rule(option, "be given only together with --m-bar", text)
@@ -119,6 +130,21 @@ def run(args: argparse.Namespace) -> CommandOutput:
     if out is not None:
         files = _write(out, result, data)
     return CommandOutput(data=data, text=_text(data, files), files=tuple(files))
+
+
+#: ``--m-bar`` and ``--m`` [kg m^2] lie in this range; beyond it the loop's numbers overflow.
+INERTIA_RANGE = (1e-9, 1e9)
+#: ... and ``m / m-bar`` within this factor of 1.
+MAX_INERTIA_RATIO = 1e6
+
+
+def _inertia(name: str, text: str) -> float:
+    """A SISO inertia option, positive and in :data:`INERTIA_RANGE`."""
+    value = require_positive(name, parse_expression(name, text))
+    low, high = INERTIA_RANGE
+    if not low <= value <= high:
+        raise InputError.rule(name, f"be in [{low:g}, {high:g}] kg m^2", value)
+    return value
 
 
 def _write(out: Path, result: object, data: dict) -> list[str]:

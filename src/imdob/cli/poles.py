@@ -78,6 +78,8 @@ def run(args: argparse.Namespace) -> CommandOutput:
         if args.sigma is not None:
             sigma = args.sigma
         alpha = None if args.alpha is None else _items("alpha", args.alpha)
+        if args.frequencies is not None and alpha is None and args.alpha_poles is None:
+            _check_default_order(frequencies)
         if args.alpha_poles is not None:
             alpha_poles = parse_complex_list("alpha_poles", args.alpha_poles)
         certificate = certify_poles(
@@ -88,6 +90,23 @@ def run(args: argparse.Namespace) -> CommandOutput:
             symbolic_frequencies=args.symbolic_frequencies,
         )
     return CommandOutput(certificate.to_dict(), format_certificate(certificate))
+
+
+def _check_default_order(frequencies: list[str]) -> None:
+    """``--frequencies`` with the default alpha: nu must be at most ``MAX_DEFAULT_NU``."""
+    from imdob.observer.filter import MAX_DEFAULT_NU
+    from imdob.scenario.expressions import parse_expression
+
+    try:
+        nu = sum(1 if parse_expression("--frequencies", w) == 0 else 2 for w in frequencies)
+    except InputError:
+        return  # the exact parser names the entry
+    if nu > MAX_DEFAULT_NU:
+        raise InputError(
+            f"--frequencies must give a model order nu <= {MAX_DEFAULT_NU} with the default "
+            f"alpha (p_alpha = (s + 1)^nu is not Hurwitz in double precision beyond), got "
+            f"{len(frequencies)} frequencies (nu = {nu})"
+        )
 
 
 def _items(name: str, text: str) -> list[str]:

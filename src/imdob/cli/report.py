@@ -4,8 +4,10 @@ A design that does not work is a result: the report is written (exit 0) and sect
 each run that did not finish, with its status, time and reason. The report replaces only a
 folder it wrote itself (:func:`imdob.report.build.check_replaceable`): ``--out`` naming a
 folder with other files is refused with one line and exit 2 before any work, as is a scenario
-whose grid or horizon the simulations cannot resolve. SIGINT and SIGTERM during the build
-remove the partial report and exit 130 ("interrupted").
+whose grid or horizon the simulations cannot resolve. The folder is checked again at the
+moment of replacing: a file added to it during the build is kept and the report refused (exit
+2). ``--out`` naming a symbolic link is refused up front (give the folder it points to).
+SIGINT and SIGTERM during the build remove the partial report and exit 130 ("interrupted").
 """
 
 from __future__ import annotations

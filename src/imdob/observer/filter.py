@@ -244,12 +244,29 @@ def validate_alpha_poles(
         )
     if _hurwitz_violation(coefficients) is not None:
         smallest = roots[np.argmin(np.abs(roots))]
+        if abs(smallest) < _NEAR_ZERO * max(1.0, float(np.max(np.abs(roots)))):
+            raise InputError.rule(
+                name,
+                "give a p_alpha that is Hurwitz in double precision (a root is too close to 0)",
+                _shown(smallest),
+            )
         raise InputError.rule(
             name,
-            "give a p_alpha that is Hurwitz in double precision (a root is too close to 0)",
+            f"give a p_alpha of degree nu = {roots.size} that is still Hurwitz once its "
+            "coefficients are rounded to doubles (at this degree rounding alone moves roots "
+            f"to the right half-plane; all roots at -1 work up to nu = {MAX_DEFAULT_NU}: use "
+            "fewer frequencies or spread the roots)",
             _shown(smallest),
         )
     return roots
+
+
+#: A root this close to 0 (relative to the largest, at least 1) is blamed for a p_alpha that
+#: is not Hurwitz in double precision; otherwise the degree is.
+_NEAR_ZERO = 1e-8
+#: Largest nu for which p_alpha = (s + 1)^nu (the default alpha) is Hurwitz in double
+#: precision (Routh's test on the rounded coefficients; measured: nu = 103 fails).
+MAX_DEFAULT_NU = 102
 
 
 def _shown(root: complex) -> complex | float:

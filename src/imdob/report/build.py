@@ -19,6 +19,7 @@ of the old one, run with both signals held back until they are done.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import platform
 import secrets
@@ -145,9 +146,10 @@ def _build(
     simulate_options: dict[str, Any],
 ) -> ReportResult:
     tmp: Path | None = None
+    parents: list[Path] = []  # folders made for the target (``reports/``): removed on failure
     try:
         with signals_held():  # a signal right after the folder exists still finds ``tmp`` set
-            tmp = _temporary_folder(target)
+            tmp = _temporary_folder(target, parents)
         (tmp / "figures").mkdir()
         blocks, results, seconds = _run_stages(scenario, tmp, progress, simulate_options)
         started = time.perf_counter()
@@ -170,9 +172,12 @@ def _build(
         with signals_held():
             _replace_dir(tmp, target)
     except BaseException:
-        if tmp is not None:
-            with signals_held():
+        with signals_held():
+            if tmp is not None:
                 shutil.rmtree(tmp, ignore_errors=True)
+            for folder in reversed(parents):
+                with contextlib.suppress(OSError):
+                    folder.rmdir()  # only if still empty
         raise
     return ReportResult(target, files, seconds)
 
@@ -306,11 +311,17 @@ def _versions() -> dict[str, str]:
     }
 
 
-def _temporary_folder(target: Path) -> Path:
+def _temporary_folder(target: Path, parents: list[Path]) -> Path:
     """A fresh hidden folder beside ``target`` (same file system, so the final move is a rename),
-    with the permissions the umask gives a new folder."""
+    with the permissions the umask gives a new folder; the missing folders above ``target``
+    are made and appended to ``parents`` (outermost first)."""
     try:
-        target.parent.mkdir(parents=True, exist_ok=True)
+        for folder in reversed([p for p in target.parents if not p.exists()]):
+            try:
+                folder.mkdir()
+            except FileExistsError:
+                continue
+            parents.append(folder)
         return _fresh_folder(target.parent, f".{target.name}.")
     except OSError as exc:
         raise InputError(

@@ -17,7 +17,7 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 from imdob._registry import Registry
-from imdob.errors import InputError, format_value
+from imdob.errors import InputError, format_value, unknown_key
 from imdob.scenario.expressions import parse_value
 
 _METHODS = {
@@ -227,10 +227,7 @@ def digital_from_mapping(data: Mapping[str, Any], key_path: str = "digital") -> 
         raise InputError.rule(key_path, "be a table", data)
     unknown = sorted(set(data) - set(DEFAULTS))
     if unknown:
-        raise InputError(
-            f"unknown scenario key {key_path + '.' + unknown[0]!r} "
-            f"(known keys here: {', '.join(sorted(DEFAULTS))})"
-        )
+        raise unknown_key(f"{key_path}.{unknown[0]}", unknown[0], DEFAULTS)
     if "sample_rate" in data and "sample_period" in data:
         raise InputError.rule(
             key_name(key_path, "sample_period"), "not be given together with sample_rate", data

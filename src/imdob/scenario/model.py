@@ -27,6 +27,7 @@ from imdob.errors import (
     require_nonnegative,
     require_open_interval,
     require_positive,
+    unknown_key,
 )
 from imdob.observer import OBSERVERS, ChenObserver, InternalModelObserver, Observer
 from imdob.observer.base import TableContext
@@ -51,6 +52,9 @@ from imdob.scenario.robot import (
 
 #: Most samples a simulation may store (each costs about 1 kB over a run and its nominal twin).
 MAX_SAMPLES = 1_000_000
+#: Longest scenario ``name`` in UTF-8 bytes: a folder name (at most 255 bytes on common file
+#: systems) with room for the report's ``.NAME.old.xxxxxxxx`` folder beside it.
+MAX_NAME_BYTES = 200
 
 
 def paper_toml_text() -> str:
@@ -137,6 +141,13 @@ class Scenario:
             raise InputError.rule(
                 "name",
                 "be a folder name (not '.' or '..'; no '/', '\\' or control characters)",
+                self.name,
+            )
+        if len(self.name.encode("utf-8")) > MAX_NAME_BYTES:
+            raise InputError.rule(
+                "name",
+                f"be at most {MAX_NAME_BYTES} bytes in UTF-8 (a folder name, with room for the "
+                f"report's temporary folder; this one has {len(self.name.encode('utf-8'))})",
                 self.name,
             )
         require_nonnegative("plant.gravity", self.gravity)  # 0: an arm in a horizontal plane
@@ -383,7 +394,7 @@ def scenario_template_text() -> str:
         if line.startswith("name = "):
             lines += [
                 "# name: the report's title and folder (reports/<name>/). Left out, a scenario",
-                "# file is named after the file itself (mine.toml -> \"mine\").",
+                '# file is named after the file itself (mine.toml -> "mine").',
                 "# " + line,
             ]
         elif line.startswith("description = "):
@@ -500,9 +511,7 @@ def _check_keys(data: Any, path: str, schema: Any) -> None:
         for key in data:
             sub = f"{path}.{key}" if path else key
             if key not in known:
-                raise InputError(
-                    f"unknown scenario key {sub!r} (known keys here: {', '.join(sorted(known))})"
-                )
+                raise unknown_key(sub, key, known)
             if isinstance(schema, dict):
                 _check_keys(data[key], sub, schema[key])
     elif isinstance(schema, list):

@@ -41,7 +41,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from imdob.errors import InputError
+from imdob.errors import InputError, unknown_key
 from imdob.scenario.expressions import parse_value
 
 if TYPE_CHECKING:
@@ -220,7 +220,11 @@ def robot_plant_from_mapping(plant: Mapping[str, Any], base: Path | None) -> Rob
     if payloads or mass_scale or armature is not None:
         changes = ArmChanges(tuple(payloads), mass_scale, armature, key="plant.actual")
     return RobotPlant(
-        source, gravity, actual_source, changes, tuple(mass_ranges)  # type: ignore[arg-type]
+        source,
+        gravity,
+        actual_source,
+        changes,
+        tuple(mass_ranges),  # type: ignore[arg-type]
     )
 
 
@@ -296,14 +300,18 @@ def robot_template(
             for w, f in TEMPLATE_DISTURBANCE[1:]
         ]
         disturbance.append({"offset": offset, "sinusoids": sinusoids})
-    q_start = [
-        round(float(home[i] + amplitude[i] * math.sin(phases[i])), 6) for i in range(n)
-    ]
+    q_start = [round(float(home[i] + amplitude[i] * math.sin(phases[i])), 6) for i in range(n)]
     name = resolved if resolved in ROBOTS else Path(resolved).stem
     return {
         "name": name,
         "description": f"{arm.name}: {n} joints from its URDF; template reference and disturbance",
-        "plant": {"robot": str(source), "gravity": list(DEFAULT_GRAVITY)},
+        # a URDF file by its absolute path: the template works wherever it is saved
+        # (``imdob scenario --robot u/arm.urdf > cfg/arm.toml``); a relative path in a
+        # scenario file is read from the file's folder
+        "plant": {
+            "robot": resolved if resolved in ROBOTS else str(Path(resolved).resolve()),
+            "gravity": list(DEFAULT_GRAVITY),
+        },
         "reference": reference,
         "disturbance": disturbance,
         "controller": {
@@ -340,11 +348,13 @@ def robot_template_text(source: str, key: str = "plant.robot") -> str:
         "(edit, then imdob report --scenario FILE).",
         "# Angles in rad, torques in N m, time in s.",
         "# name: the report's title and folder (reports/<name>/). Left out, a scenario file is",
-        "# named after the file itself (panda.toml -> \"panda\").",
+        '# named after the file itself (panda.toml -> "panda").',
         f"# name = {_toml(data['name'])}",
         f"# description = {_toml(data['description'])}",
         "",
         "[plant]",
+        "# robot: a built-in name or a URDF file (a relative path is read from this file's",
+        "# folder; the template writes the absolute path, so it works wherever it is saved)",
         f"robot = {_toml(data['plant']['robot'])}",
         "# gravity in the URDF's base frame [m/s^2] (an arm drawn in the x-y plane: [0, -9.81, 0])",
         f"gravity = {_toml(data['plant']['gravity'])}",
@@ -433,10 +443,7 @@ def _source(value: Any, key: str, base: Path | None) -> str:
 def _known(table: Mapping[str, Any], key: str, known: set[str]) -> None:
     for name in table:
         if name not in known:
-            raise InputError(
-                f"unknown scenario key {key + '.' + name!r} (known keys here: "
-                f"{', '.join(sorted(known))})"
-            )
+            raise unknown_key(f"{key}.{name}", name, known)
 
 
 def _vector(value: Any, key: str, size: int) -> tuple[float, ...]:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from imdob.errors import SimulationError
 from imdob.report.document import Block, BulletList, Image, Paragraph, Table
 from imdob.report.sections.common import SectionOutput, fmt, opt
 from imdob.scenario.model import Scenario
@@ -35,6 +36,23 @@ _CAPTIONS = {
 Row = tuple[str, float | None, float | None, SimulationResult | None]
 
 
+def _without_nominal(exc: SimulationError, options: dict[str, Any]) -> SectionOutput:
+    """Section 5 when the nominal run q-bar did not finish (stopped by the ``--max-seconds``
+    budget, diverged or failed): every other run is compared with it, so none is shown."""
+    budget = options.get("max_seconds")
+    hint = (
+        f" (the wall-time budget per run is {fmt(budget)} s: raise it with --max-seconds)"
+        if budget is not None
+        else ""
+    )
+    text = (
+        f"The nominal closed loop q-bar did not finish: {exc.reason}{hint}. Every run of this "
+        "section is compared with q-bar, so no other run is shown."
+    )
+    data = {"nominal": {"success": False, "t_failure": exc.t, "reason": exc.reason}}
+    return SectionOutput((Paragraph(text),), data, {})
+
+
 def time_section(scenario: Scenario, context: dict[str, Any]) -> SectionOutput:
     """5. Time domain: Figs. 2-7, the sigma table beside the paper's, Chen, alpha sensitivity.
 
@@ -53,7 +71,11 @@ def time_section(scenario: Scenario, context: dict[str, Any]) -> SectionOutput:
     SectionOutput
         ``reproduce_paper(...).to_dict()`` plus the comparison table, and Figs. 2-7.
     """
-    rep = reproduce_paper(scenario, **context.get("simulate_options", {}))
+    options = context.get("simulate_options", {})
+    try:
+        rep = reproduce_paper(scenario, **options)
+    except SimulationError as exc:  # q-bar did not finish: a result, reported as such
+        return _without_nominal(exc, options)
     if not rep.paper_arm:
         return robot_time_section(rep)
     raw = _comparison(rep)
