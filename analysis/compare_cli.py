@@ -65,7 +65,9 @@ def run_all() -> dict[str, Any]:
             args = [a.format(tmp=tmp) for a in command]
             proc = subprocess.run(
                 [sys.executable, "-m", "imdob", *args, "--json"],
-                capture_output=True, text=True, check=False,
+                capture_output=True,
+                text=True,
+                check=False,
             )
             key = " ".join(command)
             out = json.loads(proc.stdout) if proc.stdout.strip() else None
@@ -88,8 +90,11 @@ def differences(old: Any, new: Any, where: str = "") -> list[str]:
     if isinstance(old, list) and isinstance(new, list):
         if len(old) != len(new):
             return [f"{where}: length {len(old)} -> {len(new)}"]
-        return [d for i, (a, b) in enumerate(zip(old, new, strict=True))
-                for d in differences(a, b, f"{where}[{i}]")]
+        return [
+            d
+            for i, (a, b) in enumerate(zip(old, new, strict=True))
+            for d in differences(a, b, f"{where}[{i}]")
+        ]
     both_numbers = all(isinstance(v, int | float) and not isinstance(v, bool) for v in (old, new))
     if both_numbers:
         if math.isclose(old, new, rel_tol=_RTOL, abs_tol=1e-300):

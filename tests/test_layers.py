@@ -220,8 +220,10 @@ def test_every_module_has_a_layer():
             "private name: imdob.loop.x imports _arm_inertias from imdob.robust.sets",
         ),
         (  # type-only imports must respect the layers too
-            {"imdob.plant.x": "from typing import TYPE_CHECKING\n"
-             "if TYPE_CHECKING:\n    from imdob.scenario.model import Scenario\n"},
+            {
+                "imdob.plant.x": "from typing import TYPE_CHECKING\n"
+                "if TYPE_CHECKING:\n    from imdob.scenario.model import Scenario\n"
+            },
             "upward import: imdob.plant.x (layer 1) imports imdob.scenario.model (layer 2)",
         ),
     ],

@@ -65,9 +65,7 @@ def test_a_payload_on_the_flange_adds_its_inertia(tmp_path):
         return data.oMf[frame].translation.copy()
 
     h = 1e-6
-    J = np.column_stack(
-        [(flange(q + h * e) - flange(q - h * e)) / (2 * h) for e in np.eye(len(q))]
-    )
+    J = np.column_stack([(flange(q + h * e) - flange(q - h * e)) / (2 * h) for e in np.eye(len(q))])
     added = actual.inertia(q) - nominal.inertia(q)
     np.testing.assert_allclose(added, 1.0 * J.T @ J, atol=1e-7)
 
@@ -86,9 +84,7 @@ def test_the_paper_arm_as_urdf_has_the_two_link_inertia(tmp_path):
     q = np.array([0.3, 1.1])
     for which in ("nominal", "actual"):
         reference = TwoLinkArm(getattr(paper, which), 9.81, "consistent")
-        np.testing.assert_allclose(
-            scenario.arm(which).inertia(q), reference.inertia(q), rtol=1e-10
-        )
+        np.testing.assert_allclose(scenario.arm(which).inertia(q), reference.inertia(q), rtol=1e-10)
 
 
 def test_reference_outside_the_joint_limits_names_joint_and_time(tmp_path):
@@ -147,6 +143,6 @@ def test_bad_robot_keys_are_one_line_naming_the_key(tmp_path, plant, message):
 
 
 def test_wrong_number_of_joints_in_the_reference(tmp_path):
-    text = "[plant]\nrobot = \"ur5\"\n[[reference]]\noffset = 0\n"
+    text = '[plant]\nrobot = "ur5"\n[[reference]]\noffset = 0\n'
     with pytest.raises(InputError, match=r"reference must have one entry per joint \(6\)"):
         load_scenario(write(tmp_path, text))

@@ -52,7 +52,6 @@ every arm; for the paper's 2-link arm it has the same equations written on float
 
 from __future__ import annotations
 
-import itertools
 from collections.abc import Callable, Sequence
 from typing import TYPE_CHECKING
 

@@ -23,7 +23,6 @@ if TYPE_CHECKING:  # pragma: no cover
     from imdob.exact.certificate import SymbolicCertificate
 
 
-
 def pole_map(cert: SymbolicCertificate) -> Figure:
     """The certificate's poles against the expected ones, and the filter's poles.
 
