@@ -240,3 +240,14 @@ def test_a_urdf_above_the_size_bound_is_refused_before_reading(
     code, out, err = run(capsys, "scenario", "--robot", path)
     _one_line(code, out, err)
     assert f"at most {MAX_URDF_BYTES} bytes" in err and str(path) not in read
+
+
+@pytest.mark.parametrize(
+    "added", [np.array([-1]), np.array([10**9]), np.array([0, 0]), np.array([[1]]), np.array([0.5])]
+)
+def test_refinement_indices_in_a_file_are_bounded(capsys, tmp_path, cert, added):
+    dense = np.array(int(cert.get("dense", 285)) if "dense" in cert else 285)
+    path = _write(tmp_path / "t.npz", {**cert, "added": added, "dense": dense})
+    code, out, err = run(capsys, "lmi", "--check", path)
+    _one_line(code, out, err)
+    assert "the file's 'added'" in err

@@ -353,7 +353,7 @@ def _check(
     requested = build_set(set_name, scenario, samples, scale=set_scale, **options)
     if "added" in stored and "dense" in stored:  # searched with samples added by refinement
         dense = build_set(set_name, scenario, int(stored["dense"]), scale=set_scale, **options)
-        requested = requested.extended(dense, stored["added"])
+        requested = requested.extended(dense, _added(stored["added"], dense.n_samples))
     arrays = {"M": requested.M, "M_bar": requested.M_bar, "alpha": np.array(alpha_t),
               "mu": np.array(mu_f)}  # fmt: skip
     same = all(
@@ -383,6 +383,21 @@ def _check(
         at = "" if worst is None else f"; worst sample {worst} ({_coordinates(data['worst_at'])})"
         raise CertificateError(f"certificate {path} does not hold{where}: {result['detail']}{at}")
     return CommandOutput(data, format_check(data))
+
+
+def _added(added: np.ndarray, dense: int) -> np.ndarray:
+    """The file's ``added`` indices: distinct integers of the ``dense``-sample set."""
+    if added.ndim != 1 or (added.size and added.dtype.kind not in "iu"):
+        raise InputError.rule("--check: the file's 'added'", "be a list of integers", added.shape)
+    if added.size and (added.min() < 0 or added.max() >= dense):
+        raise InputError.rule(
+            "--check: the file's 'added'",
+            f"hold sample indices in 0..{dense - 1} of its {dense}-sample verification set",
+            f"{int(added.min())}..{int(added.max())}",
+        )
+    if np.unique(added).size != added.size:
+        raise InputError.rule("--check: the file's 'added'", "hold distinct indices", added.size)
+    return added
 
 
 def _coordinates(point: dict[str, Any]) -> str:
