@@ -8,7 +8,10 @@ for presentation.
 Writing never loses a user's file. The report replaces only a folder it wrote itself: the
 target must be new, empty, or a folder an earlier report wrote, marked by the file
 :data:`MARKER` that lists what it wrote and holding nothing else; anything else is refused
-before any work (:class:`~imdob.errors.InputError`). The report is built in a hidden temporary
+before any work (:class:`~imdob.errors.InputError`), and so is a target that is a symbolic
+link. The check is made again at the moment of replacing, and once more on the old folder
+after it has been moved aside, so a file a user adds while the report is built is kept (the
+old folder is put back and the report refused). The report is built in a hidden temporary
 folder beside the target (created with the umask's permissions) and moved into place only when
 every stage has succeeded, so a failing stage leaves the previous report untouched. A SIGINT
 or SIGTERM during the build removes the temporary folder (SIGTERM is turned into
