@@ -176,6 +176,16 @@ def test_too_many_frequencies_are_blamed_on_the_frequencies(capsys, command, cou
     assert "--frequencies must give a model order nu <= 102" in err and "alpha_poles" not in err
 
 
+@pytest.mark.parametrize("count", [52, 109])
+def test_a_scenario_file_with_too_many_frequencies_names_them(capsys, tmp_path, count):
+    frequencies = ", ".join(f"{0.01 * i:g}" for i in range(count))
+    path = tmp_path / "s.toml"
+    path.write_text(f"[controller]\nfrequencies = [{frequencies}]\n")
+    code, out, err = run(capsys, "scenario", "--scenario", path)
+    _one_line(code, out, err)
+    assert "controller.frequencies must give a model order nu <= 102" in err
+
+
 def test_high_degree_alpha_is_blamed_on_the_degree_not_a_root_near_0():
     from imdob.errors import InputError
     from imdob.observer.filter import validate_alpha_poles

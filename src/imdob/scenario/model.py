@@ -32,6 +32,7 @@ from imdob.errors import (
 from imdob.observer import OBSERVERS, ChenObserver, InternalModelObserver, Observer
 from imdob.observer.base import TableContext
 from imdob.observer.filter import (
+    MAX_DEFAULT_NU,
     DisturbanceModel,
     InternalModel,
     validate_alpha_poles,
@@ -447,6 +448,12 @@ def scenario_from_mapping(data: Mapping[str, Any], base: Path | None = None) -> 
         alpha_poles = tuple(_complex_list(ctrl["alpha_poles"], "controller.alpha_poles"))
         validate_alpha_poles(alpha_poles, nu, "controller.alpha_poles")
     else:
+        if nu > MAX_DEFAULT_NU:  # the default alpha cannot hold this order: blame the order
+            raise InputError(
+                f"{key} must give a model order nu <= {MAX_DEFAULT_NU} with the default alpha "
+                "(p_alpha = (s + 1)^nu is not Hurwitz in double precision beyond; or give "
+                f"controller.alpha_poles), got {len(frequencies)} frequencies (nu = {nu})"
+            )
         alpha_poles = (-1.0 + 0j,) * nu
     return Scenario(
         name=_string(data["name"], "name"),
