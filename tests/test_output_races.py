@@ -12,6 +12,7 @@ folder).
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 from pathlib import Path
@@ -277,14 +278,15 @@ def test_report_out_as_a_symbolic_link_is_refused_before_any_work(
 
 
 # ------------------------------------------------------------------ campaign --out
-def test_campaign_files_that_appear_during_the_run_are_kept(tmp_path):
+def test_campaign_files_that_appear_during_the_run_are_kept(monkeypatch, tmp_path):
     from test_campaign import SMALL, write_campaign
 
+    import imdob.campaign.report as campaign_report
     from imdob.campaign import runner
     from imdob.campaign.execute import ExecutionResult
     from imdob.campaign.report import write_report
     from imdob.campaign.spec import load_campaign
-    from imdob.campaign.store import RESULTS, append_rows, inspect_folder, start_folder
+    from imdob.campaign.store import MANIFEST, RESULTS, append_rows, inspect_folder, start_folder
     from imdob.campaign.summary import summarize
 
     text = SMALL.replace("samples = 3", "samples = 1").replace("mu = [20, 50]", "mu = [50]")
@@ -309,6 +311,34 @@ def test_campaign_files_that_appear_during_the_run_are_kept(tmp_path):
     with pytest.raises(InputError, match=r"'report\.md', which appeared while the campaign ran"):
         write_report(campaign, summary, execution)
     assert (out / "report.md").read_text() == MINE
+    (out / "report.md").unlink()
+    # ... or at the very moment it is linked into place
+    dropped = _drop_at_link(monkeypatch)
+    with pytest.raises(InputError, match="which appeared while the campaign ran"):
+        write_report(campaign, summary, execution)
+    assert dropped[0].read_text() == MINE
+    listed = json.loads((out / MANIFEST).read_text())["files"]
+    assert str(dropped[0].relative_to(out)) not in listed  # never taken for the campaign's
+    dropped[0].unlink()
+    monkeypatch.undo()
+    # an interrupted report write leaves only files the manifest lists: the next one works
+    original = campaign_report.write_text_atomic
+    calls = []
+
+    def interrupted(path, text, **kwargs):
+        calls.append(path)
+        if Path(path).name == "report.html":
+            raise KeyboardInterrupt
+        return original(path, text, **kwargs)
+
+    monkeypatch.setattr(campaign_report, "write_text_atomic", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        write_report(campaign, summary, execution)
+    monkeypatch.undo()
+    previous = json.loads((out / MANIFEST).read_text())["files"]
+    assert "report.md" in previous
+    files = write_report(campaign, summary, execution, previous=previous)
+    assert {"report.md", "report.html", "summary.json"} <= set(files)
 
 
 def runner_table(results, cols):

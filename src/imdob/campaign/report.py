@@ -80,39 +80,13 @@ def write_report(
         Every file of the campaign in its folder, relative to it.
     """
     out = execution.out_dir
-    written: list[str] = []
     mine = set(previous)
-    try:
-        _write_all(campaign, summary, execution, command_line, out, mine, written)
-    except FileExistsError as exc:  # a user's file that appeared during the run is kept
-        name = str(Path(exc.filename).relative_to(out))
-        raise InputError(
-            f"--out must hold only the campaign's own files, got {str(out)!r} with {name!r}, "
-            "which appeared while the campaign ran (it was left alone; the results are in "
-            f"{RESULTS}: move the file and run again with --resume to write the report)"
-        ) from None
-    files = sorted({MANIFEST, RESULTS, *written})
-    for stale in set(previous) - set(files):
-        if stale.startswith(("figures/", "cases/")):
-            (out / stale).unlink(missing_ok=True)
-    update_manifest(out, files=files)
-    return tuple(files)
-
-
-def _write_all(
-    campaign: Campaign,
-    summary: CampaignSummary,
-    execution: ExecutionResult,
-    command_line: str,
-    out: Path,
-    mine: set[str],
-    written: list[str],
-) -> None:
-    """Write the report's files, each replacing only a file of ``mine`` (else new)."""
+    figures: dict[str, bytes] = {}
     for stem, figure in summary.plot().items():
         buffer = io.BytesIO()
         figure.savefig(buffer, format="png", dpi=110)
-        written.append(_write_bytes(out, f"figures/{stem}.png", buffer.getvalue(), mine))
+        figures[f"figures/{stem}.png"] = buffer.getvalue()
+    cases: dict[str, str] = {}
     for worst in summary.worst:
         case = case_at(campaign, worst.case)
         mapping = apply_values(campaign.mapping, case.parameters)
@@ -121,15 +95,48 @@ def _write_all(
             f"Case {worst.case} of campaign {campaign.name} ({worst.status}), as it ran.\n"
             f"Run it with: {worst.command}"
         )
-        text = scenario_toml(mapping, comment)
-        written.append(_write_text(out, f"cases/case-{worst.case}.toml", text, mine))
-    blocks = _blocks(campaign, summary, execution, command_line)
-    title = f"imdob campaign report: {campaign.name}"
-    written.append(_write_text(out, "report.md", to_markdown(blocks), mine))
-    written.append(_write_text(out, "report.html", to_html(blocks, out, title), mine))
-    data = {"campaign": campaign.to_dict(), "execution": execution.to_dict(), **summary.to_dict()}
-    text = json.dumps(to_jsonable(data), indent=1, allow_nan=False) + "\n"
-    written.append(_write_text(out, "summary.json", text, mine))
+        cases[f"cases/case-{worst.case}.toml"] = scenario_toml(mapping, comment)
+    planned = [*figures, *cases, "report.md", "report.html", "summary.json"]
+    # a name the campaign has not written before must be free; the manifest lists every
+    # planned name before the first write, so an interrupted write is the campaign's own
+    for name in planned:
+        if name not in mine and (out / name).exists():
+            raise _appeared(out, name)
+    update_manifest(out, files=sorted({MANIFEST, RESULTS, *previous, *planned}))
+    written: list[str] = []
+    try:
+        for name, data in figures.items():
+            written.append(_write_bytes(out, name, data, mine))
+        for name, text in cases.items():
+            written.append(_write_text(out, name, text, mine))
+        blocks = _blocks(campaign, summary, execution, command_line)
+        title = f"imdob campaign report: {campaign.name}"
+        written.append(_write_text(out, "report.md", to_markdown(blocks), mine))
+        written.append(_write_text(out, "report.html", to_html(blocks, out, title), mine))
+        data = {
+            "campaign": campaign.to_dict(),
+            "execution": execution.to_dict(),
+            **summary.to_dict(),
+        }
+        text = json.dumps(to_jsonable(data), indent=1, allow_nan=False) + "\n"
+        written.append(_write_text(out, "summary.json", text, mine))
+    except FileExistsError as exc:  # a user's file that appeared meanwhile is kept
+        update_manifest(out, files=sorted({MANIFEST, RESULTS, *previous, *written}))
+        raise _appeared(out, str(Path(exc.filename).relative_to(out))) from None
+    files = sorted({MANIFEST, RESULTS, *written})
+    for stale in set(previous) - set(files):
+        if stale.startswith(("figures/", "cases/")):
+            (out / stale).unlink(missing_ok=True)
+    update_manifest(out, files=files)
+    return tuple(files)
+
+
+def _appeared(out: Path, name: str) -> InputError:
+    return InputError(
+        f"--out must hold only the campaign's own files, got {str(out)!r} with {name!r}, "
+        "which appeared while the campaign ran (it was left alone; the results are in "
+        f"{RESULTS}: move the file and run again with --resume to write the report)"
+    )
 
 
 def _write_text(out: Path, name: str, text: str, mine: set[str]) -> str:
