@@ -185,6 +185,29 @@ def test_lmi_certificate_keeps_a_file_that_appears_during_the_search(
     assert _tree(tmp_path) == ["cert.npz"]
 
 
+def test_lmi_certificate_replaced_while_being_checked_keeps_the_users_file(
+    capsys, monkeypatch, tmp_path
+):
+    """The old certificate is moved aside and checked there; a file the user puts at the
+    name during that check is kept, and the old certificate is not put over it."""
+    import imdob.cli.lmi as lmi
+
+    path = tmp_path / "cert.npz"
+    assert run(capsys, "lmi", "--no-scale", "--certificate", str(path))[0] == 0
+    original = lmi._is_certificate
+
+    def checking(p):
+        if Path(p) != path:  # the file moved aside
+            path.write_text(MINE)
+        return original(p)
+
+    monkeypatch.setattr(lmi, "_is_certificate", checking)
+    code, out, err = run(capsys, "lmi", "--no-scale", "--certificate", str(path))
+    assert code == 2 and out == "" and err.count("\n") == 1
+    assert path.read_text() == MINE
+    assert _tree(tmp_path) == ["cert.npz"]
+
+
 # ------------------------------------------------------------------ report --out
 def _quick(scenario: object, context: object) -> SectionOutput:
     return SectionOutput((Paragraph("quick"),), {"x": 1}, {})

@@ -3,8 +3,8 @@
 A reader never sees a half-written file, and an interrupted write leaves the old file (or
 nothing) in place, never a partial one. With ``may_replace`` a write never replaces a file it
 may not: a new file is linked into place only if the name is still free (``os.link`` fails on
-an existing name), and an existing one is checked at the moment of replacing, not only when
-the command started.
+an existing name), and an existing one is moved aside and checked there, at the moment of
+replacing, not only when the command started.
 
 Also here: :func:`signals_held` (SIGINT and SIGTERM wait until a block is done) and
 :func:`sigterm_raises` (SIGTERM raises :class:`Terminated` in a block, so the clean-up of an
@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import errno
 import os
+import secrets
 import signal
 import tempfile
 import threading
@@ -56,10 +57,11 @@ def write_atomic(
     binary : bool
         Open the stream in binary mode (else text, UTF-8, newlines as written).
     may_replace : callable, optional
-        Given: ``path`` is created only if it is still absent at the moment of the rename
-        (a hard link, which fails on an existing name), and an existing ``path`` is replaced
-        only if ``may_replace(path)``, called at that moment, is true; otherwise
-        :class:`FileExistsError` and nothing is changed.
+        Given: ``path`` is created only if it is still absent at that moment (a hard link,
+        which fails on an existing name), and an existing file is replaced only if
+        ``may_replace(file)`` is true, asked about it once it has been moved aside (so it
+        cannot change between the check and the replacement); otherwise the file is put
+        back, :class:`FileExistsError` is raised and nothing of the user's is lost.
 
     Returns
     -------
@@ -95,24 +97,56 @@ def write_atomic(
 
 
 def _link_new(tmp: str, path: Path, may_replace: Callable[[Path], bool]) -> bool:
-    """Link ``tmp`` to a still-absent ``path`` (True: done, ``tmp`` removed); False: ``path``
-    exists and may be replaced (the caller renames); raise if it may not."""
-    try:
-        os.link(tmp, path)
-    except FileExistsError:
-        if may_replace(path):
+    """Put ``tmp`` at ``path`` without ever replacing a file ``may_replace`` refuses.
+
+    A free name gets a hard link (which fails if the name is taken meanwhile). A taken one is
+    first moved aside (a rename: nothing can change it through ``path`` any more) and
+    ``may_replace`` is asked about the file moved aside; if it refuses, the file goes back,
+    and if a new file appears at ``path`` meanwhile, that one is kept. True: done (``tmp``
+    removed); False: no hard links on this file system, the caller renames after the check.
+    """
+    refused = FileExistsError(errno.EEXIST, "exists and is not imdob's to replace", str(path))
+    while True:
+        try:
+            os.link(tmp, path)
+            Path(tmp).unlink()
+            return True
+        except FileExistsError:
+            pass
+        except OSError:  # a file system without hard links: check, then rename
+            if path.exists() and not may_replace(path):
+                raise refused from None
             return False
+        if path.is_dir():
+            raise refused
+        aside = path.parent / f".{path.name}.{secrets.token_hex(4)}.aside"
+        try:
+            os.rename(path, aside)
+        except FileNotFoundError:
+            continue  # removed meanwhile: the name is free again
+        if not may_replace(aside):
+            _put_back(aside, path)
+            raise refused
+        try:
+            os.link(tmp, path)
+        except FileExistsError:  # a file appeared at ``path`` meanwhile: it is kept
+            aside.unlink()
+            raise refused from None
+        aside.unlink()
+        Path(tmp).unlink()
+        return True
+
+
+def _put_back(aside: Path, path: Path) -> None:
+    """Return a file moved aside to ``path``; if ``path`` was taken meanwhile, both are kept
+    (the error names where the first one is)."""
+    try:
+        os.link(aside, path)
+    except FileExistsError:
         raise FileExistsError(
-            errno.EEXIST, "exists and is not imdob's to replace", str(path)
+            errno.EEXIST, f"exists; the file that was there first is now {aside.name}", str(path)
         ) from None
-    except OSError:  # a file system without hard links: check, then rename
-        if path.exists() and not may_replace(path):
-            raise FileExistsError(
-                errno.EEXIST, "exists and is not imdob's to replace", str(path)
-            ) from None
-        return False
-    Path(tmp).unlink()
-    return True
+    aside.unlink()
 
 
 def write_text_atomic(
