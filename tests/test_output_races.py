@@ -273,6 +273,28 @@ def test_report_keeps_a_file_added_while_it_builds(
     assert [p.name for p in tmp_path.iterdir()] == ["rep"]  # no temporary or .old folder
 
 
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_a_signal_during_the_replacement_leaves_a_whole_folder(
+    quick, capsys, monkeypatch, tmp_path, signum
+):
+    """A signal between the two renames is acted on after them: the new report is in place,
+    no old or temporary folder is left, and the command says it was interrupted."""
+    target = tmp_path / "rep"
+    _previous_report(target)
+    original = build._fresh_folder
+
+    def fresh(parent, prefix):
+        if ".old." in prefix:
+            os.kill(os.getpid(), signum)
+        return original(parent, prefix)
+
+    monkeypatch.setattr(build, "_fresh_folder", fresh)
+    code, _, err = run(capsys, "report", "--out", str(target), "--quiet")
+    assert code == 130 and err.strip() == "imdob: interrupted"
+    assert [p.name for p in tmp_path.iterdir()] == ["rep"]
+    assert (target / "report.md").read_text() != "previous" and (target / MARKER).is_file()
+
+
 def test_report_without_additions_still_replaces_its_folder(quick, capsys, tmp_path):
     target = tmp_path / "rep"
     _previous_report(target)

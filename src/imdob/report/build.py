@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from imdob._io import Terminated, signals_held, sigterm_raises
+from imdob._io import Terminated, signals_deferred, signals_held, sigterm_raises
 from imdob._json import to_jsonable
 from imdob._version import __version__
 from imdob.errors import InputError, ReportError
@@ -172,7 +172,7 @@ def _build(
         written = sorted(str(p.relative_to(tmp)) for p in tmp.rglob("*") if p.is_file())
         (tmp / MARKER).write_text(_MARKER_HEAD + "".join(f"{f}\n" for f in written), "utf-8")
         files = tuple(sorted([*written, MARKER]))
-        with signals_held():
+        with signals_deferred():  # held in whichever thread they reach, acted on after
             _replace_dir(tmp, target)
     except BaseException:
         with signals_held():
