@@ -57,7 +57,7 @@ def register(subparsers: Any, parents: list[argparse.ArgumentParser]) -> None:
         "--workers",
         metavar="N",
         type=int,
-        help="worker processes of the local cluster (default: one per core)",
+        help="worker processes of the local cluster (default: one per core; at most 4 per core)",
     )
     parser.add_argument(
         "--resume",
