@@ -602,7 +602,7 @@ def test_certificate_without_p(tmp_path):
         k = int(data["H_sample"])
     check = imdob.robust.certificate.check_certificate(path)
     assert check["proof"] == "non_hurwitz" and check["holds"] and check["worst_sample"] == k
-    assert check["max_real_eig"] > 0 and check["H_max_eig"] > 0
+    assert check["H_max_eig"] > 0
     with pytest.raises(InputError, match="existing directory"):
         res.save_certificate(tmp_path / "missing" / "x.npz")
     inconclusive = robust_analysis(PAPER, samples=4, scale=False, set_scale=8.0)

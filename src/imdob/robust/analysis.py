@@ -66,6 +66,7 @@ from imdob.robust.sets import (
     geodesic,
     validate_samples,
 )
+from imdob.robust.spectrum import max_real, search_evidence
 from imdob.scenario.model import Scenario
 
 __all__ = [
@@ -300,6 +301,9 @@ def _climb(
 def hurwitz_scan(uncertainty: UncertaintySet, alpha: Sequence[float], mu: float) -> HurwitzScan:
     """Scan ``max Re eig(A_psi)`` over every sample of ``uncertainty``.
 
+    The eigenvalues are those of :func:`imdob.robust.spectrum.eigenvalues`, accurate at any
+    ``mu`` (``eig`` of ``A_psi`` itself loses ``eps mu`` on the eigenvalues that decide).
+
     Examples
     --------
     >>> from imdob.scenario.model import load_scenario
@@ -309,10 +313,9 @@ def hurwitz_scan(uncertainty: UncertaintySet, alpha: Sequence[float], mu: float)
     >>> scan.hurwitz, round(scan.value, 4), scan.where["q2"] == np.pi
     (True, -0.4468, True)
     """
-    A = A_psi(uncertainty.M, uncertainty.M_bar, alpha, mu)
-    max_real = np.linalg.eigvals(A).real.max(axis=1)
-    worst = int(np.argmax(max_real))
-    return HurwitzScan(max_real, worst, uncertainty.point(worst))
+    values = max_real(uncertainty.M, uncertainty.M_bar, alpha, mu)
+    worst = int(np.argmax(values))
+    return HurwitzScan(values, worst, uncertainty.point(worst))
 
 
 # ------------------------------------------------------------------------ verification
@@ -782,7 +785,9 @@ def robust_analysis(
         time_limit = require_positive("time_limit", time_limit)
     searched_from = time.perf_counter()
     A = A_psi(uncertainty.M, uncertainty.M_bar, alpha_t, mu_f)
-    search = common_lyapunov(A, time_limit=time_limit, progress=progress)
+    search = common_lyapunov(
+        A, time_limit=time_limit, progress=progress, **search_evidence(uncertainty, alpha_t, mu_f)
+    )
     P = verification = refinement = lmi_local = None
     if search.found:
         P = search.P * (1.0 + reserve) / float(search.margins.min())
@@ -840,7 +845,10 @@ def _refine(
         rounds += 1
         A = A_psi(extended.M, extended.M_bar, alpha, mu)
         left = None if deadline is None else max(deadline - time.perf_counter(), 1e-3)
-        search = common_lyapunov(A, time_limit=left, candidates=(search.P,), progress=progress)
+        search = common_lyapunov(
+            A, time_limit=left, candidates=(search.P,), progress=progress,
+            **search_evidence(extended, alpha, mu),
+        )  # fmt: skip
         if not search.found:
             P = verification = None
             stopped = search.status  # "infeasible" (a proof for the enlarged set) or not

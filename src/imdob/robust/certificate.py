@@ -27,7 +27,12 @@ and one proof:
 ``H``, ``H_sample`` (``proof = "non_hurwitz"``)
     ``H = H^T`` with ``H A + A^T H > 0`` for ``A = A_psi`` of that sample and a positive
     eigenvalue: by the inertia theorem ``A`` has an eigenvalue in the right half-plane, and no
-    ``P > 0`` with ``P A + A^T P < 0`` exists for it.
+    ``P > 0`` with ``P A + A^T P < 0`` exists for it. This proof is checked in exact rational
+    arithmetic (:func:`witness_holds`): ``A`` is eq. (14) of the stored numbers with ``M^-1``
+    and ``M_bar^-1`` exact, ``H A + A^T H`` is formed exactly and rounded once, and ``v^T H v >
+    0`` is evaluated exactly for an eigenvector ``v``. A floating-point ``A_psi`` has entries
+    of size ``mu`` whose rounding moves its ``O(1)`` eigenvalues by ``eps mu`` (``mu = 1e20``:
+    by ``1e4``), so a witness checked against it would prove nothing.
 
 :func:`check_certificate` rebuilds ``A_psi`` of eq. (14) from ``M``, ``M_bar``, ``alpha``,
 ``mu`` with :func:`numpy.kron` (this module imports nothing from imdob) and checks the proof
@@ -47,6 +52,7 @@ pairs of another set) returns ``holds = False`` with the worst sample.
 from __future__ import annotations
 
 import zipfile
+from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
@@ -75,6 +81,90 @@ def a_psi(M: np.ndarray, M_bar: np.ndarray, alpha: np.ndarray, mu: float) -> np.
     )
 
 
+#: A matrix held exactly: its columns, each as ``{row: value}`` of its non-zero entries.
+ExactColumns = list[dict[int, Fraction]]
+
+
+def exact_a_psi(M: np.ndarray, M_bar: np.ndarray, alpha: np.ndarray, mu: float) -> ExactColumns:
+    """Eq. (14) of one pair in exact rational arithmetic (``M^-1``, ``M_bar^-1`` exact).
+
+    Every float is a rational number, so this is ``A_psi`` of the stored numbers without any
+    rounding; returned by columns with their non-zero entries (the matrix is sparse).
+    """
+    n, nu = M.shape[0], len(alpha)
+    M_inv, M_bar_inv = _exact_inverse(M), _exact_inverse(M_bar)
+    m = Fraction(float(mu))
+    alpha_fl = [Fraction(float(a)) for a in np.asarray(alpha, dtype=float)[::-1]]
+    columns: ExactColumns = [{} for _ in range(n * (nu + 1))]
+    for i in range(n):
+        for r in range(1, nu):  # I_n (x) A_nu
+            columns[i * nu + r][i * nu + r - 1] = Fraction(1)
+        for r, a in enumerate(alpha_fl):  # mu (I_n (x) alpha^fl)
+            if a:
+                columns[n * nu + i][i * nu + r] = m * a
+        for j in range(n):  # -(M^-1 (x) C_nu) and -mu (M^-1 + M_bar^-1)
+            if M_inv[i][j]:
+                columns[j * nu][n * nu + i] = -M_inv[i][j]
+            if M_inv[i][j] + M_bar_inv[i][j]:
+                columns[n * nu + j][n * nu + i] = -m * (M_inv[i][j] + M_bar_inv[i][j])
+    return columns
+
+
+def exact_columns(A: np.ndarray) -> ExactColumns:
+    """A float matrix held exactly (each float is a rational number)."""
+    return [{i: Fraction(float(v)) for i, v in enumerate(col) if v} for col in np.asarray(A).T]
+
+
+def witness_holds(H: np.ndarray, A: ExactColumns) -> tuple[bool, float, float]:
+    """Does ``H`` prove, by the inertia theorem, that the exact matrix ``A`` is not Hurwitz?
+
+    ``S = (H + H^T) / 2`` and ``Y = S A + A^T S`` are formed exactly; ``Y`` is rounded once
+    to floats and must be positive definite beyond the rounding bound of :func:`_definite`;
+    ``S`` must have ``v^T S v > 0`` (exactly) for ``v`` the float eigenvector of the largest
+    eigenvalue of ``S`` equilibrated by powers of two (its entries span ``mu^2``; unscaled,
+    that eigenvector is round-off). Then ``A`` has an eigenvalue in the open right half-plane.
+
+    Returns
+    -------
+    tuple
+        ``(holds, lambda_min(Y), v^T S v / v^T v)``, the last two as floats (the last is a
+        lower bound on ``lambda_max(S)``).
+    """
+    N = len(A)
+    H = np.asarray(H, dtype=float)
+    S = [[(Fraction(float(H[i, j])) + Fraction(float(H[j, i]))) / 2 for j in range(N)]
+         for i in range(N)]  # fmt: skip
+    SA = [[sum((S[i][k] * a for k, a in A[j].items()), Fraction(0)) for j in range(N)]
+          for i in range(N)]  # fmt: skip
+    Y = np.array([[float(SA[i][j] + SA[j][i]) for j in range(N)] for i in range(N)])
+    lyapunov_ok, y_min = _definite(Y, np.abs(Y))
+    S_float = np.array([[float(v) for v in row] for row in S])
+    diag = np.abs(np.diagonal(S_float))
+    e = np.exp2(np.round(-0.5 * np.log2(np.where(diag > 0, diag, 1.0))))
+    _, V = np.linalg.eigh(e[:, None] * S_float * e[None, :])  # same inertia (Sylvester)
+    v = [Fraction(float(x)) for x in e * V[:, -1]]
+    quadratic = sum((v[i] * S[i][j] * v[j] for i in range(N) for j in range(N)), Fraction(0))
+    top = float(quadratic / sum((x * x for x in v), Fraction(0)))  # a lower bound on lambda_max
+    return bool(lyapunov_ok and quadratic > 0), y_min, top
+
+
+def _exact_inverse(M: np.ndarray) -> list[list[Fraction]]:
+    """The inverse of a float matrix in exact rational arithmetic (Gauss-Jordan)."""
+    n = M.shape[0]
+    rows = [[Fraction(float(v)) for v in M[i]] + [Fraction(int(i == j)) for j in range(n)]
+            for i in range(n)]  # fmt: skip
+    for c in range(n):
+        pivot = next(r for r in range(c, n) if rows[r][c])  # M is positive definite
+        rows[c], rows[pivot] = rows[pivot], rows[c]
+        head = rows[c][c]
+        rows[c] = [v / head for v in rows[c]]
+        for r in range(n):
+            if r != c and rows[r][c]:
+                factor = rows[r][c]
+                rows[r] = [v - factor * w for v, w in zip(rows[r], rows[c], strict=True)]
+    return [row[n:] for row in rows]
+
+
 def check_certificate(path: str | Path) -> dict[str, Any]:
     """Re-check a certificate file with numpy only.
 
@@ -90,8 +180,8 @@ def check_certificate(path: str | Path) -> dict[str, Any]:
         (in words), ``holds``, ``n_samples``, ``worst_sample`` and ``detail`` (why it holds
         or not), and per proof: ``P_symmetric``, ``P_min_eig``, ``worst_lmi_eig`` (``max_k
         lambda_max(P A_k + A_k^T P + I)``) for ``P``; ``G_min_eig`` (of the equilibrated
-        ``G``) for ``Z``; ``max_real_eig`` and ``H_max_eig`` for ``H``. With no proof in the
-        file, ``holds`` is False.
+        ``G``) for ``Z``; ``H_max_eig`` for ``H``. With no proof in the file, ``holds`` is
+        False.
 
     Raises
     ------
@@ -202,31 +292,21 @@ def _check_witness(data: dict[str, np.ndarray], A: np.ndarray) -> dict[str, Any]
     N = A.shape[1]
     if H.shape != (N, N):
         return out | _wrong_shape("H", H.shape, (N, N))
-    S = 0.5 * (H + H.T)
-    Y = S @ A[k] + A[k].T @ S
-    lyapunov_ok, y_min = _definite(Y, np.abs(S) @ np.abs(A[k]) + np.abs(A[k].T) @ np.abs(S))
-    top = float(np.linalg.eigvalsh(S)[-1])
-    indefinite = top > 8 * N * _EPS * float(np.abs(S).max()) * N
-    holds = bool(lyapunov_ok and indefinite)
-    real = float(np.linalg.eigvals(A[k]).real.max())
+    M, M_bar, alpha, mu = _pairs(data)
+    holds, y_min, top = witness_holds(H, exact_a_psi(M[k], M_bar[k], alpha, mu))
     if holds:
         detail = (
-            f"H A + A^T H > 0 (smallest eigenvalue {y_min:.3g}) and H has the positive "
-            f"eigenvalue {top:.3g}: A_psi of sample {k} has an eigenvalue in the right "
-            f"half-plane (numpy: max real part {real:.3g})"
+            f"H A + A^T H > 0 (formed exactly from eq. (14) of the stored numbers; smallest "
+            f"eigenvalue {y_min:.3g}) and v^T H v > 0 (exactly; largest eigenvalue of H "
+            f"{top:.3g}): A_psi of sample {k} has an eigenvalue in the right half-plane"
         )
     else:
         detail = (
-            f"H does not prove sample {k} unstable: H A + A^T H > 0 {lyapunov_ok}, largest "
-            f"eigenvalue of H {top:.3g}"
+            f"H does not prove sample {k} unstable: H A + A^T H (formed exactly) has smallest "
+            f"eigenvalue {y_min:.3g} (positive definite beyond rounding required), largest "
+            f"eigenvalue of H {top:.3g} (positive required)"
         )
-    return out | {
-        "holds": holds,
-        "worst_sample": k,
-        "detail": detail,
-        "max_real_eig": real,
-        "H_max_eig": top,
-    }
+    return out | {"holds": holds, "worst_sample": k, "detail": detail, "H_max_eig": top}
 
 
 def _definite(

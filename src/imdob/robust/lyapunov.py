@@ -29,7 +29,10 @@ is this certificate. ``Z_k`` is stored as a factor ``V_k`` (``Z_k = V_k V_k^T``)
 1 by itself (Lyapunov's theorem); its proof is the inertia theorem (Ostrowski and Schneider,
 1962): a symmetric ``H`` with ``H A + A^T H > 0`` has as many positive eigenvalues as ``A`` has
 eigenvalues in the right half-plane, so ``H`` with a positive eigenvalue shows ``A`` is not
-Hurwitz (``H`` solves ``A^T H + H A = I``).
+Hurwitz (``H`` solves ``A^T H + H A = I``). That proof is accepted only when the exact check of
+:func:`imdob.robust.certificate.witness_holds` passes; a sample whose computed eigenvalue is
+in the right half-plane without such a witness (within rounding of the imaginary axis) makes
+the search inconclusive, not a proof.
 
 A set can also be *weakly* infeasible (``t* = 0`` with every sample Hurwitz); then neither
 bound can change sign in floating point and the search reports "inconclusive" with both
@@ -63,6 +66,7 @@ from __future__ import annotations
 
 import contextlib
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -76,6 +80,7 @@ except ImportError:  # optional: without it BLAS keeps its threads (slower on a 
     threadpool_limits = None
 
 from imdob._json import finite_or_none
+from imdob.robust.certificate import exact_columns, witness_holds
 from imdob.robust.evp import EVPSolution, max_margin, symmetrise
 
 __all__ = [
@@ -84,7 +89,7 @@ __all__ = [
     "balance",
     "common_lyapunov",
     "decay_rates",
-    "instability_witness",
+    "inertia_solution",
     "lmi_eigenvalues",
     "lmi_margins",
     "lyapunov",
@@ -252,7 +257,8 @@ def balance(A: np.ndarray) -> np.ndarray:
     True
     """
     A = np.asarray(A, dtype=float)
-    _, (d, _) = sl.matrix_balance(np.abs(A).sum(axis=0), permute=False, separate=True)
+    with np.errstate(invalid="ignore"):  # scipy casts the scalings to int too (> 2^63: nan)
+        _, (d, _) = sl.matrix_balance(np.abs(A).sum(axis=0), permute=False, separate=True)
     d = np.asarray(d, dtype=float)
     mean = _similar(A, d).mean(axis=0)
     if np.linalg.eigvals(mean).real.max() < 0:
@@ -263,7 +269,7 @@ def balance(A: np.ndarray) -> np.ndarray:
     return d
 
 
-def instability_witness(A: np.ndarray) -> np.ndarray | None:
+def inertia_solution(A: np.ndarray) -> np.ndarray | None:
     """``H = H^T`` with ``H A + A^T H = I``, or ``None`` if that equation is (nearly) singular.
 
     By the inertia theorem, ``H A + A^T H > 0`` makes the number of positive eigenvalues of
@@ -273,7 +279,7 @@ def instability_witness(A: np.ndarray) -> np.ndarray | None:
 
     Examples
     --------
-    >>> instability_witness(np.array([[1.0, 0.0], [0.0, -2.0]]))
+    >>> inertia_solution(np.array([[1.0, 0.0], [0.0, -2.0]]))
     array([[ 0.5 ,  0.  ],
            [ 0.  , -0.25]])
     """
@@ -365,7 +371,8 @@ class CommonLyapunovResult:
         ``V_k`` with ``Z_k = V_k V_k^T``, shape ``(len(phase1_active), N, N)``.
     witness : ndarray or None
         ``H`` with ``H A_k + A_k^T H > 0`` and a positive eigenvalue, for ``k =
-        least_stable`` when it is not Hurwitz (:func:`instability_witness`).
+        least_stable`` when it is proved not Hurwitz (exact check, :func:`inertia_solution`
+        or the caller's ``witness``).
     decay : float
         ``min_k`` of :func:`decay_rates` for ``P`` when feasible (else ``nan``).
     tried : tuple of dict
@@ -463,6 +470,8 @@ def common_lyapunov(
     time_limit: float | None = None,
     candidates: Sequence[np.ndarray] = (),
     progress: Callable[[SearchProgress], None] | None = None,
+    real: np.ndarray | None = None,
+    witness: Callable[[int], np.ndarray | None] | None = None,
 ) -> CommonLyapunovResult:
     """Search one ``P > 0`` with ``P A_k + A_k^T P < 0`` for all ``k`` (condition (15)).
 
@@ -494,6 +503,13 @@ def common_lyapunov(
         Further ``P`` to try first (e.g. the certificate of a neighbouring set).
     progress : callable, optional
         Called with a :class:`SearchProgress` after every interior-point iteration.
+    real : ndarray, shape (K,), optional
+        ``max Re eig(A_k)`` computed more accurately than ``eig`` of the stack can (e.g.
+        :func:`imdob.robust.spectrum.max_real`); default ``eig`` of ``A``.
+    witness : callable, optional
+        ``witness(k)``: an instability witness ``H`` of sample ``k`` that passed the exact
+        check, or ``None``; default :func:`inertia_solution` of ``A[k]`` checked exactly
+        against the float matrix ``A[k]``.
 
     Returns
     -------
@@ -516,19 +532,25 @@ def common_lyapunov(
     with limit:
         return _common_lyapunov(
             np.asarray(A, dtype=float), tol, initial, batch, max_rounds, time_limit,
-            candidates, progress,
+            candidates, progress, real, witness,
         )  # fmt: skip
 
 
+def _checked_witness(A: np.ndarray) -> np.ndarray | None:
+    """:func:`inertia_solution` of ``A`` if it proves, exactly, that ``A`` is not Hurwitz."""
+    H = inertia_solution(A)
+    return H if H is not None and witness_holds(H, exact_columns(A))[0] else None
+
+
 def _common_lyapunov(
-    A, tol, initial, batch, max_rounds, time_limit, candidates, progress
+    A, tol, initial, batch, max_rounds, time_limit, candidates, progress, real, witness_of
 ) -> CommonLyapunovResult:
     start = time.perf_counter()
     deadline = None if time_limit is None else start + time_limit
     K = A.shape[0]
     initial = max(8, K // 16) if initial is None else initial
     batch = max(8, initial // 2) if batch is None else batch
-    real = np.linalg.eigvals(A).real.max(axis=1)
+    real = np.linalg.eigvals(A).real.max(axis=1) if real is None else np.asarray(real, float)
     unstable = tuple(int(k) for k in np.flatnonzero(real >= 0))
     least = int(np.argmax(real))  # the least stable sample: the witness when not Hurwitz
     d = balance(A)
@@ -557,12 +579,21 @@ def _common_lyapunov(
     status, proof, reason = "inconclusive", "", ""
     witness = None
     if unstable:
+        witness = _checked_witness(A[least]) if witness_of is None else witness_of(least)
+    if unstable and witness is not None:
         status, proof = "infeasible", "non_hurwitz"
-        witness = instability_witness(A[least])
         message = (
-            f"sample {least} is not Hurwitz (max real eigenvalue {real[least]:.3g} >= 0), so "
-            "no P > 0 with P A + A^T P < 0 exists for it"
+            f"sample {least} is not Hurwitz (max real eigenvalue {real[least]:.3g} >= 0; "
+            "witness H checked in exact arithmetic), so no P > 0 with P A + A^T P < 0 exists "
+            "for it"
         )
+    elif unstable:
+        reason = (
+            f"sample {least} has the computed eigenvalue real part {real[least]:.3g} >= 0, but no "
+            "instability witness H survives the exact check (within rounding of the imaginary "
+            "axis, or H A + A^T H = I singular)"
+        )
+        message = f"no certificate either way: {reason}"
     elif outcome.dual:
         status, proof = "infeasible", "dual"
         message = (
@@ -691,16 +722,20 @@ def _best_candidate(A, real, given, tried) -> np.ndarray | None:
     named: list[tuple[str, np.ndarray]] = [("given P", P) for P in given]
     stable = real < 0
     mean = A.mean(axis=0)
-    if np.linalg.eigvals(mean).real.max() < 0:
-        named.append(("Lyapunov P of the mean A", lyapunov(mean)))
-    if stable.any():
-        least = int(np.flatnonzero(stable)[np.argmax(real[stable])])
-        named.append(("Lyapunov P of the least stable A", lyapunov(A[least])))
-        picks = np.unique(np.linspace(0, K - 1, min(K, 16)).round().astype(int))
-        solutions = [lyapunov(A[k]) for k in picks if stable[k]]
-        if solutions:
-            average = np.sum([P / np.trace(P) for P in solutions], axis=0)
-            named.append((f"mean of {len(solutions)} normalised Lyapunov P", average))
+    # A candidate is a guess checked on every sample below: scipy's warning that it perturbed
+    # a nearly singular Lyapunov equation (a float A_psi at huge mu) changes nothing.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        if np.linalg.eigvals(mean).real.max() < 0:
+            named.append(("Lyapunov P of the mean A", lyapunov(mean)))
+        if stable.any():
+            least = int(np.flatnonzero(stable)[np.argmax(real[stable])])
+            named.append(("Lyapunov P of the least stable A", lyapunov(A[least])))
+            picks = np.unique(np.linspace(0, K - 1, min(K, 16)).round().astype(int))
+            solutions = [lyapunov(A[k]) for k in picks if stable[k]]
+            if solutions:
+                average = np.sum([P / np.trace(P) for P in solutions], axis=0)
+                named.append((f"mean of {len(solutions)} normalised Lyapunov P", average))
     best, best_margin = None, -np.inf
     for name, P in named:
         P = symmetrise(np.asarray(P, dtype=float))

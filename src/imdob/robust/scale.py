@@ -24,7 +24,8 @@ from matplotlib.figure import Figure
 from imdob.errors import InputError
 from imdob.observer.fast_matrix import A_psi
 from imdob.robust.lyapunov import SearchProgress, common_lyapunov
-from imdob.robust.sets import alpha_and_mu, build_set
+from imdob.robust.sets import UncertaintySet, alpha_and_mu, build_set
+from imdob.robust.spectrum import search_evidence
 from imdob.scenario.model import Scenario
 
 __all__ = ["ScaleResult", "admissible_scale"]
@@ -218,20 +219,21 @@ def admissible_scale(
     """
     start = time.perf_counter()
     alpha_t, mu_f = alpha_and_mu(scenario, alpha, mu)
-    matrices: dict[float, tuple[np.ndarray | None, float]] = {}
+    matrices: dict[float, tuple[np.ndarray | None, float, dict[str, Any]]] = {}
     tested: dict[float, dict[str, Any]] = {}
     certificates: dict[float, np.ndarray] = {}
     stopped: list[str] = []
 
-    def scaled(s: float) -> tuple[np.ndarray | None, float]:
+    def scaled(s: float) -> tuple[np.ndarray | None, float, dict[str, Any]]:
         if s not in matrices:
             try:
-                u = build_set(set_name, scenario, samples, scale=s, **set_options)
+                u: UncertaintySet = build_set(set_name, scenario, samples, scale=s, **set_options)
             except InputError:  # inertia ratios r^s beyond double precision: nothing to certify
-                matrices[s] = (None, np.inf)
+                matrices[s] = (None, np.inf, {})
                 return matrices[s]
+            evidence = search_evidence(u, alpha_t, mu_f)
             A = A_psi(u.M, u.M_bar, alpha_t, mu_f)
-            matrices[s] = (A, float(np.linalg.eigvals(A).real.max()))
+            matrices[s] = (A, float(evidence["real"].max()), evidence)
         return matrices[s]
 
     def evaluate(s: float) -> dict[str, Any]:
@@ -242,7 +244,7 @@ def admissible_scale(
                 spent = time.perf_counter() - start
                 stopped.append(f"stopped after {spent:.0f} s (budget {budget:g} s)")
             raise _BudgetError
-        A, max_real = scaled(s)
+        A, max_real, evidence = scaled(s)
         entry: dict[str, Any] = {"scale": s, "max_real_eig": None if A is None else max_real}
         if A is None:
             entry.update(found=False, status="unrepresentable", proof="", rho=None, reason=None)
@@ -250,8 +252,9 @@ def admissible_scale(
             below = [t for t in certificates if t < s]
             start_from = [certificates[max(below)]] if below else []
             res = common_lyapunov(
-                A, time_limit=time_limit, candidates=[*start_from, *candidates], progress=progress
-            )
+                A, time_limit=time_limit, candidates=[*start_from, *candidates], progress=progress,
+                **evidence,
+            )  # fmt: skip
             if res.found:
                 certificates[s] = res.P
             entry.update(found=res.found, status=res.status, proof=res.proof, rho=res.rho,
