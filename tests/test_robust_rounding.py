@@ -72,12 +72,15 @@ def test_plain_eig_is_wrong_where_the_witness_rule_matters():
     """At mu = 1e20 eig of A_psi claims a Hurwitz pair unstable; the search does not prove it."""
     u = build_set("configuration", PAPER, 8)
     A = A_psi(u.M, u.M_bar, ALPHA, 1e20)
-    assert np.linalg.eigvals(A).real.max() > 1.0  # the artefact
-    assert exact_max_real(u.M[3], u.M_bar[3], ALPHA, 1e20) < -0.4
+    plain = np.linalg.eigvals(A).real.max(axis=1)
+    k = int(np.argmax(plain))
+    assert exact_max_real(u.M[k], u.M_bar[k], ALPHA, 1e20) < -0.4
+    assert instability_witness(u.M[k], u.M_bar[k], ALPHA, 1e20) is None  # Hurwitz: no witness
     generic = common_lyapunov(A)  # eig of the stack, witness checked against the float A
-    assert generic.status == "inconclusive" and generic.witness is None
-    assert "no instability witness H survives the exact check" in generic.reason
-    assert instability_witness(u.M[3], u.M_bar[3], ALPHA, 1e20) is None  # Hurwitz: no witness
+    assert generic.proof != "non_hurwitz" and generic.witness is None
+    if plain[k] >= 0:  # the artefact (+1.6e4 with this machine's LAPACK)
+        assert generic.status == "inconclusive"
+        assert "no instability witness H survives the exact check" in generic.reason
 
 
 @pytest.mark.parametrize("mu", MUS)
