@@ -74,7 +74,7 @@ def test_siso_with_m_bar(capsys):
         (["--m-bar", "-1"], "--m-bar must be > 0"),
         (["--m-bar", "1", "--m", "0"], "--m must be > 0"),
         (["--m", "2"], "--m must be given only together with --m-bar"),
-        (["--m-bar", "1", "--joint", "3"], "--joint must be an integer in 1..2"),
+        (["--m-bar", "1", "--joint", "3"], "--joint must be <= 2, got 3"),
         (["--sigma", "1.5"], "--sigma must be in (0, 1)"),
         (["--alpha-poles=-1,-1"], "alpha_poles must have nu = 7 entries"),
         (["--alpha-poles=1,-1,-1,-1,-1,-1,-1"], "alpha_poles must lie in the open left"),

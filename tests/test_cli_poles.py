@@ -106,7 +106,7 @@ def test_scenario_supplies_defaults(tmp_path, capsys) -> None:
 BAD = [
     (["--frequencies", "-1"], "frequencies must be >= 0 (0 for a constant), got -1.0"),
     (["--frequencies", "2,-1"], "frequencies must be >= 0 (0 for a constant), got -1.0"),
-    (["--frequencies", "nan"], "frequencies must be a finite real number, got 'nan'"),
+    (["--frequencies", "nan"], "frequencies must be a number or an arithmetic expression"),
     (["--frequencies", "2,3,2"], "frequencies must not repeat a frequency, got 2.0"),
     (["--frequencies", ""], "frequencies must be a non-empty set, got []"),
     (["--frequencies", "1,,2"], "frequencies must be a comma-separated list of numbers"),

@@ -94,7 +94,7 @@ def test_single_joint_and_a_simulation(capsys):
         (["--torque-limits", "40,15,3"], "--torque-limits must have one limit per joint (2)"),
         (["--method", "foh"], "--method must be one of 'zoh', 'tustin', 'euler', got 'foh'"),
         (["--delay", "2"], "--delay must be 0 or 1 (samples), got 2"),
-        (["--delay", "one"], "--delay must be an integer, got 'one'"),
+        (["--delay", "one"], "--delay must be an integer in decimal digits"),
         (["--simulate", "pid"], "--simulate must be one of 'proposed', 'chen', 'ct'"),
         (["--t-final", "1"], "--t-final must be given only together with --simulate"),
         (["--m", "2"], "--m must be given only together with --m-bar"),

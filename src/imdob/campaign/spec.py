@@ -41,7 +41,7 @@ from imdob.campaign.keys import (
     scenario_mapping,
 )
 from imdob.errors import InputError, require_positive
-from imdob.scenario.expressions import parse_expression
+from imdob.scenario.expressions import parse_expression, parse_integer, parse_toml
 from imdob.scenario.model import Scenario, load_scenario
 
 #: A campaign file with every key, as ``imdob campaign --help`` shows it.
@@ -277,7 +277,7 @@ def load_campaign(path: str | Path, scenario: str | Path | None = None) -> Campa
         raise InputError.rule("campaign FILE", "be an existing file", str(path))
     try:
         text = file.read_text(encoding="utf-8")
-        data = tomllib.loads(text)
+        data = parse_toml(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"campaign FILE must be valid TOML, got {str(path)!r}: {exc}") from None
     except UnicodeDecodeError:
@@ -306,8 +306,8 @@ def load_campaign(path: str | Path, scenario: str | Path | None = None) -> Campa
         if key in seen:
             raise InputError.rule("axis", "be given once (in [grid] or [random])", key)
         seen.add(key)
-    seed = _integer(data.get("seed", 0), "seed", low=0)
-    samples = _integer(data.get("samples", 1), "samples", low=1)
+    seed = parse_integer("seed", data.get("seed", 0), low=0)
+    samples = parse_integer("samples", data.get("samples", 1), low=1)
     if samples > 1 and not random:
         raise InputError.rule(
             "samples", "be 1 without [random] axes (the cases would repeat)", samples
@@ -394,7 +394,7 @@ def _range(spec: Mapping[str, Any], label: str) -> tuple[float, ...]:
             )
     low = parse_expression(f"{label}.low", spec["low"])
     high = parse_expression(f"{label}.high", spec["high"])
-    num = _integer(spec["num"], f"{label}.num", low=2)
+    num = parse_integer(f"{label}.num", spec["num"], low=2)
     spacing = spec.get("spacing", "linear")
     if spacing not in ("linear", "log"):
         raise InputError.rule(f"{label}.spacing", "be 'linear' or 'log'", spacing)
@@ -409,7 +409,7 @@ def _grid_value(value: Any, kind: str, label: str) -> Any:
     if kind == "number":
         return parse_expression(label, value)
     if kind == "integer":
-        return _integer(value, label)
+        return parse_integer(label, value)
     if kind == "text":
         return _text(value, label)
     if kind == "poles" and not isinstance(value, list):
@@ -464,7 +464,7 @@ def _random_axes(
     if not isinstance(relative, bool):
         raise InputError.rule(f"{label}.relative", "be true or false", relative)
     if distribution == "integers":
-        low, high = (_integer(spec[k], f"{label}.{k}") for k in ("low", "high"))
+        low, high = (parse_integer(f"{label}.{k}", spec[k]) for k in ("low", "high"))
         if relative:
             raise InputError.rule(f"{label}.relative", "be false for integers", relative)
     else:
@@ -524,14 +524,6 @@ def _ordered(label: str, low: float, high: float) -> None:
             f"{label} must have low < high (an empty or reversed range), got low = {low!r}, "
             f"high = {high!r}"
         )
-
-
-def _integer(value: Any, label: str, low: int | None = None) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise InputError.rule(label, "be an integer", value)
-    if low is not None and value < low:
-        raise InputError.rule(label, f"be >= {low}", value)
-    return value
 
 
 def _text(value: Any, label: str) -> str:

@@ -18,6 +18,7 @@ from typing import Any
 
 from imdob.cli.common import CommandOutput, output_folder
 from imdob.errors import InputError
+from imdob.scenario.expressions import parse_integer
 
 
 def register(subparsers: Any, parents: list[argparse.ArgumentParser]) -> None:
@@ -55,7 +56,6 @@ def register(subparsers: Any, parents: list[argparse.ArgumentParser]) -> None:
     where.add_argument(
         "--workers",
         metavar="N",
-        type=int,
         help="worker processes of the local cluster (default: one per core)",
     )
     parser.add_argument(
@@ -77,6 +77,7 @@ def run(args: argparse.Namespace) -> CommandOutput:
     from imdob.campaign.spec import MAX_CASES, load_campaign
     from imdob.campaign.summary import summarize
 
+    workers = None if args.workers is None else parse_integer("--workers", args.workers, low=1)
     campaign = load_campaign(args.file, args.scenario)
     if campaign.cases > MAX_CASES and not args.yes:
         raise InputError(
@@ -93,7 +94,7 @@ def run(args: argparse.Namespace) -> CommandOutput:
         if len(state.done) < campaign.cases:
             execute.require_dask()
             with execute.connect(
-                scheduler=args.scheduler, scheduler_file=args.scheduler_file, workers=args.workers
+                scheduler=args.scheduler, scheduler_file=args.scheduler_file, workers=workers
             ) as cluster:
                 printer.say(
                     f"{campaign.cases - len(state.done)} cases to run on {cluster.description}"

@@ -70,8 +70,8 @@ def parse_complex_list(name: str, text: str) -> list[complex]:
         raise InputError.rule(name, "be a comma-separated list of numbers", text)
     values: list[complex] = []
     for item in items:
-        try:
-            if not item.isascii():  # complex() would also read "-٣" as -3
+        try:  # complex() would also read "-٣" as -3 and "1_0" as 10: the forms refused
+            if not item.isascii() or "_" in item:
                 raise ValueError(item)
             value = complex(item)
         except ValueError:

@@ -27,7 +27,7 @@ from imdob.cli.common import (
 )
 from imdob.errors import InputError, require_positive
 from imdob.scenario.digital import key_name
-from imdob.scenario.expressions import parse_expression
+from imdob.scenario.expressions import parse_expression, parse_integer
 
 #: ``[digital]`` keys set by an option (``sample_rate`` by ``--sample-rate``): metavar, help.
 _OPTIONS: dict[str, tuple[str, str]] = {
@@ -135,7 +135,7 @@ def _merged(base: Any, args: argparse.Namespace) -> dict[str, Any]:
         if key in _TEXT:
             mapping[key] = text
         elif key in _INTEGERS:
-            mapping[key] = int(text) if text.strip().isdigit() else text
+            mapping[key] = parse_integer(option, text)
         elif key in _LISTS:
             mapping[key] = parse_list(option, text)
         else:
@@ -149,15 +149,15 @@ def _single_joint(scenario: Any, args: argparse.Namespace) -> Any:
     from imdob.loop.linear import LinearLoop
 
     m_bar = require_positive("--m-bar", parse_expression("--m-bar", args.m_bar))
-    joint_text = "1" if args.joint is None else args.joint
-    if joint_text not in [str(j) for j in range(1, scenario.n + 1)]:
-        raise InputError.rule("--joint", f"be an integer in 1..{scenario.n}", joint_text)
-    single = LinearLoop.from_scenario(scenario).joint(int(joint_text) - 1)
+    joint = 1
+    if args.joint is not None:
+        joint = parse_integer("--joint", args.joint, low=1, high=scenario.n)
+    single = LinearLoop.from_scenario(scenario).joint(joint - 1)
     if args.m is None:
         m = m_bar * single.M[0, 0] / single.M_bar[0, 0]
     else:
         m = require_positive("--m", parse_expression("--m", args.m))
-    label = f"joint {joint_text} alone, m = {m:.4g}, m-bar = {m_bar:.4g}"
+    label = f"joint {joint} alone, m = {m:.4g}, m-bar = {m_bar:.4g}"
     return replace(single, M=[[m]], M_bar=[[m_bar]], label=label)
 
 

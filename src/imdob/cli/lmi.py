@@ -34,7 +34,7 @@ from imdob.errors import InputError, require_positive
 from imdob.robust.certificate import CertificateFormatError, check_arrays, check_certificate
 from imdob.robust.defaults import DEFAULT_TIME_LIMIT, ROBOT_DENSE, STATEMENT
 from imdob.robust.sets import SETS
-from imdob.scenario.expressions import parse_expression
+from imdob.scenario.expressions import parse_expression, parse_integer
 
 if TYPE_CHECKING:
     from imdob.robust.lyapunov import SearchProgress
@@ -237,14 +237,7 @@ def _largest_grid(set_name: str) -> int:
 def _integer(name: str, text: str | None, largest: int) -> int | None:
     if text is None:
         return None
-    try:
-        if not text.isascii():  # int() would also read "٣" as 3
-            raise ValueError(text)
-        value = int(text.strip())
-    except ValueError:
-        raise InputError.rule(name, "be an integer >= 2", text) from None
-    if value < 2:
-        raise InputError.rule(name, "be >= 2", value)
+    value = parse_integer(name, text, low=2)
     if value > largest:
         raise InputError.rule(name, f"be <= {largest} (at most {MAX_PAIRS} inertia pairs)", value)
     return value

@@ -27,7 +27,7 @@ from imdob.cli.common import (
     to_jsonable,
 )
 from imdob.errors import InputError, require_positive
-from imdob.scenario.expressions import parse_expression
+from imdob.scenario.expressions import parse_expression, parse_integer
 
 
 def register(
@@ -96,10 +96,9 @@ def run(args: argparse.Namespace) -> CommandOutput:
     for option, text in (("--m", args.m), ("--joint", args.joint)):
         if text is not None and m_bar is None:
             raise InputError.rule(option, "be given only together with --m-bar", text)
-    joint_text = "1" if args.joint is None else args.joint
-    if joint_text not in [str(j) for j in range(1, scenario.n + 1)]:
-        raise InputError.rule("--joint", f"be an integer in 1..{scenario.n}", joint_text)
-    joint = int(joint_text)
+    joint = 1
+    if args.joint is not None:
+        joint = parse_integer("--joint", args.joint, low=1, high=scenario.n)
     omega = None
     if args.omega is not None:
         omega = validate_omega(

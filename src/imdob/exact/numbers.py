@@ -91,13 +91,7 @@ def _from_text(name: str, text: str) -> sp.Expr:
                 raise InputError.rule(name, "not divide by zero", text)
             return _representable(name, values[0] / values[1], text)
         return values[0]
-    try:  # "nan", "inf", "1_000": Python float syntax that is not plain decimal text
-        if not text.isascii():  # float() would also read "１" or "٣" as digits
-            raise ValueError(text)
-        value = float(text)
-    except ValueError:
-        value = parse_expression(name, text)
-    return _from_float(name, value, text)
+    return _from_float(name, parse_expression(name, text), text)  # the one number parser
 
 
 def _representable(name: str, value: str | sp.Rational, text: str) -> sp.Rational:

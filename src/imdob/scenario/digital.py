@@ -18,7 +18,7 @@ from typing import Any
 
 from imdob._registry import Registry
 from imdob.errors import InputError, format_value
-from imdob.scenario.expressions import parse_value
+from imdob.scenario.expressions import parse_integer, parse_value
 
 _METHODS = {
     "zoh": "zero-order-hold equivalent: exact for inputs held over a sample (default)",
@@ -253,9 +253,7 @@ def digital_from_mapping(data: Mapping[str, Any], key_path: str = "digital") -> 
             values[key] = data[key]
     for key in ("delay", "noise_seed"):
         if key in data:
-            if isinstance(data[key], bool) or not isinstance(data[key], int):
-                raise InputError.rule(key_name(key_path, key), "be an integer", data[key])
-            values[key] = data[key]
+            values[key] = parse_integer(key_name(key_path, key), data[key])
     if "torque_limits" in data:
         limits = _numbers(data["torque_limits"], key_name(key_path, "torque_limits"))
         values["torque_limits"] = tuple(limits) if limits else None

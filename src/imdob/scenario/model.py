@@ -38,7 +38,7 @@ from imdob.observer.internal_model import (
 from imdob.plant.base import Manipulator
 from imdob.plant.two_link import INERTIA_MODELS, LinkParameters, TwoLinkArm
 from imdob.scenario.digital import DigitalSettings, digital_from_mapping
-from imdob.scenario.expressions import parse_value
+from imdob.scenario.expressions import parse_integer, parse_toml, parse_value
 from imdob.scenario.robot import (
     RobotPlant,
     is_robot_plant,
@@ -282,7 +282,7 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
     if not file.is_file():
         raise InputError.rule("--scenario", "be an existing file", str(path))
     try:
-        user = tomllib.loads(file.read_text(encoding="utf-8"))
+        user = parse_toml(file.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"--scenario must be valid TOML, got {str(path)!r}: {exc}") from None
     except UnicodeDecodeError:
@@ -349,7 +349,7 @@ def scenario_template_text() -> str:
         if line.startswith("name = "):
             lines += [
                 "# name: the report's title and folder (reports/<name>/). Left out, a scenario",
-                "# file is named after the file itself (mine.toml -> \"mine\").",
+                '# file is named after the file itself (mine.toml -> "mine").',
                 "# " + line,
             ]
         elif line.startswith("description = "):
@@ -430,7 +430,7 @@ def scenario_from_mapping(data: Mapping[str, Any], base: Path | None = None) -> 
         q0=tuple(_number_list(initial["q"], "initial.q")),
         dq0=tuple(_number_list(initial["dq"], "initial.dq")),
         t_final=parse_value("simulation.t_final", sim["t_final"]),
-        samples=_integer(sim["samples"], "simulation.samples"),
+        samples=parse_integer("simulation.samples", sim["samples"]),
         rtol=parse_value("simulation.rtol", sim["rtol"]),
         atol=parse_value("simulation.atol", sim["atol"]),
         robot=robot,
@@ -486,12 +486,6 @@ def _overlay(base: dict[str, Any], user: Mapping[str, Any], path: str) -> dict[s
         else:
             merged[key] = value
     return merged
-
-
-def _integer(value: Any, key: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise InputError.rule(key, "be an integer", value)
-    return value
 
 
 def _string(value: Any, key: str) -> str:
