@@ -208,11 +208,11 @@ def local_worst_search(
     LocalSearch
     """
 
-    def worst_real(A: np.ndarray) -> float:
-        return float(np.linalg.eigvals(A).real.max())
+    def worst_real(M: np.ndarray, M_bar: np.ndarray) -> float:
+        return float(max_real(M[None], M_bar[None], alpha, mu)[0])
 
-    return _climb(scenario, dense, scan.max_real, worst_real, HURWITZ_QUANTITY, alpha, mu,
-                  starts, evaluations)  # fmt: skip
+    return _climb(scenario, dense, scan.max_real, worst_real, HURWITZ_QUANTITY, starts,
+                  evaluations)  # fmt: skip
 
 
 def local_lmi_search(
@@ -247,10 +247,10 @@ def local_lmi_search(
     LocalSearch
     """
 
-    def lmi(A: np.ndarray) -> float:
-        return float(lmi_eigenvalues(P, A[None])[0] + 1.0)
+    def lmi(M: np.ndarray, M_bar: np.ndarray) -> float:
+        return float(lmi_eigenvalues(P, A_psi(M, M_bar, alpha, mu)[None])[0] + 1.0)
 
-    return _climb(scenario, dense, verification.lmi, lmi, LMI_QUANTITY, alpha, mu, starts,
+    return _climb(scenario, dense, verification.lmi, lmi, LMI_QUANTITY, starts,
                   evaluations)  # fmt: skip
 
 
@@ -258,14 +258,12 @@ def _climb(
     scenario: Scenario,
     dense: UncertaintySet,
     values: np.ndarray,
-    objective: Callable[[np.ndarray], float],
+    objective: Callable[[np.ndarray, np.ndarray], float],
     quantity: str,
-    alpha: Sequence[float],
-    mu: float,
     starts: int,
     evaluations: int,
 ) -> LocalSearch:
-    """Maximise ``objective(A_psi(x))`` by bounded L-BFGS-B from the largest ``values``."""
+    """Maximise ``objective(M(x), M_bar(x))`` by bounded L-BFGS-B from the largest ``values``."""
     from scipy.optimize import minimize
 
     space = configuration_space(scenario)
@@ -276,7 +274,7 @@ def _climb(
         M, M_bar = space.inertias(x)
         if dense.scale != 1.0:
             M = geodesic(M_bar, M, dense.scale)
-        return objective(A_psi(M, M_bar, alpha, mu))
+        return objective(M, M_bar)
 
     order = np.argsort(values)[::-1][:starts]
     points = np.column_stack([dense.where[name] for name in space.names])
