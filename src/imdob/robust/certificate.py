@@ -1,4 +1,5 @@
-"""Certificate files for condition (15): written atomically, re-checked with numpy alone.
+"""Certificate files for condition (15): written atomically, re-checked with numpy and the
+standard library alone (exact fractions for the instability witness).
 
 A certificate is an ``.npz`` file (``numpy.load``, no pickle) with
 

@@ -44,7 +44,7 @@ if TYPE_CHECKING:
 __all__ = ["eigenvalues", "instability_witness", "max_real", "search_evidence"]
 
 _EPS = float(np.finfo(float).eps)
-#: Iterations of the fixed point for ``L`` at most (it converges linearly, like ``1 / mu``).
+#: Iterations of the fixed point for ``L`` at most (each step shrinks the error like ``1 / mu``).
 _ITERATIONS = 100
 
 
@@ -65,20 +65,32 @@ def _blocks(
 def _separation(
     M: np.ndarray, M_bar: np.ndarray, alpha: Sequence[float], mu: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``A_s``, ``A_f`` and ``L`` of Chang's transformation per pair, and where it converged."""
+    """``A_s``, ``A_f`` and ``L`` of Chang's transformation per pair, and where it converged.
+
+    The fixed point is iterated on each pair until its step is below rounding, and given up
+    where a step does not at least halve the one before (no separation of time scales to
+    speak of: plain ``eig`` is accurate there); ``A_s``, ``A_f`` and ``L`` of those pairs are
+    meaningless.
+    """
     A11, A12, A21, A22 = _blocks(M, M_bar, alpha)
     eps = 1.0 / mu
     L = np.linalg.solve(A22, A21)
     converged = np.zeros(L.shape[0], dtype=bool)
+    previous = np.full(L.shape[0], np.inf)
+    active = np.arange(L.shape[0])
     with np.errstate(all="ignore"):
         for _ in range(_ITERATIONS):
-            new = np.linalg.solve(A22, A21 + eps * L @ (A11 - A12 @ L))
-            change = np.abs(new - L).max(axis=(1, 2))
-            converged = np.isfinite(change) & (change <= 8 * _EPS * np.abs(new).max(axis=(1, 2)))
-            L = np.where(np.isfinite(new), new, L)
-            if converged.all():
+            if active.size == 0:
                 break
-    return A11 - A12 @ L, mu * (A22 + eps * L @ A12), L, converged
+            old = L[active]
+            new = np.linalg.solve(A22[active], A21[active] + eps * old @ (A11 - A12 @ old))
+            change = np.abs(new - old).max(axis=(1, 2))
+            done = np.isfinite(change) & (change <= 8 * _EPS * np.abs(new).max(axis=(1, 2)))
+            contracting = np.isfinite(change) & (change <= 0.5 * previous[active])
+            L[active], previous[active] = new, change
+            converged[active[done]] = True
+            active = active[~done & contracting]
+        return A11 - A12 @ L, mu * (A22 + eps * L @ A12), L, converged
 
 
 def eigenvalues(M: np.ndarray, M_bar: np.ndarray, alpha: Sequence[float], mu: float) -> np.ndarray:
