@@ -1,5 +1,4 @@
-"""Certificate files for condition (15): written atomically, re-checked with numpy and the
-standard library alone (exact fractions for the instability witness).
+"""Certificate files for condition (15): written atomically, re-checked with numpy and fractions.
 
 A certificate is an ``.npz`` file (``numpy.load``, no pickle) with
 
