@@ -18,7 +18,7 @@ import pytest
 
 from imdob.cli import main
 from imdob.observer.fast_matrix import A_psi
-from imdob.robust.certificate import check_certificate
+from imdob.robust.certificate import check_certificate, exact_a_psi
 from imdob.robust.lyapunov import common_lyapunov
 from imdob.robust.sets import build_set
 from imdob.robust.spectrum import instability_witness, max_real
@@ -116,6 +116,19 @@ def test_lmi_sweep_never_proves_unstable_what_is_hurwitz(mu, tmp_path, capsys):
         exact = exact_max_real(dense.M[k], dense.M_bar[k], ALPHA, mu)
         assert d["max_real_eig"] == pytest.approx(exact, rel=1e-9, abs=1e-9)
         assert d["hurwitz"] is (exact < 0)
+
+
+def test_exact_a_psi_is_eq_14():
+    """The checker's exact matrix, rounded, is ``A_psi`` (eq. 14) to rounding."""
+    u = build_set("configuration", PAPER, 3, scale=4.0)
+    for M, M_bar in zip(u.M, u.M_bar, strict=True):
+        columns = exact_a_psi(M, M_bar, ALPHA, 50.0)
+        exact = np.zeros((len(columns), len(columns)))
+        for j, column in enumerate(columns):
+            for i, value in column.items():
+                exact[i, j] = float(value)
+        A = A_psi(M, M_bar, ALPHA, 50.0)
+        assert np.abs(exact - A).max() <= 8 * np.finfo(float).eps * np.abs(A).max()
 
 
 def test_witness_check_is_exact(tmp_path):
