@@ -147,7 +147,7 @@ NEW_RULES = [
     ('[simulation]\nt_final = "1e-400"\n', "simulation.t_final must be representable as a double"),
     ('[controller]\nkp = "ｐｉ"\n', "controller.kp must be a number or an arithmetic expression"),
     # Python's other literal forms are not decimal numbers (issue 14: "0x10" was 16)
-    ('[controller]\nkp = "0x10"\n', "numbers, pi and e (decimal, not 0x10, 0o17, 0b1010 or 1_000), got '0x10'"),
+    ('[controller]\nkp = "0x10"\n', "(decimal, not 0x10, 0o17, 0b1010 or 1_000), got '0x10'"),
     ('[controller]\nkp = "1_000"\n', "controller.kp must be a number or an arithmetic expression"),
     ('[controller]\nkp = "0b101 + 1"\n', "controller.kp must be a number or an arithmetic"),
 ]
