@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from imdob.cli.common import CommandOutput, output_folder
+from imdob.scenario.expressions import parse_integer
 
 
 def register(subparsers: Any, parents: list[argparse.ArgumentParser]) -> None:
@@ -56,7 +57,6 @@ def register(subparsers: Any, parents: list[argparse.ArgumentParser]) -> None:
     where.add_argument(
         "--workers",
         metavar="N",
-        type=int,
         help="worker processes of the local cluster (default: one per core; at most 4 per core)",
     )
     parser.add_argument(
@@ -76,7 +76,8 @@ def run(args: argparse.Namespace) -> CommandOutput:
     from imdob.campaign.runner import columns
     from imdob.campaign.spec import MAX_CASES, load_campaign
 
-    execute.check_workers(args.workers)
+    workers = None if args.workers is None else parse_integer("--workers", args.workers, low=1)
+    execute.check_workers(workers)
     # the cases are counted before the grid is built (spec.load_campaign)
     campaign = load_campaign(args.file, args.scenario, max_cases=None if args.yes else MAX_CASES)
     out = output_folder("--out", args.out)
@@ -113,7 +114,7 @@ def _run(
         if len(state.done) < campaign.cases:
             execute.require_dask()
             with execute.connect(
-                scheduler=args.scheduler, scheduler_file=args.scheduler_file, workers=args.workers
+                scheduler=args.scheduler, scheduler_file=args.scheduler_file, workers=workers
             ) as cluster:
                 printer.say(
                     f"{campaign.cases - len(state.done)} cases to run on {cluster.description}"

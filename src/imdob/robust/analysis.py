@@ -66,6 +66,7 @@ from imdob.robust.sets import (
     geodesic,
     validate_samples,
 )
+from imdob.robust.spectrum import max_real, search_evidence
 from imdob.scenario.model import Scenario
 
 __all__ = [
@@ -207,11 +208,11 @@ def local_worst_search(
     LocalSearch
     """
 
-    def worst_real(A: np.ndarray) -> float:
-        return float(np.linalg.eigvals(A).real.max())
+    def worst_real(M: np.ndarray, M_bar: np.ndarray) -> float:
+        return float(max_real(M[None], M_bar[None], alpha, mu)[0])
 
-    return _climb(scenario, dense, scan.max_real, worst_real, HURWITZ_QUANTITY, alpha, mu,
-                  starts, evaluations)  # fmt: skip
+    return _climb(scenario, dense, scan.max_real, worst_real, HURWITZ_QUANTITY, starts,
+                  evaluations)  # fmt: skip
 
 
 def local_lmi_search(
@@ -246,10 +247,10 @@ def local_lmi_search(
     LocalSearch
     """
 
-    def lmi(A: np.ndarray) -> float:
-        return float(lmi_eigenvalues(P, A[None])[0] + 1.0)
+    def lmi(M: np.ndarray, M_bar: np.ndarray) -> float:
+        return float(lmi_eigenvalues(P, A_psi(M, M_bar, alpha, mu)[None])[0] + 1.0)
 
-    return _climb(scenario, dense, verification.lmi, lmi, LMI_QUANTITY, alpha, mu, starts,
+    return _climb(scenario, dense, verification.lmi, lmi, LMI_QUANTITY, starts,
                   evaluations)  # fmt: skip
 
 
@@ -257,14 +258,12 @@ def _climb(
     scenario: Scenario,
     dense: UncertaintySet,
     values: np.ndarray,
-    objective: Callable[[np.ndarray], float],
+    objective: Callable[[np.ndarray, np.ndarray], float],
     quantity: str,
-    alpha: Sequence[float],
-    mu: float,
     starts: int,
     evaluations: int,
 ) -> LocalSearch:
-    """Maximise ``objective(A_psi(x))`` by bounded L-BFGS-B from the largest ``values``."""
+    """Maximise ``objective(M(x), M_bar(x))`` by bounded L-BFGS-B from the largest ``values``."""
     from scipy.optimize import minimize
 
     space = configuration_space(scenario)
@@ -275,7 +274,7 @@ def _climb(
         M, M_bar = space.inertias(x)
         if dense.scale != 1.0:
             M = geodesic(M_bar, M, dense.scale)
-        return objective(A_psi(M, M_bar, alpha, mu))
+        return objective(M, M_bar)
 
     order = np.argsort(values)[::-1][:starts]
     points = np.column_stack([dense.where[name] for name in space.names])
@@ -300,6 +299,9 @@ def _climb(
 def hurwitz_scan(uncertainty: UncertaintySet, alpha: Sequence[float], mu: float) -> HurwitzScan:
     """Scan ``max Re eig(A_psi)`` over every sample of ``uncertainty``.
 
+    The eigenvalues are those of :func:`imdob.robust.spectrum.eigenvalues`, accurate at any
+    ``mu`` (``eig`` of ``A_psi`` itself loses ``eps mu`` on the eigenvalues that decide).
+
     Examples
     --------
     >>> from imdob.scenario.model import load_scenario
@@ -309,10 +311,9 @@ def hurwitz_scan(uncertainty: UncertaintySet, alpha: Sequence[float], mu: float)
     >>> scan.hurwitz, round(scan.value, 4), scan.where["q2"] == np.pi
     (True, -0.4468, True)
     """
-    A = A_psi(uncertainty.M, uncertainty.M_bar, alpha, mu)
-    max_real = np.linalg.eigvals(A).real.max(axis=1)
-    worst = int(np.argmax(max_real))
-    return HurwitzScan(max_real, worst, uncertainty.point(worst))
+    values = max_real(uncertainty.M, uncertainty.M_bar, alpha, mu)
+    worst = int(np.argmax(values))
+    return HurwitzScan(values, worst, uncertainty.point(worst))
 
 
 # ------------------------------------------------------------------------ verification
@@ -788,7 +789,9 @@ def robust_analysis(
         time_limit = require_positive("time_limit", time_limit)
     searched_from = time.perf_counter()
     A = A_psi(uncertainty.M, uncertainty.M_bar, alpha_t, mu_f)
-    search = common_lyapunov(A, time_limit=time_limit, progress=progress)
+    search = common_lyapunov(
+        A, time_limit=time_limit, progress=progress, **search_evidence(uncertainty, alpha_t, mu_f)
+    )
     P = verification = refinement = lmi_local = None
     if search.found:
         P = search.P * (1.0 + reserve) / float(search.margins.min())
@@ -846,7 +849,10 @@ def _refine(
         rounds += 1
         A = A_psi(extended.M, extended.M_bar, alpha, mu)
         left = None if deadline is None else max(deadline - time.perf_counter(), 1e-3)
-        search = common_lyapunov(A, time_limit=left, candidates=(search.P,), progress=progress)
+        search = common_lyapunov(
+            A, time_limit=left, candidates=(search.P,), progress=progress,
+            **search_evidence(extended, alpha, mu),
+        )  # fmt: skip
         if not search.found:
             P = verification = None
             stopped = search.status  # "infeasible" (a proof for the enlarged set) or not
