@@ -350,7 +350,7 @@ def _count_first(data: Mapping[str, Any], max_cases: int | None) -> None:
     sizes: list[int] = []
     for name, spec in _axes(data.get("grid", {}), "grid", _RANGE_KEYS).items():
         if isinstance(spec, Mapping) and "num" in spec:
-            size = _integer(spec["num"], f"grid.{name}.num", low=2)
+            size = parse_integer(f"grid.{name}.num", spec["num"], low=2)
         elif isinstance(spec, list):
             size = len(spec)
         else:
@@ -361,7 +361,7 @@ def _count_first(data: Mapping[str, Any], max_cases: int | None) -> None:
             )
         sizes.append(size)
     grid_points = math.prod(sizes)
-    samples = _integer(data.get("samples", 1), "samples", low=1)
+    samples = parse_integer("samples", data.get("samples", 1), low=1)
     controllers = data.get("controllers", ["proposed"])
     n_controllers = len(controllers) if isinstance(controllers, list) else 1
     cases = grid_points * samples * n_controllers

@@ -92,7 +92,7 @@ def run(args: argparse.Namespace) -> CommandOutput:
             state = store.inspect_folder(
                 out, campaign.fingerprint, table_columns, resume=args.resume
             )
-            return _run(args, campaign, out, table_columns, state)
+            return _run(args, campaign, out, table_columns, state, workers)
         except BaseException:
             if created:  # a folder this run made and left empty goes again
                 with contextlib.suppress(OSError):
@@ -101,7 +101,12 @@ def run(args: argparse.Namespace) -> CommandOutput:
 
 
 def _run(
-    args: argparse.Namespace, campaign: Any, out: Path, table_columns: Any, state: Any
+    args: argparse.Namespace,
+    campaign: Any,
+    out: Path,
+    table_columns: Any,
+    state: Any,
+    workers: int | None,
 ) -> CommandOutput:
     """The campaign's cases and report, with the folder locked and checked."""
     from imdob.campaign import execute, store
