@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from figure_checks import assert_readable, figure_problems
+from matplotlib.figure import Figure
 
 from imdob.exact.certificate import certify_poles
 from imdob.exact.figures import pole_map
@@ -49,3 +51,24 @@ def test_certificate_plot_is_the_pole_map():
 def test_symbolic_certificate_has_no_pole_map():
     with pytest.raises(ValueError, match="numeric certificate"):
         pole_map(certify_poles([0, 2], symbolic=True))
+
+
+@pytest.mark.parametrize(
+    ("frequencies", "sigma", "alpha_poles"),
+    [([0, 2, 3, 5], "1e-3", None), ([0, 1.5], 0.01, [-1, -2 + 1j, -2 - 1j]), ([7], 0.1, None)],
+)
+def test_pole_map_reads_tick_labels_apart_no_empty_axes_one_legend(frequencies, sigma, alpha_poles):
+    assert_readable(pole_map(certify_poles(frequencies, sigma=sigma, alpha_poles=alpha_poles)))
+
+
+def test_the_figure_check_finds_run_together_labels_empty_axes_and_extra_legends():
+    fig = Figure(figsize=(3, 2))
+    crowded, empty = fig.subplots(1, 2)
+    crowded.plot([-1200, 200], [0, 1], label="line")
+    crowded.set_xticks(np.arange(-1200, 201, 200))  # as the pole map's right panel had them
+    crowded.legend()
+    empty.legend(handles=crowded.get_lines())
+    problems = figure_problems(fig)
+    assert any("x tick labels" in p and "overlap" in p for p in problems)
+    assert any(p.startswith("axes 1") and p.endswith("is empty") for p in problems)
+    assert "2 legends, expected 1" in problems
