@@ -18,7 +18,10 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from figure_checks import assert_readable
+from matplotlib.colors import to_hex
 
+from imdob._style import OKABE_ITO
 from imdob.campaign import outputs, runner
 from imdob.campaign.cases import case_at, draw, draws
 from imdob.campaign.execute import ExecutionResult, Progress
@@ -509,6 +512,103 @@ def test_grid_maps_are_medians_and_shares_per_cell(tmp_path):
     assert finished.values.tolist() == [[1.0, 1.0], [2 / 3, 1.0]]
     hurwitz = next(m for m in summary.stability if m.name == "a_psi_hurwitz")
     assert hurwitz.values.tolist() == [[2 / 3, 2 / 3], [1 / 3, 1 / 3]]
+
+
+def _synthetic_summary(tmp_path, rms, ss):
+    """The summary of SMALL's 12 cases with the given worst-joint rms and steady-state
+    errors (``None``: the simulation failed)."""
+    c = load_campaign(write_campaign(tmp_path))
+    cols = runner.columns(c)
+    rows = [
+        {
+            "case": i,
+            "grid_point": i // 3,
+            "sample": i % 3,
+            "controller": "proposed",
+            "status": "failed" if r is None else "ok",
+            "reason": "simulation: diverged" if r is None else "",
+            "rms_error_1": r,
+            "rms_error_2": None if r is None else r / 2,
+            "ss_max_error_1": None if s is None else s / 2,
+            "ss_max_error_2": s,
+            "a_psi_hurwitz": i % 2 == 0,
+            "a_psi_max_real": -1.0 - i,
+        }
+        for i, (r, s) in enumerate(zip(rms, ss, strict=True))
+    ]
+    values = [[r.get(col.name) for r in rows] for col in cols]
+    return c, summarize(c, Table.from_values(cols, values), tmp_path / "out")
+
+
+def test_worst_cases_are_ranked_by_the_steady_state_error_and_say_so(tmp_path):
+    """The rms error is the start-up transient's (nearly equal for every case): the ranking is
+    by ``ss_max_error``, the max over the joints, named in the report and in summary.json."""
+    rms = [0.02236, 0.02231, 0.02235, 0.02234, None, 0.02233, 0.02232, 0.02236, 0.02231] + [
+        0.0223
+    ] * 3
+    ss = [1e-5, 9e-4, 2e-6, 5e-5, None, 3e-4, 1e-6, 2e-5, 7e-4, 1e-7, 1e-7, 1e-7]
+    c, summary = _synthetic_summary(tmp_path, rms, ss)
+    finished = [w for w in summary.worst if w.status == "ok"]
+    assert [w.case for w in finished] == [1, 8, 5, 3, 7]  # by ss (joint 2), not by rms
+    assert [w.value for w in finished] == [9e-4, 7e-4, 3e-4, 5e-5, 2e-5]
+    assert {w.metric for w in summary.worst} == {"ss_max_error"}
+    assert [w.case for w in summary.worst if w.status != "ok"] == [4]
+    out = tmp_path / "out"
+    execution = ExecutionResult(out, c.cases, c.cases, c.cases, summary.status_counts, 1.0)
+    out.mkdir()
+    write_report(c, summary, execution)
+    md = (out / "report.md").read_text()
+    worst_section = md[md.index("## 5. Worst cases") : md.index("## 6.")]
+    assert "largest steady-state error (`ss_max_error`" in worst_section
+    assert "| case | controller | status | `ss_max_error` [rad] | reason |" in worst_section
+    data = json.loads((out / "summary.json").read_text())
+    assert data["worst_cases_ranked_by"] == {
+        "metric": "ss_max_error",
+        "title": "steady-state error, worst joint [rad]",
+    }
+    assert [w["metric"] for w in data["worst_cases"]] == ["ss_max_error"] * 6
+
+
+def _colours(fig) -> set[str]:
+    """Every colour a figure's data is drawn in (lines, bars), as #rrggbb."""
+    out = set()
+    for ax in fig.axes:
+        out |= {to_hex(line.get_color()) for line in ax.get_lines()}
+        out |= {to_hex(patch.get_facecolor(), keep_alpha=False) for patch in ax.patches}
+    return {c.upper() for c in out}
+
+
+def test_campaign_figures_are_colour_blind_safe_and_readable(tmp_path):
+    """Okabe-Ito colours: shares from vermillion to blue (no red/green), lines and bars from
+    the palette; every figure passes the readability check (tick labels apart, no empty axes,
+    one legend where it has lines to name)."""
+    rms = [1e-3 * (i + 1) for i in range(12)]
+    _, summary = _synthetic_summary(tmp_path, rms, [x / 10 for x in rms])
+    palette = {v.upper() for v in OKABE_ITO.values()}
+    assert summary.stability and summary.distributions and summary.maps
+    for m in summary.stability:
+        fig = m.plot()
+        (image,) = fig.axes[0].get_images()
+        cmap = image.get_cmap()
+        assert to_hex(cmap(0.0)).upper() == OKABE_ITO["vermillion"]
+        assert to_hex(cmap(1.0)).upper() == OKABE_ITO["blue"]
+        samples = cmap(np.linspace(0, 1, 101))[:, :3]
+        # no green: the green channel never leads both others (a red-to-green map would)
+        assert not np.any((samples[:, 1] > samples[:, 0] + 0.05) & (samples[:, 1] > samples[:, 2]))
+        assert_readable(fig, legends=0)
+    for m in summary.maps:
+        assert_readable(m.plot(), legends=0)
+    for d in summary.distributions:
+        fig = d.plot()
+        assert _colours(fig) <= palette, _colours(fig) - palette
+        assert_readable(fig, legends=1)
+
+
+def test_the_campaign_extra_pins_bokeh_for_the_dashboard():
+    text = (Path(__file__).parents[1] / "pyproject.toml").read_text(encoding="utf-8")
+    extras = tomllib.loads(text)["project"]["optional-dependencies"]
+    assert any(r.startswith("bokeh==") for r in extras["campaign"])
+    assert any(r.startswith("dask[distributed]==") for r in extras["campaign"])
 
 
 def test_progress_line():

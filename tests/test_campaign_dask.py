@@ -12,6 +12,7 @@ import signal
 import subprocess
 import sys
 import time
+import urllib.request
 from pathlib import Path
 
 import pytest
@@ -21,6 +22,7 @@ from imdob.campaign import execute, runner
 from imdob.campaign.spec import load_campaign
 from imdob.campaign.store import RESULTS, inspect_folder, read_rows
 from imdob.cli import main
+from imdob.errors import InputError
 
 distributed = pytest.importorskip("distributed")
 
@@ -117,6 +119,43 @@ def test_command_line_on_a_running_scheduler(tmp_path, cluster, capsys, referenc
     assert f"1 of 1 cases (1 ok); 1 run now on scheduler {address} (from {scheduler_file})" in (
         capsys.readouterr().out
     )
+
+
+def test_run_campaign_takes_a_client_of_ones_own(tmp_path, cluster, reference):
+    """``client=``: a :class:`distributed.Client` of a LocalCluster the user started."""
+    campaign = load_campaign(write_campaign(tmp_path, MEDIUM))
+    columns = runner.columns(campaign)
+    state = inspect_folder(tmp_path / "out", campaign.fingerprint, columns, resume=False)
+    client = cluster.client  # a distributed.Client of a distributed.LocalCluster
+    result = execute.run_campaign(campaign, state, client=client)
+    assert result.complete and result.status_counts == {"ok": 24}
+    assert result.cluster == f"client of scheduler {client.scheduler.address}"
+    assert without_timings((tmp_path / "out" / RESULTS).read_text()) == reference
+    assert client.status == "running"  # the user's client stays open
+    with pytest.raises(InputError, match="cluster and client exclude each other"):
+        execute.run_campaign(campaign, state, cluster, client=client)
+    with pytest.raises(InputError, match=r"client must be a distributed\.Client, got 'str'"):
+        execute.run_campaign(campaign, state, client=client.scheduler.address)
+
+
+def test_the_local_dashboard_serves_its_pages(cluster):
+    """bokeh is in the ``campaign`` extra: the dashboard shows its pages, not "Dask needs
+    bokeh"; it listens on this machine only."""
+    assert cluster.dashboard.startswith("http://127.0.0.1:")
+    with urllib.request.urlopen(cluster.dashboard, timeout=30) as page:
+        body = page.read().decode()
+    assert page.status == 200 and "Dask needs" not in body and "Dask Diagnostic UI" in body
+
+
+def test_the_command_line_prints_the_dashboard_of_its_local_cluster(tmp_path, capsys):
+    path = write_campaign(tmp_path, 'scenario = "short.toml"\noutputs = ["simulation"]\n')
+    assert main(["campaign", str(path), "--out", str(tmp_path / "out"), "--workers", "1"]) == 0
+    lines = capsys.readouterr().err.splitlines()
+    dashboard = [line for line in lines if "dashboard" in line]
+    assert len(dashboard) == 1 and dashboard[0].startswith(
+        "imdob campaign: dashboard http://127.0.0.1:"
+    )
+    assert lines.index(dashboard[0]) < next(i for i, x in enumerate(lines) if "cases to run" in x)
 
 
 def test_a_case_that_kills_its_workers_is_a_lost_row(tmp_path):

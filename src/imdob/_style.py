@@ -4,6 +4,18 @@ from __future__ import annotations
 
 import numpy as np
 
+#: The Okabe-Ito colours (Okabe and Ito, "Color Universal Design", 2008), told apart with
+#: every common colour-vision deficiency; no pair of them is a red/green contrast.
+OKABE_ITO: dict[str, str] = {
+    "blue": "#0072B2",
+    "vermillion": "#D55E00",
+    "green": "#009E73",
+    "purple": "#CC79A7",
+    "orange": "#E69F00",
+    "sky": "#56B4E9",
+    "yellow": "#F0E442",
+}
+
 #: Keyword arguments of every ``Axes.legend`` call.
 LEGEND: dict[str, float] = {"fontsize": 8.5, "framealpha": 0.92}
 

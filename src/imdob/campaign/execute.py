@@ -1,10 +1,13 @@
 """Running a campaign on Dask: a local cluster or any scheduler, batches, rows as they finish.
 
 :func:`connect` gives a :class:`Cluster`: by default a :class:`distributed.LocalCluster` of
-worker *processes* (one thread each, so every case has a core and the GIL is no limit), or a
-client of a running scheduler (``--scheduler tcp://host:8786``, or the scheduler file that
-``dask-scheduler --scheduler-file`` and dask-jobqueue write). A scheduler that does not answer
-within :data:`CONNECT_TIMEOUT` is bad input.
+worker *processes* (one thread each, so every case has a core and the GIL is no limit), with
+its dashboard on a free local port (:attr:`Cluster.dashboard`; bokeh comes with the
+``campaign`` extra), or a client of a running scheduler (``--scheduler tcp://host:8786``, or
+the scheduler file that ``dask-scheduler --scheduler-file`` and dask-jobqueue write). A
+scheduler that does not answer within :data:`CONNECT_TIMEOUT` is bad input. A Python user
+with a :class:`distributed.Client` of their own hands it to :func:`run_campaign` as
+``client=`` instead.
 
 :func:`run_campaign` submits the cases not yet in the results file as tasks of a few cases
 each: the first tasks hold one case, later ones as many as take about ``task_seconds`` at the
@@ -62,6 +65,8 @@ WORKER_TIMEOUT = 30.0
 TASK_SECONDS = 1.0
 #: Tasks in flight per worker.
 _IN_FLIGHT = 2
+#: Where a local cluster serves its dashboard: this machine only, a free port.
+_LOCAL_DASHBOARD = "127.0.0.1:0"
 
 ProgressCallback = Callable[["Progress"], None]
 
@@ -78,10 +83,12 @@ def require_dask() -> None:
 # ---------------------------------------------------------------------------- cluster
 @dataclass(frozen=True)
 class Cluster:
-    """A Dask client and where its workers are (``description``)."""
+    """A Dask client, where its workers are (``description``) and, for a local cluster, the
+    address of its dashboard (``None`` otherwise)."""
 
     client: Any
     description: str
+    dashboard: str | None = None
 
     @property
     def workers(self) -> int:
@@ -157,26 +164,33 @@ def connect(
                 n_workers=n,
                 threads_per_worker=1,
                 processes=True,
-                dashboard_address=None,
+                dashboard_address=_LOCAL_DASHBOARD,
                 silence_logs=logging.ERROR,
             )
         client = distributed.Client(local, set_as_default=False)
         description = f"local cluster, {n} worker process{'es' if n > 1 else ''}"
     try:
         if local is None:
-            try:
-                client.wait_for_workers(1, timeout=WORKER_TIMEOUT)
-            except TimeoutError:
-                raise InputError.rule(
-                    given[0],
-                    f"name a scheduler with workers (none joined in {WORKER_TIMEOUT:g} s)",
-                    scheduler or str(scheduler_file),
-                ) from None
-        yield Cluster(client, description)
+            _wait_for_workers(client, given[0], scheduler or str(scheduler_file))
+            yield Cluster(client, description)
+        else:
+            yield Cluster(client, description, local.dashboard_link)
     finally:
         client.close()
         if local is not None:
             local.close()
+
+
+def _wait_for_workers(client: Any, parameter: str, given: object) -> None:
+    """Wait up to :data:`WORKER_TIMEOUT` for a first worker; none is bad input."""
+    try:
+        client.wait_for_workers(1, timeout=WORKER_TIMEOUT)
+    except TimeoutError:
+        raise InputError.rule(
+            parameter,
+            f"name a scheduler with workers (none joined in {WORKER_TIMEOUT:g} s)",
+            given,
+        ) from None
 
 
 def _client(parameter: str, address: str, timeout: float, given: object) -> Any:
@@ -305,8 +319,9 @@ class ExecutionResult:
 def run_campaign(
     campaign: Campaign,
     state: FolderState,
-    cluster: Cluster | None,
+    cluster: Cluster | None = None,
     *,
+    client: Any = None,
     task_seconds: float = TASK_SECONDS,
     progress: ProgressCallback | None = None,
 ) -> ExecutionResult:
@@ -319,7 +334,11 @@ def run_campaign(
     state : FolderState
         From :func:`~imdob.campaign.store.inspect_folder` (which cases are done).
     cluster : Cluster or None
-        From :func:`connect`; ``None`` will do when every case is done.
+        From :func:`connect`; ``None`` will do when every case is done or ``client`` is given.
+    client : distributed.Client, optional
+        A client of the user's own (of a :class:`distributed.LocalCluster`, dask-jobqueue, a
+        scheduler by address), used instead of ``cluster``; it stays open. Its workers must
+        be able to import imdob.
     task_seconds : float
         Target run time of one task.
     progress : callable, optional
@@ -328,7 +347,31 @@ def run_campaign(
     Returns
     -------
     ExecutionResult
+
+    Raises
+    ------
+    InputError
+        Both ``cluster`` and ``client`` given, ``client`` not a :class:`distributed.Client`,
+        or no worker joined it within :data:`WORKER_TIMEOUT`; neither given while cases are
+        left to run.
+
+    Examples
+    --------
+    With a cluster of one's own (under ``if __name__ == "__main__":`` in a script)::
+
+        from distributed import Client, LocalCluster
+        from imdob.campaign import execute, runner, store
+        from imdob.campaign.spec import load_campaign
+
+        campaign = load_campaign("campaign.toml")
+        state = store.inspect_folder(
+            "out", campaign.fingerprint, runner.columns(campaign), resume=False
+        )
+        with LocalCluster(n_workers=2, threads_per_worker=1) as local, Client(local) as client:
+            result = execute.run_campaign(campaign, state, client=client)
     """
+    if client is not None:
+        cluster = _user_cluster(cluster, client)
     columns = runner.columns(campaign)
     manifest = {
         "name": campaign.name,
@@ -353,7 +396,7 @@ def run_campaign(
             cluster="none (every case was done)",
         )
     if cluster is None:
-        raise InputError.rule("cluster", "be given while cases are left to run", None)
+        raise InputError.rule("cluster or client", "be given while cases are left to run", None)
     try:
         cluster.worker_pids()  # imports on every worker before the first case is timed
     except Exception as exc:
@@ -415,6 +458,17 @@ def run_campaign(
         batches.tasks,
         cluster.description,
     )
+
+
+def _user_cluster(cluster: Cluster | None, client: Any) -> Cluster:
+    """A user's :class:`distributed.Client` as a :class:`Cluster`, once it has a worker."""
+    require_dask()
+    if cluster is not None:
+        raise InputError("cluster and client exclude each other: give one of them")
+    if not isinstance(client, distributed.Client):
+        raise InputError.rule("client", "be a distributed.Client", type(client).__name__)
+    _wait_for_workers(client, "client", client.scheduler.address)
+    return Cluster(client, f"client of scheduler {client.scheduler.address}")
 
 
 class _Batches:

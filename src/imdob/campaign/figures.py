@@ -1,7 +1,8 @@
 """Figures of a campaign summary (``matplotlib.figure.Figure``, no pyplot).
 
 Each function draws a stored result of :mod:`imdob.campaign.summary` on ``ax`` (a new figure
-when ``ax`` is ``None``) and returns the figure.
+when ``ax`` is ``None``) and returns the figure. Colours are colour-blind safe: the Okabe-Ito
+colours (:data:`imdob._style.OKABE_ITO`) for shares and lines, viridis for errors.
 """
 
 from __future__ import annotations
@@ -10,28 +11,33 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib import colormaps
-from matplotlib.colors import LogNorm, Normalize
+from matplotlib.colors import LinearSegmentedColormap, LogNorm, Normalize
 from matplotlib.figure import Figure
 
-from imdob._style import LEGEND
+from imdob._style import LEGEND, OKABE_ITO
 
 if TYPE_CHECKING:  # pragma: no cover
     from imdob.campaign.summary import Distribution, GridMap
 
 #: Cells with no case to show.
 _EMPTY = "0.88"
+#: Shares (stability) from vermillion (0) through white to blue (1): no red/green.
+SHARE_COLORMAP = LinearSegmentedColormap.from_list(
+    "imdob_share", [OKABE_ITO["vermillion"], "#FFFFFF", OKABE_ITO["blue"]]
+)
 
 
 def grid_map(m: GridMap, ax: Any = None) -> Figure:
     """A heat map of ``m`` with each cell's value written in it (empty cells grey).
 
-    Shares (stability) run from red (0) to green (1); errors use a log colour scale when they
-    span more than a decade.
+    Shares (stability) run from vermillion (0) through white to blue (1)
+    (:data:`SHARE_COLORMAP`); errors are viridis, on a log colour scale when they span more
+    than a decade.
     """
     ny, nx = m.values.shape
     fig, ax = _axes(ax, (max(4.8, 1.0 + 0.9 * nx), max(2.6, 1.5 + 0.55 * ny)))
     finite = m.values[np.isfinite(m.values)]
-    cmap = colormaps["RdYlGn" if m.share else "viridis"].with_extremes(bad=_EMPTY)
+    cmap = (SHARE_COLORMAP if m.share else colormaps["viridis"]).with_extremes(bad=_EMPTY)
     if m.share or not finite.size:
         norm = Normalize(0.0, 1.0)
     elif m.log and finite.min() > 0 and finite.max() > 10 * finite.min():
@@ -79,11 +85,15 @@ def distribution(d: Distribution, ax: Any = None) -> Figure:
     if d.log and v.min() > 0 and v.max() > 10 * v.min():
         bins = np.geomspace(v.min(), v.max(), bins + 1)
         ax.set_xscale("log")
-    ax.hist(v, bins=bins, color="C0", alpha=0.75)
+    ax.hist(v, bins=bins, color=OKABE_ITO["blue"], alpha=0.75)
     quantiles = d.quantiles
     for q, style in ((0.05, ":"), (0.5, "-"), (0.95, "--")):
         ax.axvline(
-            quantiles[q], color="C3", ls=style, lw=1.3, label=f"{q:.0%} quantile {quantiles[q]:.3g}"
+            quantiles[q],
+            color=OKABE_ITO["vermillion"],
+            ls=style,
+            lw=1.3,
+            label=f"{q:.0%} quantile {quantiles[q]:.3g}",
         )
     ax.set_xlabel(d.title)
     ax.set_ylabel("cases")

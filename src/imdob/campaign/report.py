@@ -27,7 +27,7 @@ from imdob.campaign.keys import apply_values, scenario_toml
 from imdob.campaign.runner import STATUSES
 from imdob.campaign.spec import Campaign
 from imdob.campaign.store import MANIFEST, RESULTS, update_manifest
-from imdob.campaign.summary import CampaignSummary, quantile_rows
+from imdob.campaign.summary import WORST_METRIC, CampaignSummary, quantile_rows
 from imdob.report.document import (
     Block,
     BulletList,
@@ -224,14 +224,16 @@ def _worst_section(summary: CampaignSummary) -> list[Block]:
         return [*blocks, Paragraph("No case to list.")]
     blocks.append(
         Paragraph(
-            "The finished cases with the largest rms error (worst joint), then the first cases "
-            "that are not ok. Each has a complete scenario file in `cases/`; the command under it "
-            "runs the case again."
+            f"The finished cases with the largest steady-state error (`{WORST_METRIC}`: max "
+            "|qd - q| over the second half of the horizon, worst joint; the rms error over the "
+            "whole horizon would rank them by the start-up transient, nearly the same for every "
+            "case), then the first cases that are not ok. Each has a complete scenario file in "
+            "`cases/`; the command under it runs the case again."
         )
     )
     blocks.append(
         Table(
-            ("case", "controller", "status", "rms error [rad]", "reason"),
+            ("case", "controller", "status", f"`{WORST_METRIC}` [rad]", "reason"),
             tuple(
                 (
                     str(w.case),

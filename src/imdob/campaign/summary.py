@@ -11,7 +11,10 @@ draws itself (``plot(ax=None)``, through :mod:`imdob.campaign.figures`) and save
   it (a simulation that diverged has no error, but its ``A_psi`` has an eigenvalue), with its
   quantiles.
 * :class:`WorstCase` -- a case to look at again, with its parameters, the scenario file that
-  reproduces it and the ``imdob simulate`` command that runs it.
+  reproduces it and the ``imdob simulate`` command that runs it. The finished cases are ranked
+  by :data:`WORST_METRIC`, the steady-state error of the worst joint: the rms error over the
+  whole horizon is dominated by the start-up transient, which is nearly the same for every
+  case.
 """
 
 from __future__ import annotations
@@ -46,6 +49,8 @@ _ERRORS: dict[str, str] = {
     "ss_max_error": "steady-state error, worst joint [rad]",
     "rms_diff_nominal": "rms of q - q-bar, worst joint [rad]",
 }
+#: The metric that ranks the finished cases in the worst-case list (a key of ``_ERRORS``).
+WORST_METRIC = "ss_max_error"
 #: Plain columns shown as distributions: column -> (title, log scale).
 _PLAIN: dict[str, tuple[str, bool]] = {
     "gain_margin": ("gain margin of L", False),
@@ -206,6 +211,7 @@ class CampaignSummary:
             "maps": [m.to_dict() for m in self.maps],
             "stability": [m.to_dict() for m in self.stability],
             "distributions": [d.to_dict() for d in self.distributions],
+            "worst_cases_ranked_by": {"metric": WORST_METRIC, "title": _ERRORS[WORST_METRIC]},
             "worst_cases": [w.to_dict() for w in self.worst],
         }
 
@@ -342,9 +348,9 @@ def _worst(
     metrics: dict[str, tuple[str, np.ndarray, bool]],
     out_dir: Path,
 ) -> tuple[WorstCase, ...]:
-    """The finished cases with the largest rms error, then the first cases not ok."""
+    """The finished cases with the largest :data:`WORST_METRIC`, then the first cases not ok."""
     status = table.column("status")
-    error = metrics["rms_error"][1] if "rms_error" in metrics else np.full(len(table), np.nan)
+    error = metrics[WORST_METRIC][1] if WORST_METRIC in metrics else np.full(len(table), np.nan)
     finished = np.flatnonzero((status == "ok") & np.isfinite(error))
     picked = list(finished[np.argsort(-error[finished], kind="stable")][:WORST])
     picked += list(np.flatnonzero(status != "ok")[:WORST])
@@ -362,7 +368,7 @@ def _worst(
                 controller=str(row["controller"]),
                 status=str(row["status"]),
                 reason=str(row["reason"]),
-                metric="rms_error",
+                metric=WORST_METRIC,
                 value=finite_or_none(error[i]),
                 parameters={k: cell_text(row[k]) for k in campaign.axis_keys},
                 scenario_file=str(file),

@@ -3,10 +3,10 @@
 The campaign file (:mod:`imdob.campaign.spec`) gives grid and random axes over a scenario;
 every case is a row of ``DIR/results.csv``, written as cases finish; the summary report
 (``DIR/report.md``, ``report.html``) follows when every case is in. By default the cases run on
-a local cluster of worker processes (``--workers N``, default one per core); ``--scheduler``
-or ``--scheduler-file`` use a running Dask scheduler instead. ``--resume`` continues an
-interrupted campaign (or starts it, if DIR holds none). Needs the ``campaign`` extra
-(``pip install 'imdob[campaign]'``).
+a local cluster of worker processes (``--workers N``, default one per core), whose dashboard
+address is printed on stderr; ``--scheduler`` or ``--scheduler-file`` use a running Dask
+scheduler instead. ``--resume`` continues an interrupted campaign (or starts it, if DIR holds
+none). Needs the ``campaign`` extra (``pip install 'imdob[campaign]'``).
 """
 
 from __future__ import annotations
@@ -95,6 +95,8 @@ def run(args: argparse.Namespace) -> CommandOutput:
             with execute.connect(
                 scheduler=args.scheduler, scheduler_file=args.scheduler_file, workers=args.workers
             ) as cluster:
+                if cluster.dashboard is not None:
+                    printer.say(f"dashboard {cluster.dashboard}")
                 printer.say(
                     f"{campaign.cases - len(state.done)} cases to run on {cluster.description}"
                 )
