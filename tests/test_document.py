@@ -19,6 +19,8 @@ from imdob.report.document import (
     to_html,
     to_markdown,
 )
+from imdob.report.sections.internal_model import internal_model_section
+from imdob.scenario.model import load_scenario
 
 # A 1x1 PNG, so the test needs no plotting library.
 _PNG = base64.b64decode(
@@ -51,7 +53,7 @@ def blocks(tmp_path: Path) -> list:
         BulletList(("one", "two")),
         Table(("a", "b"), (("1", "x|y"),), caption="cap"),
         Image("figures/dot.png", "a dot"),
-        Math(r"\frac{1}{1 - Q_\chi(s)}"),
+        Math(r"\frac{1}{1 - Q_\chi(s)}", '<math display="block"><mi>x</mi></math>'),
         Code("imdob report"),
     ]
 
@@ -77,13 +79,36 @@ def test_html_is_self_contained_and_escaped(blocks: list, tmp_path: Path) -> Non
     assert "http" not in page.lower()
 
 
-def test_html_shows_the_plain_text_formula_with_the_latex_folded(tmp_path: Path) -> None:
-    page = to_html([Math(r"x^{2} < 1", "x² < 1")], tmp_path, "t")
-    pretty = page.index('<pre class="math pretty">x² &lt; 1</pre>')
-    folded = page.index('<details><summary>LaTeX</summary><pre class="math">x^{2} &lt; 1</pre>')
-    assert pretty < folded
-    md = to_markdown([Math(r"x^{2} < 1", "x² < 1")])
-    assert "x² < 1" not in md and "$$\nx^{2} < 1\n$$" in md
+def test_html_shows_the_mathml_and_markdown_the_latex(tmp_path: Path) -> None:
+    formula = Math(r"x^{2} < 1", '<math display="block"><msup><mi>x</mi><mn>2</mn></msup></math>')
+    page = to_html([formula], tmp_path, "t")
+    assert f'<div class="math">{formula.mathml}</div>' in page
+    assert "<pre" not in page and "<script" not in page
+    md = to_markdown([formula])
+    assert "<math" not in md and "$$\nx^{2} < 1\n$$" in md
+
+
+def test_the_internal_model_section_typesets_its_formulas(tmp_path: Path) -> None:
+    """MathML in the HTML (``Q_chi`` as Q with subscript chi, no ASCII art in ``<pre>``), LaTeX
+    in the Markdown, poles written ``2j``, never SymPy's ``2*I``."""
+    section = internal_model_section(load_scenario(), {})
+    (tmp_path / "figures").mkdir()
+    for name, figure in section.figures.items():
+        figure.savefig(tmp_path / "figures" / f"{name}.png", dpi=30)
+    page = to_html(section.blocks, tmp_path, "t")
+    md = to_markdown(section.blocks)
+    formulas = [b for b in section.blocks if isinstance(b, Math)]
+    assert len(formulas) == 3
+    assert page.count('<div class="math"><math display="block">') == 3
+    assert page.count("<msub><mi>Q</mi><mi>&#967;</mi></msub>") == 3  # Q with subscript chi
+    assert "<pre" not in page and "Q(s)" not in page
+    for formula in formulas:
+        assert f"$$\n{formula.latex}\n$$" in md
+        assert formula.latex.count(r"Q_{\chi}") == 1
+    assert r"\left(s + 1000\right)^{7}" in md
+    rows = next(b for b in section.blocks if isinstance(b, Table) and "multiplicity" in b.header)
+    assert [r[0] for r in rows.rows] == ["0", "2j", "-2j", "3j", "-3j", "5j", "-5j"]
+    assert "*I" not in md and "*I" not in page
 
 
 def test_html_table_marks_numeric_and_long_text_columns(tmp_path: Path) -> None:

@@ -3,7 +3,8 @@
 The design report is built once as a list of blocks (:class:`Heading`, :class:`Paragraph`,
 :class:`Table`, :class:`Image`, :class:`Math`, :class:`Code`) and rendered twice, so the
 Markdown and the HTML always say the same thing. Inline text may use ``**bold**`` and
-```code``` only; everything else is escaped.
+```code``` only; everything else is escaped. Formulas are LaTeX in the Markdown and MathML in
+the HTML, which browsers draw natively: the page loads no script and no font.
 """
 
 from __future__ import annotations
@@ -59,12 +60,12 @@ class Image:
 
 @dataclass(frozen=True)
 class Math:
-    """A display formula: LaTeX for the Markdown (code hosts render it), and optionally a
-    plain-text 2-D rendering (``sympy.pretty``) that the HTML shows, with the LaTeX source
-    folded underneath; without ``text`` the HTML shows the LaTeX source."""
+    """A display formula: LaTeX for the Markdown (code hosts render it) and the same formula
+    as a MathML ``<math>`` element for the HTML (:func:`imdob.exact.typeset.equation` gives
+    both from SymPy expressions)."""
 
     latex: str
-    text: str = ""
+    mathml: str
 
 
 @dataclass(frozen=True)
@@ -136,14 +137,8 @@ def to_html(blocks: Sequence[Block], root: Path, title: str) -> str:
                 f'<figure><img alt="{html.escape(b.caption)}" src="data:image/png;base64,{data}">'
                 f"<figcaption>{_inline(b.caption)}</figcaption></figure>"
             )
-        elif isinstance(b, Math) and b.text:
-            body.append(
-                f'<pre class="math pretty">{html.escape(b.text)}</pre>'
-                f"<details><summary>LaTeX</summary>"
-                f'<pre class="math">{html.escape(b.latex)}</pre></details>'
-            )
         elif isinstance(b, Math):
-            body.append(f'<pre class="math">{html.escape(b.latex)}</pre>')
+            body.append(f'<div class="math">{b.mathml}</div>')
         elif isinstance(b, Code):
             body.append(f"<pre><code>{html.escape(b.text.rstrip())}</code></pre>")
     if _TOC_MARK in body:
@@ -278,11 +273,9 @@ padding:.05em .3em;overflow-wrap:anywhere}
 pre{background:var(--soft);border:1px solid #e1e6eb;padding:.85rem 1rem;overflow-x:auto;
 border-radius:6px;line-height:1.45;margin:1rem 0}
 pre code{font-size:inherit}
-pre.math{background:#fffaf0;border-color:#f0e2c2;border-left:3px solid #d4a23c;
-white-space:pre-wrap;overflow-wrap:anywhere;font-size:.82rem;color:#3d3320}
-pre.math.pretty{white-space:pre;overflow-wrap:normal;overflow-x:auto;line-height:1.2}
-details{margin:-.4rem 0 1rem}
-summary{cursor:pointer;color:var(--muted);font-size:.85rem}
+div.math{overflow-x:auto;margin:1rem 0;padding:.5rem 1rem;background:#fffaf0;
+border-left:3px solid #d4a23c;border-radius:4px}
+math[display=block]{font-size:1.15em;margin:0}
 figure{margin:1.8rem 0;text-align:center;break-inside:avoid}
 img{max-width:100%;height:auto;display:block;margin:0 auto;border:1px solid #e6e9ed;
 border-radius:4px;background:#fff}
@@ -303,11 +296,11 @@ img{border-radius:0;border-left:0;border-right:0}
 html{font-size:10pt}
 body{background:#fff;font-size:1rem;line-height:1.45}
 main{max-width:none;margin:0;padding:0;border:0;box-shadow:none}
-nav.toc,details{display:none}
+nav.toc{display:none}
 a{color:inherit}
 h1{font-size:18pt}
 h2{font-size:14pt;margin-top:1.6rem}
-h2,h3,figure.tbl figcaption,p:has(+pre){break-after:avoid}
+h2,h3,figure.tbl figcaption,p:has(+pre),p:has(+div.math){break-after:avoid}
 .table-wrap{overflow:visible;background:none}
 table{font-size:8.5pt}
 th,td{padding:.22rem .45rem}
@@ -315,7 +308,7 @@ figure,tr,pre{break-inside:avoid}
 tbody tr:hover{background:none}
 .long{min-width:0}
 pre{white-space:pre-wrap;overflow-wrap:anywhere}
-pre.math.pretty{white-space:pre;overflow:visible;font-size:7.5pt}
+div.math{overflow:visible;break-inside:avoid}
 figure{margin:1rem 0}
 img{max-height:11cm;width:auto;border:0}
 }

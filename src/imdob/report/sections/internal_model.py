@@ -4,16 +4,16 @@ from __future__ import annotations
 
 from typing import Any
 
-import sympy as sp
-
 from imdob.exact.certificate import certify_poles
+from imdob.exact.typeset import INVERSE, ONE_MINUS_Q, equation, pole_text
 from imdob.report.document import Block, Image, Math, Paragraph, Table
 from imdob.report.sections.common import SectionOutput, fmt, yes_no
 from imdob.scenario.model import Scenario
 
 
 def internal_model_section(scenario: Scenario, context: dict[str, Any]) -> SectionOutput:
-    """2. Internal model: delta, alpha, nu, Q_chi and 1 - Q_chi in LaTeX, the pole certificate.
+    """2. Internal model: delta, alpha, nu, ``1 - Q_chi`` and ``1/(1 - Q_chi)`` typeset (LaTeX in
+    the Markdown, MathML in the HTML), the pole certificate.
 
     Parameters
     ----------
@@ -41,7 +41,7 @@ def internal_model_section(scenario: Scenario, context: dict[str, Any]) -> Secti
     }
     expected = {complex(root) for root, _ in cert.expected_poles}
     pole_rows = tuple(
-        (str(root), str(multiplicity), "yes" if complex(root) in expected else "**no**")
+        (pole_text(root), str(multiplicity), "yes" if complex(root) in expected else "**no**")
         for root, multiplicity in cert.poles
     )
     verdict = "**verified**" if cert.verified else "**NOT verified**"
@@ -62,24 +62,14 @@ def internal_model_section(scenario: Scenario, context: dict[str, Any]) -> Secti
         Paragraph(
             "Derived exactly (SymPy) from realization (11), with alpha and sigma kept as symbols:"
         ),
-        Math(
-            "1 - Q_\\chi(s) = " + general.latex["one_minus_Q"],
-            _pretty("1 - Q(s)", general.one_minus_q_factored),
-        ),
+        _math(ONE_MINUS_Q, general.one_minus_q_factored),
         Paragraph("With this scenario's numbers:"),
-        Math(
-            "1 - Q_\\chi(s) = " + cert.latex["one_minus_Q"],
-            _pretty("1 - Q(s)", cert.one_minus_q_factored),
-        ),
-        Math(
-            "\\frac{1}{1 - Q_\\chi(s)} = " + cert.latex["inverse_one_minus_Q"],
-            _pretty("1/(1 - Q(s))", 1 / cert.one_minus_q_factored),
-        ),
+        _math(ONE_MINUS_Q, cert.one_minus_q_factored),
+        _math(INVERSE, 1 / cert.one_minus_q_factored),
         Table(
             ("pole of 1/(1 - Q_chi)", "multiplicity", "expected"),
             pole_rows,
-            caption=f"Pole certificate: {verdict} (expected: 0 if in the set, +-j w_k, each "
-            "simple)",
+            caption=f"Pole certificate: {verdict} (expected: 0 if in the set, ±j w_k, each simple)",
         ),
         Image(
             "figures/internal_model_poles.png",
@@ -104,6 +94,7 @@ def internal_model_section(scenario: Scenario, context: dict[str, Any]) -> Secti
     return SectionOutput(blocks, data, {"internal_model_poles": cert.plot()})
 
 
-def _pretty(lhs: str, expr: Any) -> str:
-    """A 2-D plain-text rendering of ``lhs = expr`` for the HTML (SymPy's pretty printer)."""
-    return sp.pretty(sp.Eq(sp.Symbol(lhs), expr, evaluate=False), use_unicode=True, num_columns=96)
+def _math(lhs: Any, rhs: Any) -> Math:
+    """``lhs = rhs`` as a display formula (LaTeX and MathML from the same expressions)."""
+    formula = equation(lhs, rhs)
+    return Math(formula.latex, formula.mathml)
