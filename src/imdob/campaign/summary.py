@@ -379,7 +379,7 @@ def _worst(
 
 
 def quantile_rows(distributions: Sequence[Distribution]) -> list[tuple[str, ...]]:
-    """Rows ``(output, controller, n, min, q05 .. q95, max)`` for the report's table."""
+    """Rows ``(output, controller, n, min, q05, q25, q50, q75, q95, max)`` for the report."""
     return [
         (
             d.title,

@@ -65,7 +65,9 @@ def disturbance_polynomial(frequencies: Sequence[sp.Expr]) -> sp.Poly:
 
 
 def p_alpha_at_sigma_s(alpha: Sequence[sp.Expr], sigma: sp.Expr) -> sp.Poly:
-    """``p_alpha(sigma s) = (sigma s)^nu + alpha_nu (sigma s)^(nu-1) + ... + alpha_1`` in ``s``.
+    """The polynomial ``p_alpha(sigma s)`` in ``s``, from ``alpha`` and ``sigma``.
+
+    ``p_alpha(sigma s) = (sigma s)^nu + alpha_nu (sigma s)^(nu-1) + ... + alpha_1``.
 
     Examples
     --------

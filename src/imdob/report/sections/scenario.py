@@ -27,7 +27,10 @@ _LINKS = (
 
 
 def signal_text(signal: Signal, unit: str) -> str:
-    """``offset + A sin(w t + phi) + ... [unit]`` with the report's number format."""
+    """A signal as text, ``offset + A sin(w t + phi)`` and further terms, then the unit.
+
+    Numbers in the report's format: ``0.1 + 0.5 sin(2 t + 0) + ... [rad]``.
+    """
     terms = [fmt(signal.offset)] if signal.offset else []
     terms += [
         f"{fmt(s.amplitude)} sin({fmt(s.frequency)} t + {fmt(s.phase)})" for s in signal.sinusoids
