@@ -8,9 +8,11 @@ from html.parser import HTMLParser
 from pathlib import Path
 
 import pytest
+import sympy as sp
 
 from imdob.cli import main
 from imdob.errors import ReportError
+from imdob.exact.typeset import pole_text
 from imdob.report.build import build_report
 from imdob.scenario.model import load_scenario
 
@@ -146,8 +148,9 @@ def test_results_json_matches_report_numbers(which: str, request: pytest.Fixture
     certificate = results["internal_model"]
     assert certificate["verified"] is True
     assert f"| {certificate['nu']} |" in md
-    for pole in certificate["poles"]:
-        assert f"| {pole['exact']} | {pole['multiplicity']} | yes |" in md
+    for pole in certificate["poles"]:  # the report writes 2j where the JSON has SymPy's 2*I
+        text = pole_text(sp.sympify(pole["exact"]))
+        assert f"| {text} | {pole['multiplicity']} | yes |" in md
     loop = results["frequency_domain"]
     for row in loop["inertia_ratio"]:
         assert f"{row['limit_nyquist']:.7g}" in md
