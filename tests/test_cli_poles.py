@@ -89,7 +89,7 @@ def test_human_text(capsys) -> None:
     out, err = capsys.readouterr()
     assert err == ""
     assert "1 - Q(s)   = s*(s**2 + 4)/(s + 1000)**3" in out
-    assert "2*I" in out and "-2*I" in out
+    assert "\n  2j  " in out and "\n  -2j  " in out and "*I" not in out  # poles as 2j, not 2*I
     assert out.rstrip().splitlines()[-1].startswith("verified: yes")
 
 

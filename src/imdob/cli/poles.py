@@ -104,6 +104,8 @@ def format_certificate(cert: SymbolicCertificate) -> str:
     """Human-readable certificate: inputs, ``1 - Q`` factored, pole table, checks, verdict."""
     import sympy as sp
 
+    from imdob.exact.typeset import pole_text
+
     join = ", ".join
     lines = [
         "Pole certificate of 1/(1 - Q_chi(s)), observer filter of eq. (11)",
@@ -117,10 +119,10 @@ def format_certificate(cert: SymbolicCertificate) -> str:
     expected = cert.expected_poles
     for root, mult in cert.poles:
         match = any(m == mult and sp.expand(root - r) == 0 for r, m in expected)
-        lines.append(f"  {sp.sstr(root):<24}{mult:<14}{'yes' if match else 'NO'}")
+        lines.append(f"  {pole_text(root):<24}{mult:<14}{'yes' if match else 'NO'}")
     for root, mult in expected:
         if not any(m == mult and sp.expand(root - r) == 0 for r, m in cert.poles):
-            lines.append(f"  {sp.sstr(root):<24}{mult:<14}MISSING")
+            lines.append(f"  {pole_text(root):<24}{mult:<14}MISSING")
     lines.append("")
     names = {True: "yes", False: "NO", None: "undecided (see conditions)"}
     lines.extend(f"  {name:<40}{names[value]}" for name, value in cert.checks.items())
