@@ -12,6 +12,9 @@ import inspect
 import re
 import subprocess
 import sys
+import tomllib
+from importlib.resources import files
+from pathlib import Path
 
 import pytest
 
@@ -127,3 +130,11 @@ def test_the_checker_catches_an_undocumented_parameter():
     found = sections(documented.__doc__)
     assert documented_names(found["Parameters"]) == ["a"]
     assert set(inspect.signature(documented).parameters) == {"a", "b"}
+
+
+def test_the_package_ships_py_typed_for_a_users_type_checker():
+    """PEP 561: the marker is in the package and listed as package data, so wheels carry it."""
+    assert files("imdob").joinpath("py.typed").is_file()
+    pyproject = Path(__file__).parents[1] / "pyproject.toml"
+    data = tomllib.loads(pyproject.read_text(encoding="utf-8"))
+    assert "py.typed" in data["tool"]["setuptools"]["package-data"]["imdob"]
