@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from itertools import combinations
 
+import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.axis import Axis
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -75,9 +76,19 @@ def assert_readable(fig: Figure, *, legends: int | None = 1) -> None:
 
 
 def _has_content(ax: Axes) -> bool:
-    """Data (lines, markers, patches, images, collections) or text drawn inside the axes; a
-    colorbar counts as content."""
-    return ax.has_data() or bool(ax.texts) or hasattr(ax, "_colorbar")
+    """Data drawn inside the axes: an image, a collection (scatter, fill, mesh), a patch (bar,
+    histogram), a colorbar, or a line in data coordinates with a finite point in view. A note
+    written on the axes ("no torque noise") and reference lines (``axhline``) do not count."""
+    if ax.images or ax.collections or ax.patches or hasattr(ax, "_colorbar"):
+        return True
+    view = ax.bbox.padded(1.0)
+    for line in ax.get_lines():
+        if line.get_visible() and line.get_transform() is ax.transData:
+            points = ax.transData.transform(np.asarray(line.get_xydata(), dtype=float))
+            finite = points[np.all(np.isfinite(points), axis=1)]
+            if any(view.contains(x, y) for x, y in finite):
+                return True
+    return False
 
 
 def _tick_labels(axis: Axis) -> list[Text]:

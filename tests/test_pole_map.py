@@ -67,6 +67,9 @@ def test_the_figure_check_finds_run_together_labels_empty_axes_and_extra_legends
     crowded.plot([-1200, 200], [0, 1], label="line")
     crowded.set_xticks(np.arange(-1200, 201, 200))  # as the pole map's right panel had them
     crowded.legend()
+    empty.plot([1.0, 2.0], [np.nan, np.nan])  # as a panel of nothing but NaN and a note
+    empty.text(0.5, 0.5, "no torque noise", transform=empty.transAxes)
+    empty.axhline(0.0)
     empty.legend(handles=crowded.get_lines())
     problems = figure_problems(fig)
     assert any("x tick labels" in p and "overlap" in p for p in problems)
