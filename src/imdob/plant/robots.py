@@ -8,7 +8,8 @@
 * ``ur5`` -- Universal Robots UR5, 6 joints; flange ``tool0``.
 
 Joint limits and ``effort`` are the URDF's. Both use Pinocchio's default gravity, ``-z``.
-:func:`load_arm` takes a registered name or the path of a URDF file.
+:func:`load_arm` takes a registered name or the path of a URDF file; :func:`robot_urdf` gives
+the URDF text it reads.
 """
 
 from __future__ import annotations
@@ -20,7 +21,7 @@ from typing import Any
 
 from imdob._registry import Registry
 from imdob.errors import InputError
-from imdob.plant.urdf import UrdfArm
+from imdob.plant.urdf import UrdfArm, read_urdf_file
 
 #: Position of each Panda finger joint while locked [m] (SRDF ``default`` posture).
 PANDA_FINGERS = 0.001
@@ -63,12 +64,6 @@ class RobotSpec:
             ) from None
         return Path(example_robot_data.getModelPath(self.urdf)) / self.urdf
 
-    def arm(self, **options: Any) -> UrdfArm:
-        """The arm; ``options`` as for :meth:`UrdfArm.from_xml` (``gravity``, ``changes``, ...)."""
-        options.setdefault("name", self.name)
-        options.setdefault("key", "plant.robot")
-        return UrdfArm.from_urdf(self.urdf_path(), locked=dict(self.locked), **options)
-
 
 _SPECS = (
     RobotSpec(
@@ -94,6 +89,48 @@ ROBOTS: Registry[RobotSpec] = Registry(
 )
 
 
+def robot_urdf(source: str | Path, key: str = "plant.robot") -> tuple[str, str, dict[str, float]]:
+    """The URDF of a built-in robot or a file: ``(text, path, locked joints)``.
+
+    What :func:`load_arm` builds an arm from, for another engine to read the same arm
+    (:class:`~imdob.plant.mujoco_arm.MujocoArm`).
+
+    Parameters
+    ----------
+    source : str or Path
+        A name of :data:`ROBOTS` or the path of a URDF file (anything with a ``/`` or ending
+        in ``.urdf`` is a path).
+    key : str
+        The input key ``source`` came from, for error messages.
+
+    Returns
+    -------
+    tuple
+        The URDF text, its file's path, and ``{joint: position}`` of the joints the robot
+        keeps locked (none for a file).
+
+    Raises
+    ------
+    InputError
+        An unknown name, a missing or unreadable file.
+
+    Examples
+    --------
+    >>> robot_urdf("pandas")
+    Traceback (most recent call last):
+    ...
+    imdob.errors.InputError: plant.robot must be one of 'panda', 'ur5' or the path of a URDF \
+file, got 'pandas'
+    """
+    text = str(source)
+    if isinstance(source, Path) or "/" in text or text.endswith(".urdf"):
+        return read_urdf_file(source, key), text, {}
+    if text not in ROBOTS:
+        raise InputError.rule(key, f"be one of {ROBOTS.listing()} or the path of a URDF file", text)
+    path = ROBOTS[text].urdf_path()
+    return read_urdf_file(path, key), str(path), dict(ROBOTS[text].locked)
+
+
 def load_arm(
     source: str | Path,
     *,
@@ -106,8 +143,7 @@ def load_arm(
     Parameters
     ----------
     source : str or Path
-        A name of :data:`ROBOTS` or the path of a URDF file (anything with a ``/`` or ending
-        in ``.urdf`` is a path).
+        As for :func:`robot_urdf`.
     gravity : sequence of 3 float, optional
         Default: Pinocchio's ``(0, 0, -9.81)``.
     key : str
@@ -123,20 +159,11 @@ def load_arm(
     ------
     InputError
         An unknown name, a missing file, a URDF that does not parse, any bad change.
-
-    Examples
-    --------
-    >>> load_arm("pandas")
-    Traceback (most recent call last):
-    ...
-    imdob.errors.InputError: plant.robot must be one of 'panda', 'ur5' or the path of a URDF \
-file, got 'pandas'
     """
     if gravity is not None:
         options["gravity"] = gravity
-    text = str(source)
-    if isinstance(source, Path) or "/" in text or text.endswith(".urdf"):
-        return UrdfArm.from_urdf(source, key=key, **options)
-    if text not in ROBOTS:
-        raise InputError.rule(key, f"be one of {ROBOTS.listing()} or the path of a URDF file", text)
-    return ROBOTS[text].arm(key=key, **options)
+    text, path, locked = robot_urdf(source, key)
+    if str(source) in ROBOTS:
+        options.setdefault("name", str(source))
+        options["locked"] = locked
+    return UrdfArm.from_xml(text, source=path, key=key, **options)

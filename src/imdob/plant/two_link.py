@@ -216,3 +216,63 @@ class TwoLinkArm:
         )
         dn_ddq = np.array([[-2 * hs * w2, -2 * hs * (w1 + w2)], [2 * hs * w1, 0.0]])
         return dn_dq, dn_ddq
+
+
+#: Joint limits written into :func:`two_link_urdf` [rad] (a URDF's revolute joint needs some;
+#: the paper's arm has none, so they are far outside any motion).
+TWO_LINK_URDF_LIMIT = 1000.0
+
+
+def two_link_gravity(g: float) -> tuple[float, float, float]:
+    """The gravity vector of :func:`two_link_urdf`'s base frame: ``(0, -g, 0)`` [m/s^2].
+
+    The paper's arm is drawn in the x-y plane with angles from the horizontal x-axis, so its
+    gravity ``G = dP/dq`` with ``P = m g y`` points along ``-y``. (A URDF has no gravity; the
+    engine that reads it is given this vector.)
+    """
+    return (0.0, -float(g), 0.0)
+
+
+def two_link_urdf(links: LinkParameters) -> str:
+    """URDF text of the paper's 2-link planar arm, for engines that read URDF (Pinocchio, MuJoCo).
+
+    Two revolute joints about ``z`` (``joint1`` at the base, ``joint2`` at ``(l1, 0, 0)`` of
+    link 1), each link's centre of mass at ``(lc, 0, 0)`` of its frame, so ``q = 0`` is the arm
+    stretched along ``x``. The inertia about the centre of mass is ``diag(I, I, I)``: only
+    ``izz = I`` enters the planar dynamics; equal moments are physical (triangle inequality)
+    for every engine. With gravity :func:`two_link_gravity` it has the ``M`` and ``N`` of
+    :class:`TwoLinkArm` with ``inertia_model = "consistent"`` (the ``"literal"`` reading is no
+    rigid body).
+
+    Parameters
+    ----------
+    links : LinkParameters
+        Masses, lengths, centre-of-mass distances and inertias.
+
+    Returns
+    -------
+    str
+        The URDF (robot ``two_link``, links ``base``, ``link1``, ``link2``).
+
+    Examples
+    --------
+    >>> text = two_link_urdf(LinkParameters(1, 1, 1, 1, 0.1, 0.1, 0.5, 0.5))
+    >>> text.count("<joint "), 'axis xyz="0 0 1"' in text
+    (2, True)
+    """
+    p = links
+    limit = f'<limit effort="0" velocity="0" lower="{-TWO_LINK_URDF_LIMIT!r}" ' + (
+        f'upper="{TWO_LINK_URDF_LIMIT!r}"/>'
+    )
+    parts = ['<robot name="two_link">', '<link name="base"/>']
+    for i, (m, lc, inertia, parent, x) in enumerate(
+        ((p.m1, p.lc1, p.I1, "base", 0.0), (p.m2, p.lc2, p.I2, "link1", p.l1)), start=1
+    ):
+        moments = f'ixx="{inertia!r}" iyy="{inertia!r}" izz="{inertia!r}" ixy="0" ixz="0" iyz="0"'
+        parts += [
+            f'<link name="link{i}"><inertial><origin xyz="{lc!r} 0 0"/>'
+            f'<mass value="{m!r}"/><inertia {moments}/></inertial></link>',
+            f'<joint name="joint{i}" type="revolute"><parent link="{parent}"/>'
+            f'<child link="link{i}"/><origin xyz="{x!r} 0 0"/><axis xyz="0 0 1"/>{limit}</joint>',
+        ]
+    return "\n".join([*parts, "</robot>"]) + "\n"

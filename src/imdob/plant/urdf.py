@@ -308,6 +308,36 @@ def _edit_urdf(root: ET.Element, changes: ArmChanges | None, key: str) -> ET.Ele
     return root
 
 
+def edited_urdf(
+    text: str,
+    changes: ArmChanges | None = None,
+    *,
+    key: str = "plant.urdf",
+    source: str = "<URDF text>",
+) -> ET.Element:
+    """The URDF as an element tree, every link's inertial checked and ``changes`` applied.
+
+    What :meth:`UrdfArm.from_xml` gives Pinocchio, for another engine to read the same arm
+    (:mod:`imdob.plant.mujoco_arm`); rotor inertias (``changes.armature``) are not in a URDF
+    and are left to the caller.
+
+    Parameters
+    ----------
+    text : str
+        The URDF.
+    changes : ArmChanges, optional
+        Payloads and mass scales.
+    key, source : str
+        Name the input and the file in error messages.
+
+    Returns
+    -------
+    xml.etree.ElementTree.Element
+        A new tree (the caller may change it).
+    """
+    return _edit_urdf(_parse_xml(text, key, source), changes, key)
+
+
 @contextlib.contextmanager
 def _stderr_captured() -> Iterator[list[str]]:
     """Send file descriptor 2 to a temporary file; the list gets its text on exit.
@@ -477,8 +507,8 @@ class UrdfArm:
         import pinocchio as pin
 
         g = _vector("plant.gravity", gravity, 3)
-        root = _parse_xml(text, key, source)
-        model = _build_model(_edit_urdf(root, changes, key), key, source)
+        root = edited_urdf(text, changes, key=key, source=source)
+        model = _build_model(root, key, source)
         if locked:
             model = _reduce(model, locked, key)
         model.gravity = pin.Motion(np.array([*g, 0.0, 0.0, 0.0]))
@@ -555,6 +585,21 @@ got 'no/such/arm.urdf'
     def armature(self) -> np.ndarray:
         """Rotor inertia per joint, on the diagonal of ``M``."""
         return np.array(self._model.armature, dtype=float)
+
+    @property
+    def damping(self) -> np.ndarray:
+        """Viscous friction per joint, the URDF's ``<dynamics damping>`` [N m s/rad].
+
+        Pinocchio reads it (``model.damping``) but its dynamics ignore it, as do this arm's;
+        :class:`~imdob.plant.friction.JointFriction` applies it.
+        """
+        return np.array(self._model.damping, dtype=float)
+
+    @property
+    def friction(self) -> np.ndarray:
+        """Coulomb friction per joint, the URDF's ``<dynamics friction>`` [N m] (see
+        :attr:`damping`)."""
+        return np.array(self._model.friction, dtype=float)
 
     @property
     def total_mass(self) -> float:
