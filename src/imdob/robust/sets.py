@@ -38,6 +38,7 @@ import numpy as np
 from imdob._registry import Registry
 from imdob.errors import InputError, require_finite, require_positive
 from imdob.observer.internal_model import validate_alpha
+from imdob.plant.friction import rigid_arm
 from imdob.plant.two_link import TwoLinkArm
 from imdob.scenario.model import Scenario
 
@@ -155,7 +156,7 @@ def configuration_set(
     """
     samples = validate_samples(samples)
     scale = require_finite("scale", scale)
-    if not isinstance(scenario.arm("actual"), TwoLinkArm):
+    if not isinstance(rigid_arm(scenario.arm("actual")), TwoLinkArm):
         return _sampled_configurations(scenario, samples, scale, seed)
     q2 = np.linspace(0.0, np.pi, samples)
     M, M_bar = _arm_inertias(scenario, q2, scale)
@@ -321,7 +322,7 @@ def _sobol(n: int, samples: int, seed: int) -> np.ndarray:
 
 def _two_link(scenario: Scenario, name: str) -> None:
     """:class:`InputError` unless the scenario's arm is the paper's two-link arm."""
-    if not isinstance(scenario.arm("actual"), TwoLinkArm):
+    if not isinstance(rigid_arm(scenario.arm("actual")), TwoLinkArm):
         raise InputError.rule(
             "set", "be 'configuration' for an arm other than the paper's two-link arm", name
         )

@@ -36,7 +36,22 @@ from imdob.observer.internal_model import (
     validate_sigma,
 )
 from imdob.plant.base import Manipulator
-from imdob.plant.two_link import INERTIA_MODELS, LinkParameters, TwoLinkArm
+from imdob.plant.friction import ActuatorLag, FrictionArm, JointFriction
+from imdob.plant.mujoco_arm import MujocoArm, mujoco_module
+from imdob.plant.two_link import (
+    INERTIA_MODELS,
+    LinkParameters,
+    TwoLinkArm,
+    two_link_gravity,
+    two_link_urdf,
+)
+from imdob.scenario.actual import (
+    ACTUATOR_KEYS,
+    FRICTION_KEYS,
+    actuator_from_mapping,
+    engine_from_mapping,
+    friction_from_mapping,
+)
 from imdob.scenario.digital import DigitalSettings, digital_from_mapping
 from imdob.scenario.expressions import parse_value
 from imdob.scenario.robot import (
@@ -96,7 +111,8 @@ class Scenario:
     """A complete design study. Build with :func:`load_scenario`; vary with :meth:`replace`.
 
     Attributes mirror the TOML sections ``plant``, ``reference``, ``disturbance``,
-    ``controller``, ``initial`` and ``simulation`` (see ``imdob scenario``).
+    ``controller``, ``initial`` and ``simulation`` (see ``imdob scenario``); ``friction``,
+    ``actuator`` and ``engine`` are the actual arm's (:mod:`imdob.scenario.actual`).
     """
 
     name: str
@@ -122,6 +138,9 @@ class Scenario:
     atol: float
     robot: RobotPlant | None = None
     digital: DigitalSettings | None = None
+    friction: JointFriction | None = None
+    actuator: ActuatorLag | None = None
+    engine: str = "imdob"
 
     def __post_init__(self) -> None:
         if (
@@ -173,6 +192,29 @@ class Scenario:
             self._check_joint_limits()
         if self.digital is not None:
             self.digital.validate_for(self.n, self.t_final, len(self.frequencies))
+        self._check_actual_physics()
+
+    def _check_actual_physics(self) -> None:
+        """Friction and lag have one entry per joint; MuJoCo is installed and can model them."""
+        for key, part in (
+            ("plant.actual.friction", self.friction),
+            ("plant.actual.actuator", self.actuator),
+        ):
+            if part is not None and part.n != self.n:
+                raise InputError.rule(key, f"have one entry per joint ({self.n})", part.n)
+        if engine_from_mapping(self.engine) != "mujoco":
+            return
+        if self.robot is None and self.inertia_model != "consistent":
+            raise InputError.rule(
+                "plant.inertia_model",
+                "be 'consistent' for MuJoCo (a rigid body)",
+                self.inertia_model,
+            )
+        if self.friction is not None and self.friction.stribeck is not None:
+            raise InputError.rule(
+                "plant.actual.friction.stribeck", "be left out for MuJoCo (it has none)", "given"
+            )
+        mujoco_module()
 
     def _check_joint_limits(self) -> None:
         """The reference and the initial angles stay inside the URDF's joint limits."""
@@ -218,13 +260,47 @@ class Scenario:
         -------
         Manipulator
             The paper's :class:`~imdob.plant.two_link.TwoLinkArm` with the scenario's gravity
-            and ``d1`` reading, or the URDF arm of ``[plant] robot`` (built once, Pinocchio).
+            and ``d1`` reading, or the URDF arm of ``[plant] robot`` (built once, Pinocchio);
+            the actual one inside a :class:`~imdob.plant.friction.FrictionArm` when the
+            scenario has ``[plant.actual.friction]``.
         """
         if which not in ("nominal", "actual"):
             raise InputError.rule("which", "be 'nominal' or 'actual'", which)
         if self.robot is not None:
-            return self.robot.arm(which)
-        return TwoLinkArm(getattr(self, which), self.gravity, self.inertia_model)
+            arm = self.robot.arm(which)
+        else:
+            arm = TwoLinkArm(getattr(self, which), self.gravity, self.inertia_model)
+        if which == "actual" and self.friction is not None:
+            return FrictionArm(arm, self.friction)
+        return arm
+
+    def mujoco_arm(self, timestep: float, integrator: str = "implicitfast") -> MujocoArm:
+        """The actual arm in MuJoCo (``[plant.actual] engine = "mujoco"``), with its friction.
+
+        Parameters
+        ----------
+        timestep : float
+            MuJoCo's time step [s]; at most a tenth of the control period, which
+            :meth:`~imdob.plant.mujoco_arm.MujocoArm.step` takes whole.
+        integrator : {"implicitfast", "RK4"}
+            MuJoCo's integrator.
+
+        Returns
+        -------
+        MujocoArm
+            From the robot's URDF (payloads, mass scales, rotor inertias applied) or from
+            :func:`~imdob.plant.two_link.two_link_urdf` of the actual links.
+        """
+        if self.engine != "mujoco":
+            raise InputError.rule(
+                "plant.actual.engine", "be 'mujoco' for a MuJoCo arm", self.engine
+            )
+        options = {"friction": self.friction, "timestep": timestep, "integrator": integrator}
+        if self.robot is not None:
+            return self.robot.mujoco_arm(**options)
+        return MujocoArm.from_urdf(
+            two_link_urdf(self.actual), gravity=two_link_gravity(self.gravity), **options
+        )
 
     @property
     def time_grid(self) -> np.ndarray:
@@ -244,6 +320,8 @@ class Scenario:
         data = dataclasses.asdict(self)
         data["robot"] = None if self.robot is None else self.robot.to_dict()
         data["digital"] = None if self.digital is None else self.digital.to_dict()
+        data["friction"] = None if self.friction is None else self.friction.to_dict()
+        data["actuator"] = None if self.actuator is None else self.actuator.to_dict()
         data["alpha_poles"] = [{"re": p.real, "im": p.imag} for p in self.alpha_poles]
         return data
 
@@ -349,7 +427,7 @@ def scenario_template_text() -> str:
         if line.startswith("name = "):
             lines += [
                 "# name: the report's title and folder (reports/<name>/). Left out, a scenario",
-                "# file is named after the file itself (mine.toml -> \"mine\").",
+                '# file is named after the file itself (mine.toml -> "mine").',
                 "# " + line,
             ]
         elif line.startswith("description = "):
@@ -403,6 +481,18 @@ def scenario_from_mapping(data: Mapping[str, Any], base: Path | None = None) -> 
         validate_alpha_poles(alpha_poles, nu, "controller.alpha_poles")
     else:
         alpha_poles = (-1.0 + 0j,) * nu
+    n = len(reference)
+    actual = plant.get("actual", {})
+    if "friction" in actual:
+        rigid = robot.arm("actual") if robot is not None else None
+        friction = friction_from_mapping(
+            actual["friction"],
+            n,
+            rigid.damping if rigid is not None else [0.0] * n,
+            rigid.friction if rigid is not None else [0.0] * n,
+        )
+    else:
+        friction = None
     return Scenario(
         name=_string(data["name"], "name"),
         description=_string(data.get("description", ""), "description"),
@@ -435,6 +525,9 @@ def scenario_from_mapping(data: Mapping[str, Any], base: Path | None = None) -> 
         atol=parse_value("simulation.atol", sim["atol"]),
         robot=robot,
         digital=digital_from_mapping(data["digital"]) if "digital" in data else None,
+        friction=friction,
+        actuator=actuator_from_mapping(actual["actuator"], n) if "actuator" in actual else None,
+        engine=actual.get("engine", "imdob"),
     )
 
 
@@ -443,7 +536,17 @@ _SIGNAL_KEYS = {"offset", "sinusoids"}
 _SCHEMA: dict[str, Any] = {
     "name": None,
     "description": None,
-    "plant": {"gravity": None, "inertia_model": None, "nominal": _LINK_KEYS, "actual": _LINK_KEYS},
+    "plant": {
+        "gravity": None,
+        "inertia_model": None,
+        "nominal": _LINK_KEYS,
+        "actual": {
+            **dict.fromkeys(_LINK_KEYS),
+            "engine": None,
+            "friction": FRICTION_KEYS,
+            "actuator": ACTUATOR_KEYS,
+        },
+    },
     "reference": [_SIGNAL_KEYS],
     "disturbance": [_SIGNAL_KEYS],
     "controller": {

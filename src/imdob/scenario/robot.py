@@ -19,6 +19,10 @@ arm. Its keys (``imdob scenario --robot panda`` prints them with their defaults)
     inertia = [1e-3, 0, 0, 1e-3, 0, 1e-3]   # ixx ixy ixz iyy iyz izz about the com
     mass_range = [0.0, 2.0]            # masses the robustness check covers (optional)
 
+``[plant.actual]`` also takes ``engine``, ``[plant.actual.friction]`` and
+``[plant.actual.actuator]`` (:mod:`imdob.scenario.actual`); the friction defaults to the actual
+URDF's ``<dynamics damping friction>``.
+
 ``mass_range`` makes the payload's mass an axis of the ``A_psi`` scan (``imdob lmi``, the
 report's section 4): the payload keeps its centre of mass and its inertia per kilogram, so
 the arm's inertia is affine in the mass (:meth:`RobotPlant.payload_free_arm`); the simulation
@@ -42,16 +46,18 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from imdob.errors import InputError
+from imdob.scenario.actual import PHYSICS_KEYS
 from imdob.scenario.expressions import parse_value
 
 if TYPE_CHECKING:
+    from imdob.plant.mujoco_arm import MujocoArm
     from imdob.plant.urdf import ArmChanges, UrdfArm
 
 #: The gravity vector of a URDF arm unless the scenario says otherwise (Pinocchio's, ``-z``).
 DEFAULT_GRAVITY: tuple[float, float, float] = (0.0, 0.0, -9.81)
 #: Keys of ``[plant]`` for a URDF arm, and of its ``[plant.actual]``.
 PLANT_KEYS = {"robot", "gravity", "actual"}
-ACTUAL_KEYS = {"urdf", "armature", "mass_scale", "payload"}
+ACTUAL_KEYS = {"urdf", "armature", "mass_scale", "payload", *PHYSICS_KEYS}
 PAYLOAD_KEYS = {"link", "mass", "com", "inertia", "mass_range"}
 #: Template reference: amplitude [rad] (at most; less near a joint limit) and frequency.
 TEMPLATE_AMPLITUDE = 0.3
@@ -107,6 +113,27 @@ class RobotPlant:
         UrdfArm
         """
         return _build_arm(self, f"without payload {int(index)}")
+
+    def mujoco_arm(self, **options: Any) -> MujocoArm:
+        """The actual arm in MuJoCo: its URDF, changes and gravity.
+
+        Parameters
+        ----------
+        **options
+            ``friction``, ``integrator``, ``timestep``: see
+            :class:`~imdob.plant.mujoco_arm.MujocoArm`.
+
+        Returns
+        -------
+        MujocoArm
+        """
+        from imdob.plant.mujoco_arm import MujocoArm
+
+        source = self.actual_source or self.source
+        key = "plant.actual.urdf" if self.actual_source else "plant.robot"
+        return MujocoArm.from_robot(
+            source, changes=self.changes, gravity=self.gravity, key=key, **options
+        )
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dictionary of the keys (the resolved paths)."""
@@ -220,7 +247,11 @@ def robot_plant_from_mapping(plant: Mapping[str, Any], base: Path | None) -> Rob
     if payloads or mass_scale or armature is not None:
         changes = ArmChanges(tuple(payloads), mass_scale, armature, key="plant.actual")
     return RobotPlant(
-        source, gravity, actual_source, changes, tuple(mass_ranges)  # type: ignore[arg-type]
+        source,
+        gravity,
+        actual_source,
+        changes,
+        tuple(mass_ranges),  # type: ignore[arg-type]
     )
 
 
@@ -296,9 +327,7 @@ def robot_template(
             for w, f in TEMPLATE_DISTURBANCE[1:]
         ]
         disturbance.append({"offset": offset, "sinusoids": sinusoids})
-    q_start = [
-        round(float(home[i] + amplitude[i] * math.sin(phases[i])), 6) for i in range(n)
-    ]
+    q_start = [round(float(home[i] + amplitude[i] * math.sin(phases[i])), 6) for i in range(n)]
     name = resolved if resolved in ROBOTS else Path(resolved).stem
     return {
         "name": name,
@@ -340,7 +369,7 @@ def robot_template_text(source: str, key: str = "plant.robot") -> str:
         "(edit, then imdob report --scenario FILE).",
         "# Angles in rad, torques in N m, time in s.",
         "# name: the report's title and folder (reports/<name>/). Left out, a scenario file is",
-        "# named after the file itself (panda.toml -> \"panda\").",
+        '# named after the file itself (panda.toml -> "panda").',
         f"# name = {_toml(data['name'])}",
         f"# description = {_toml(data['description'])}",
         "",
