@@ -58,13 +58,7 @@ _MOVING_JOINT_TAGS = ("axis", "limit", "dynamics", "mimic", "calibration", "safe
 
 
 def mujoco_module() -> Any:
-    """The ``mujoco`` package, or one :class:`InputError` line naming the extra to install.
-
-    Examples
-    --------
-    >>> mujoco_module().__name__  # doctest: +SKIP
-    'mujoco'
-    """
+    """The ``mujoco`` package, or one :class:`InputError` line naming the extra to install."""
     try:
         import mujoco
     except ImportError:
@@ -292,13 +286,7 @@ class MujocoArm:
     @classmethod
     def from_robot(cls, source: str, *, key: str = "plant.robot", **options: Any) -> MujocoArm:
         """A built-in robot (its locked joints too) or a URDF file; ``options`` as for
-        :meth:`from_urdf`.
-
-        Examples
-        --------
-        >>> MujocoArm.from_robot("ur5").joint_names[:2]  # doctest: +SKIP
-        ('shoulder_pan_joint', 'shoulder_lift_joint')
-        """
+        :meth:`from_urdf`."""
         text, path, locked = robot_urdf(source, key)
         return cls.from_urdf(text, locked=locked, key=key, source=path, **options)
 

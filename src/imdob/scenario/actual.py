@@ -116,7 +116,7 @@ def actuator_from_mapping(table: Any, n: int) -> ActuatorLag:
     >>> actuator_from_mapping({}, 2)
     Traceback (most recent call last):
     ...
-    imdob.errors.InputError: plant.actual.actuator.time_constant must be given, got nothing
+    imdob.errors.InputError: plant.actual.actuator.time_constant must be given, got 'nothing'
     """
     table = _table(table, ACTUATOR_KEY, ACTUATOR_KEYS)
     if "time_constant" not in table:
