@@ -299,3 +299,20 @@ def test_robot_friction_defaults_to_the_urdf_dynamics(tmp_path):
     assert hasattr(s.arm("actual"), "acceleration_jacobian")
     with pytest.raises(InputError, match=r"unknown scenario key 'plant\.actual\.friction\.b'"):
         load_scenario(write(tmp_path, base + "[plant.actual.friction]\nb = 1\n"))
+
+
+def test_robot_template_lists_the_new_keys_and_they_load_uncommented(tmp_path):
+    pytest.importorskip("pinocchio")
+    pytest.importorskip("example_robot_data")
+    from imdob.scenario.robot import robot_template_text
+
+    lines = []
+    for line in robot_template_text("ur5").splitlines():
+        table = line.startswith(("# [plant.actual.friction]", "# [plant.actual.actuator]"))
+        key = line.startswith(("# viscous =", "# coulomb =", "# time_constant =", "# engine ="))
+        if line == "# [plant.actual]" or table or key:
+            line = line[2:].split("  #")[0]
+        lines.append(line)
+    s = load_scenario(write(tmp_path, "\n".join(lines)))
+    assert s.friction == JointFriction([0.0] * 6, [0.0] * 6)
+    assert s.actuator == ActuatorLag([0.002] * 6) and s.engine == "imdob"

@@ -364,6 +364,7 @@ def robot_template_text(source: str, key: str = "plant.robot") -> str:
         TOML that :func:`~imdob.scenario.model.load_scenario` reads back.
     """
     data = robot_template(source, key=key)
+    n = len(data["reference"])
     lines = [
         f"# Scenario template for {data['description'].split(':')[0]} "
         "(edit, then imdob report --scenario FILE).",
@@ -381,13 +382,20 @@ def robot_template_text(source: str, key: str = "plant.robot") -> str:
         "# How the actual arm differs from the model (all optional):",
         "# [plant.actual]",
         '# urdf = "measured.urdf"              # a second URDF with the same joints',
-        f"# armature = {_toml([0.0] * len(data['reference']))}   # rotor inertia per joint",
+        f"# armature = {_toml([0.0] * n)}   # rotor inertia per joint",
         "# mass_scale = { some_link = 1.1 }     # link mass and inertia times k",
+        '# engine = "imdob"                    # or "mujoco" (pip install "imdob[physics]")',
         "# [[plant.actual.payload]]             # a body fixed to a link (default: the flange)",
         "# mass = 1.0",
         "# com = [0.0, 0.0, 0.05]",
         "# inertia = [1e-3, 0.0, 0.0, 1e-3, 0.0, 1e-3]   # ixx ixy ixz iyy iyz izz about the com",
         "# mass_range = [0.0, 2.0]             # masses the robustness check covers (holds mass)",
+        "# [plant.actual.friction]             # joint friction; keys left out: the URDF's",
+        f"# viscous = {_toml([0.0] * n)}   # b per joint [N m s/rad] (<dynamics damping>)",
+        f"# coulomb = {_toml([0.0] * n)}   # f_c per joint [N m] (<dynamics friction>)",
+        "# smoothing_velocity = 0.001         # v_s of tanh(q'/v_s) [rad/s]",
+        "# [plant.actual.actuator]",
+        f"# time_constant = {_toml([0.002] * n)}   # first-order torque lag per joint [s]",
         "",
         "# Reference per joint: offset + sum of amplitude * sin(frequency * t + phase); it must",
         "# stay inside the joint limits.",
