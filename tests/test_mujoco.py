@@ -141,6 +141,29 @@ def test_payload_armature_and_gravity_reach_mujoco_as_pinocchio(tmp_path):
 
 
 @needs_mujoco
+@needs_robots
+def test_locked_revolute_joints_fold_into_the_origin_as_pinocchio_reduces_them():
+    """The UR5's joints have rotated origins (``rpy``): locking two of them exercises both."""
+    from imdob.plant.mujoco_arm import MujocoArm
+    from imdob.plant.robots import robot_urdf
+    from imdob.plant.urdf import UrdfArm
+
+    text, _, _ = robot_urdf("ur5")
+    locked = {"elbow_joint": 1.1, "wrist_2_joint": -0.7}
+    pinocchio_arm = UrdfArm.from_xml(text, locked=locked)
+    mujoco_arm = MujocoArm.from_urdf(text, locked=locked)
+    assert mujoco_arm.joint_names == pinocchio_arm.joint_names and mujoco_arm.n == 4
+    rng = np.random.default_rng(10)
+    for q, dq in configurations(pinocchio_arm, rng):
+        M = pinocchio_arm.inertia(q)
+        assert np.abs(mujoco_arm.inertia(q) - M).max() <= RELATIVE * np.linalg.norm(M, 2)
+        N = pinocchio_arm.bias(q, dq)
+        assert np.abs(mujoco_arm.bias(q, dq) - N).max() <= RELATIVE * np.linalg.norm(N)
+    with pytest.raises(InputError, match="locked joint must be a revolute or prismatic joint"):
+        MujocoArm.from_urdf(text, locked={"no_such_joint": 0.0})
+
+
+@needs_mujoco
 def test_two_link_arm_in_mujoco_is_the_papers_arm(tmp_path):
     path = tmp_path / "paper.toml"
     path.write_text("[plant.actual]\nengine = 'mujoco'\n", encoding="utf-8")
