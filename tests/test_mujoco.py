@@ -284,6 +284,25 @@ def test_mujoco_arm_pickles_and_states_its_integrator():
 
 
 @needs_mujoco
+def test_a_torque_per_mujoco_step_is_held_over_that_step_only():
+    from imdob.plant.mujoco_arm import MujocoArm
+
+    arm = MujocoArm.from_urdf(SLIDER, gravity=(0, 0, 0), integrator="RK4", timestep=1e-4)
+    start = np.zeros(1), np.zeros(1)
+    held = arm.step(*start, np.array([2.0]), 1e-3)
+    assert np.array_equal(arm.step(*start, np.full((10, 1), 2.0), 1e-3)[1], held[1])
+    ramp = np.linspace(0.0, 3.6, 10)[:, None]  # force 0.4 k N over step k of 1e-4 s
+    q, dq = arm.step(*start, ramp, 1e-3)
+    # a 2 kg block: v = sum(F_k h) / m, x = sum over steps of the exact motion under F_k
+    h, F = 1e-4, ramp[:, 0]
+    v_ref = np.cumsum(F * h / 2.0)
+    x_ref = sum(v0 * h + F_k / 2.0 * h**2 / 2 for v0, F_k in zip([0, *v_ref[:-1]], F, strict=True))
+    assert dq[0] == pytest.approx(v_ref[-1], rel=1e-12) and q[0] == pytest.approx(x_ref, rel=1e-12)
+    with pytest.raises(InputError, match=r"tau must have shape \(1,\) or \(10, 1\)"):
+        arm.step(*start, np.zeros((9, 1)), 1e-3)
+
+
+@needs_mujoco
 @needs_robots
 def test_step_cost_of_the_panda_is_printed():
     """Not a benchmark (the machine is shared): the figure the report states."""

@@ -359,16 +359,18 @@ class MujocoArm:
     def step(
         self, q: np.ndarray, dq: np.ndarray, tau: np.ndarray, dt: float
     ) -> tuple[np.ndarray, np.ndarray]:
-        """The state after ``dt`` under the joint torque ``tau`` held constant.
+        """The state after ``dt`` under joint torques held over each MuJoCo step.
 
         Parameters
         ----------
         q, dq : ndarray
             Angles and rates at the start, ``(n,)``.
         tau : ndarray
-            Joint torques (``qfrc_applied``), ``(n,)``.
+            Joint torques (``qfrc_applied``): ``(n,)`` held over ``dt`` (a zero-order hold), or
+            ``(k, n)`` with one row per MuJoCo step (``k = dt / timestep``), for torques that
+            change within ``dt`` (a disturbance, an actuator's response).
         dt : float
-            A whole number, at least :data:`MIN_SUBSTEPS`, of :attr:`timestep` [s].
+            A whole number ``k``, at least :data:`MIN_SUBSTEPS`, of :attr:`timestep` [s].
 
         Returns
         -------
@@ -382,9 +384,18 @@ class MujocoArm:
                 f"be a whole number >= {MIN_SUBSTEPS} of MuJoCo time steps ({self.timestep:g} s)",
                 dt,
             )
+        tau = np.asarray(tau, dtype=float)
+        if tau.shape not in ((self.n,), (steps, self.n)):
+            rule = f"have shape ({self.n},) or ({steps}, {self.n}) (one row per MuJoCo step)"
+            raise InputError.rule("tau", rule, f"shape {tau.shape}")
         data = self._set_state(q, dq)
-        data.qfrc_applied[:] = tau
-        self._mj.mj_step(self._model, data, steps)
+        if tau.ndim == 1:
+            data.qfrc_applied[:] = tau
+            self._mj.mj_step(self._model, data, steps)
+        else:
+            for row in tau:
+                data.qfrc_applied[:] = row
+                self._mj.mj_step(self._model, data)
         return data.qpos.copy(), data.qvel.copy()
 
 
