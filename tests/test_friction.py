@@ -219,6 +219,7 @@ def test_paper_scenario_has_no_friction_lag_or_engine():
     s = load_scenario()
     assert (s.friction, s.actuator, s.engine) == (None, None, "imdob")
     assert isinstance(s.arm("actual"), TwoLinkArm)
+    assert not {"friction", "actuator", "engine"} & set(s.to_dict())
 
 
 def test_paper_arm_takes_friction_and_actuator_tables(tmp_path):
@@ -239,7 +240,7 @@ def test_paper_arm_takes_friction_and_actuator_tables(tmp_path):
     assert arm.rigid == TwoLinkArm(s.actual, s.gravity, s.inertia_model)
     data = json.loads(json.dumps(s.to_dict()))
     assert data["friction"]["coulomb"] == [0.5, 0.25]
-    assert data["actuator"] == {"time_constant": [0.002, 0.003]}
+    assert data["actuator"] == {"time_constant": [0.002, 0.003]} and "engine" not in data
     # the link keys of [plant.actual] still apply beside the new tables
     assert s.actual == load_scenario().actual
 

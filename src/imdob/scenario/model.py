@@ -316,12 +316,19 @@ class Scenario:
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain, JSON-ready dictionary of every parameter."""
+        """Plain, JSON-ready dictionary of every parameter (``friction``, ``actuator`` and
+        ``engine`` only when the scenario sets them)."""
         data = dataclasses.asdict(self)
         data["robot"] = None if self.robot is None else self.robot.to_dict()
         data["digital"] = None if self.digital is None else self.digital.to_dict()
-        data["friction"] = None if self.friction is None else self.friction.to_dict()
-        data["actuator"] = None if self.actuator is None else self.actuator.to_dict()
+        for key in ("friction", "actuator"):  # left out when absent: outputs stay as they were
+            part = getattr(self, key)
+            if part is None:
+                del data[key]
+            else:
+                data[key] = part.to_dict()
+        if self.engine == "imdob":
+            del data["engine"]
         data["alpha_poles"] = [{"re": p.real, "im": p.imag} for p in self.alpha_poles]
         return data
 
