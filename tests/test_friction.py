@@ -75,6 +75,7 @@ def test_jacobian_is_the_derivative_of_the_torque(friction):
             "friction.stribeck[1] must be >= coulomb[1] (1), got 0.5",
         ),
         ({"viscous": [0], "coulomb": [0], "smoothing_velocity": 0}, "smoothing_velocity must"),
+        ({"viscous": 0.1, "coulomb": [0]}, "friction.viscous must be a list of numbers"),
     ],
 )
 def test_bad_friction_is_one_line_naming_the_key(options, message):

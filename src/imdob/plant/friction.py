@@ -35,10 +35,13 @@ SMOOTHING_VELOCITY = 1e-3
 STRIBECK_VELOCITY = 1e-2
 
 
-def _per_joint(key: str, values: Sequence[float], n: int) -> tuple[float, ...]:
-    """``values`` as ``n`` floats ``>= 0``, else one :class:`InputError` line naming ``key``."""
+def _per_joint(key: str, values: Sequence[float], n: int | None) -> tuple[float, ...]:
+    """``values`` as ``n`` floats ``>= 0`` (any number if ``n`` is ``None``), else one
+    :class:`InputError` line naming ``key``."""
+    if isinstance(values, str) or not isinstance(values, Sequence | np.ndarray):
+        raise InputError.rule(key, "be a list of numbers, one per joint", values)
     items = list(values)
-    if len(items) != n:
+    if n is not None and len(items) != n:
         raise InputError.rule(key, f"have one entry per joint ({n})", items)
     return tuple(require_nonnegative(f"{key}[{i}]", v) for i, v in enumerate(items))
 
@@ -77,9 +80,9 @@ class JointFriction:
     key: str = field(default="plant.actual.friction", compare=False, repr=False)
 
     def __post_init__(self) -> None:
-        n = len(list(self.viscous))
         set_ = object.__setattr__
-        set_(self, "viscous", _per_joint(f"{self.key}.viscous", self.viscous, n))
+        set_(self, "viscous", _per_joint(f"{self.key}.viscous", self.viscous, None))
+        n = len(self.viscous)
         set_(self, "coulomb", _per_joint(f"{self.key}.coulomb", self.coulomb, n))
         if self.stribeck is not None:
             fs = _per_joint(f"{self.key}.stribeck", self.stribeck, n)
