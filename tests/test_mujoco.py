@@ -254,6 +254,12 @@ def test_bad_mujoco_inputs_are_one_line(tmp_path):
     arm = MujocoArm.from_urdf(SLIDER, timestep=1e-4)
     with pytest.raises(InputError, match=r"dt must be a whole number >= 10 of MuJoCo time steps"):
         arm.step(np.zeros(1), np.zeros(1), np.zeros(1), 5e-4)
+    massless = SLIDER.replace('<mass value="2.0"/>', '<mass value="0.0"/>').replace(
+        '<inertia ixx="0.01" iyy="0.01" izz="0.01"', '<inertia ixx="0" iyy="0" izz="0"'
+    )
+    with pytest.raises(InputError, match=r"must be a URDF MuJoCo can read \(Error: mass") as e:
+        MujocoArm.from_urdf(massless)
+    assert "\n" not in str(e.value)
     with pytest.raises(InputError, match="integrator must be one of"):
         MujocoArm.from_urdf(SLIDER, integrator="Euler")
     with pytest.raises(InputError, match="stribeck must be left out for MuJoCo"):

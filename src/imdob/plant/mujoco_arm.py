@@ -8,7 +8,8 @@ applies it). The URDF is edited first, as text, so that MuJoCo reads the arm imd
 * payloads and mass scales are applied by :func:`~imdob.plant.urdf.edited_urdf` (the same
   edit Pinocchio gets); rotor inertias become MuJoCo's ``dof_armature``;
 * ``<visual>`` and ``<collision>`` elements are removed, so no mesh file is ever opened and
-  nothing collides;
+  nothing collides, and so is a ``<mujoco>`` element (its compiler options, such as
+  ``balanceinertia``, would change the arm Pinocchio reads);
 * a locked joint becomes a fixed one, its position folded into the joint's origin (Pinocchio's
   ``buildReducedModel`` does the same);
 * joint limits are switched off (imdob's rigid-body model has none; the scenario checks that
@@ -88,7 +89,7 @@ def _rpy(R: np.ndarray) -> tuple[float, float, float]:
 
 def _numbers(element: ET.Element | None, name: str, default: str) -> np.ndarray:
     text = default if element is None else element.get(name, default)
-    return np.array([float(v) for v in text.split()])
+    return np.array([require_finite(f"URDF attribute {name!r}", v) for v in text.split()])
 
 
 def _lock(joint: ET.Element, value: float) -> None:
@@ -113,7 +114,9 @@ def _lock(joint: ET.Element, value: float) -> None:
             joint.remove(child)
 
 
-def mujoco_urdf(root: ET.Element, locked: Mapping[str, float] | None = None, key: str = "") -> str:
+def mujoco_urdf(
+    root: ET.Element, locked: Mapping[str, float] | None = None, key: str = "plant.urdf"
+) -> str:
     """URDF text for MuJoCo: no geometry, locked joints fixed, no ``<mujoco>`` element.
 
     Parameters
