@@ -19,6 +19,10 @@ arm. Its keys (``imdob scenario --robot panda`` prints them with their defaults)
     inertia = [1e-3, 0, 0, 1e-3, 0, 1e-3]   # ixx ixy ixz iyy iyz izz about the com
     mass_range = [0.0, 2.0]            # masses the robustness check covers (optional)
 
+``[plant.actual]`` also takes ``engine``, ``[plant.actual.friction]`` and
+``[plant.actual.actuator]`` (:mod:`imdob.scenario.actual`); the friction defaults to the actual
+URDF's ``<dynamics damping friction>``.
+
 ``mass_range`` makes the payload's mass an axis of the ``A_psi`` scan (``imdob lmi``, the
 report's section 4): the payload keeps its centre of mass and its inertia per kilogram, so
 the arm's inertia is affine in the mass (:meth:`RobotPlant.payload_free_arm`); the simulation
@@ -42,16 +46,18 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from imdob.errors import InputError, unknown_key
+from imdob.scenario.actual import PHYSICS_KEYS
 from imdob.scenario.expressions import parse_value
 
 if TYPE_CHECKING:
+    from imdob.plant.mujoco_arm import MujocoArm
     from imdob.plant.urdf import ArmChanges, UrdfArm
 
 #: The gravity vector of a URDF arm unless the scenario says otherwise (Pinocchio's, ``-z``).
 DEFAULT_GRAVITY: tuple[float, float, float] = (0.0, 0.0, -9.81)
 #: Keys of ``[plant]`` for a URDF arm, and of its ``[plant.actual]``.
 PLANT_KEYS = {"robot", "gravity", "actual"}
-ACTUAL_KEYS = {"urdf", "armature", "mass_scale", "payload"}
+ACTUAL_KEYS = {"urdf", "armature", "mass_scale", "payload", *PHYSICS_KEYS}
 PAYLOAD_KEYS = {"link", "mass", "com", "inertia", "mass_range"}
 #: Template reference: amplitude [rad] (at most; less near a joint limit) and frequency.
 TEMPLATE_AMPLITUDE = 0.3
@@ -107,6 +113,27 @@ class RobotPlant:
         UrdfArm
         """
         return _build_arm(self, f"without payload {int(index)}")
+
+    def mujoco_arm(self, **options: Any) -> MujocoArm:
+        """The actual arm in MuJoCo: its URDF, changes and gravity.
+
+        Parameters
+        ----------
+        **options
+            ``friction``, ``integrator``, ``timestep``: see
+            :class:`~imdob.plant.mujoco_arm.MujocoArm`.
+
+        Returns
+        -------
+        MujocoArm
+        """
+        from imdob.plant.mujoco_arm import MujocoArm
+
+        source = self.actual_source or self.source
+        key = "plant.actual.urdf" if self.actual_source else "plant.robot"
+        return MujocoArm.from_robot(
+            source, changes=self.changes, gravity=self.gravity, key=key, **options
+        )
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dictionary of the keys (the resolved paths)."""
@@ -343,6 +370,7 @@ def robot_template_text(source: str, key: str = "plant.robot") -> str:
         TOML that :func:`~imdob.scenario.model.load_scenario` reads back.
     """
     data = robot_template(source, key=key)
+    n = len(data["reference"])
     lines = [
         f"# Scenario template for {data['description'].split(':')[0]} "
         "(edit, then imdob report --scenario FILE).",
@@ -362,13 +390,20 @@ def robot_template_text(source: str, key: str = "plant.robot") -> str:
         "# How the actual arm differs from the model (all optional):",
         "# [plant.actual]",
         '# urdf = "measured.urdf"              # a second URDF with the same joints',
-        f"# armature = {_toml([0.0] * len(data['reference']))}   # rotor inertia per joint",
+        f"# armature = {_toml([0.0] * n)}   # rotor inertia per joint",
         "# mass_scale = { some_link = 1.1 }     # link mass and inertia times k",
+        '# engine = "imdob"                    # or "mujoco" (pip install "imdob[physics]")',
         "# [[plant.actual.payload]]             # a body fixed to a link (default: the flange)",
         "# mass = 1.0",
         "# com = [0.0, 0.0, 0.05]",
         "# inertia = [1e-3, 0.0, 0.0, 1e-3, 0.0, 1e-3]   # ixx ixy ixz iyy iyz izz about the com",
         "# mass_range = [0.0, 2.0]             # masses the robustness check covers (holds mass)",
+        "# [plant.actual.friction]             # joint friction; keys left out: the URDF's",
+        f"# viscous = {_toml([0.0] * n)}   # b per joint [N m s/rad] (<dynamics damping>)",
+        f"# coulomb = {_toml([0.0] * n)}   # f_c per joint [N m] (<dynamics friction>)",
+        "# smoothing_velocity = 0.001         # v_s of tanh(q'/v_s) [rad/s]",
+        "# [plant.actual.actuator]",
+        f"# time_constant = {_toml([0.002] * n)}   # first-order torque lag per joint [s]",
         "",
         "# Reference per joint: offset + sum of amplitude * sin(frequency * t + phase); it must",
         "# stay inside the joint limits.",
