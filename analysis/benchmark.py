@@ -793,6 +793,7 @@ def section_digital(options: Options) -> list[Row]:
     from imdob.digital.linear import sample_period_limit, sigma_min, with_sigma
     from imdob.digital.simulate import plant_integration_error, simulate_digital
     from imdob.loop.linear import LinearLoop
+    from imdob.observer import ChenObserver, InternalModelObserver
     from imdob.observer.filter import InternalModel
     from imdob.report.sections.digital import digital_section
     from imdob.scenario.digital import DigitalSettings
@@ -906,7 +907,13 @@ def section_digital(options: Options) -> list[Row]:
     ratios = []
     for method in ("zoh", "tustin", "euler"):
         im = InternalModel.design([0, 2, 3, 5], 0.01)
-        siso = LinearLoop.siso(1.0, 1.0, kp=45, kd=10, mu=50, internal_model=im, chen_c=1000)
+        siso = LinearLoop.siso(
+            1.0,
+            1.0,
+            kp=45,
+            kd=10,
+            observers=(InternalModelObserver(50.0, im), ChenObserver(1000.0)),
+        )
         b = sample_period_limit(with_sigma(siso, 0.01), DigitalSettings(method=method))
         ratios.append(f"{method} {b.value * 50 / 0.01:.4f}")
     rows.append(

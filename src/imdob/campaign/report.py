@@ -13,6 +13,7 @@ from __future__ import annotations
 import io
 import json
 import platform
+import shlex
 from collections.abc import Sequence
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
@@ -27,7 +28,8 @@ from imdob.campaign.keys import apply_values, scenario_toml
 from imdob.campaign.runner import STATUSES
 from imdob.campaign.spec import Campaign
 from imdob.campaign.store import MANIFEST, RESULTS, update_manifest
-from imdob.campaign.summary import CampaignSummary, quantile_rows
+from imdob.campaign.summary import WORST_METRIC, CampaignSummary, quantile_rows
+from imdob.errors import InputError
 from imdob.report.document import (
     Block,
     BulletList,
@@ -78,11 +80,13 @@ def write_report(
         Every file of the campaign in its folder, relative to it.
     """
     out = execution.out_dir
-    written: list[str] = []
+    mine = set(previous)
+    figures: dict[str, bytes] = {}
     for stem, figure in summary.plot().items():
         buffer = io.BytesIO()
         figure.savefig(buffer, format="png", dpi=110)
-        written.append(_write_bytes(out, f"figures/{stem}.png", buffer.getvalue()))
+        figures[f"figures/{stem}.png"] = buffer.getvalue()
+    cases: dict[str, str] = {}
     for worst in summary.worst:
         case = case_at(campaign, worst.case)
         mapping = apply_values(campaign.mapping, case.parameters)
@@ -91,19 +95,34 @@ def write_report(
             f"Case {worst.case} of campaign {campaign.name} ({worst.status}), as it ran.\n"
             f"Run it with: {worst.command}"
         )
-        written.append(
-            _write_text(out, f"cases/case-{worst.case}.toml", scenario_toml(mapping, comment))
-        )
-    blocks = _blocks(campaign, summary, execution, command_line)
-    title = f"imdob campaign report: {campaign.name}"
-    written.append(_write_text(out, "report.md", to_markdown(blocks)))
-    written.append(_write_text(out, "report.html", to_html(blocks, out, title)))
-    data = {"campaign": campaign.to_dict(), "execution": execution.to_dict(), **summary.to_dict()}
-    written.append(
-        _write_text(
-            out, "summary.json", json.dumps(to_jsonable(data), indent=1, allow_nan=False) + "\n"
-        )
-    )
+        cases[f"cases/case-{worst.case}.toml"] = scenario_toml(mapping, comment)
+    planned = [*figures, *cases, "report.md", "report.html", "summary.json"]
+    # a name the campaign has not written before must be free; the manifest lists every
+    # planned name before the first write, so an interrupted write is the campaign's own
+    for name in planned:
+        if name not in mine and (out / name).exists():
+            raise _appeared(out, name)
+    update_manifest(out, files=sorted({MANIFEST, RESULTS, *previous, *planned}))
+    written: list[str] = []
+    try:
+        for name, data in figures.items():
+            written.append(_write_bytes(out, name, data, mine))
+        for name, text in cases.items():
+            written.append(_write_text(out, name, text, mine))
+        blocks = _blocks(campaign, summary, execution, command_line)
+        title = f"imdob campaign report: {campaign.name}"
+        written.append(_write_text(out, "report.md", to_markdown(blocks), mine))
+        written.append(_write_text(out, "report.html", to_html(blocks, out, title), mine))
+        data = {
+            "campaign": campaign.to_dict(),
+            "execution": execution.to_dict(),
+            **summary.to_dict(),
+        }
+        text = json.dumps(to_jsonable(data), indent=1, allow_nan=False) + "\n"
+        written.append(_write_text(out, "summary.json", text, mine))
+    except FileExistsError as exc:  # a user's file that appeared meanwhile is kept
+        update_manifest(out, files=sorted({MANIFEST, RESULTS, *previous, *written}))
+        raise _appeared(out, str(Path(exc.filename).relative_to(out))) from None
     files = sorted({MANIFEST, RESULTS, *written})
     for stale in set(previous) - set(files):
         if stale.startswith(("figures/", "cases/")):
@@ -112,15 +131,28 @@ def write_report(
     return tuple(files)
 
 
-def _write_text(out: Path, name: str, text: str) -> str:
+def _appeared(out: Path, name: str) -> InputError:
+    return InputError(
+        f"--out must hold only the campaign's own files, got {str(out)!r} with {name!r}, "
+        "which appeared while the campaign ran (it was left alone; the results are in "
+        f"{RESULTS}: move the file and run again with --resume to write the report)"
+    )
+
+
+def _write_text(out: Path, name: str, text: str, mine: set[str]) -> str:
     (out / name).parent.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(out / name, text)
+    write_text_atomic(out / name, text, may_replace=lambda _p: name in mine)
     return name
 
 
-def _write_bytes(out: Path, name: str, data: bytes) -> str:
+def _write_bytes(out: Path, name: str, data: bytes, mine: set[str]) -> str:
     (out / name).parent.mkdir(parents=True, exist_ok=True)
-    write_atomic(out / name, lambda stream: stream.write(data), binary=True)
+    write_atomic(
+        out / name,
+        lambda stream: stream.write(data),
+        binary=True,
+        may_replace=lambda _p: name in mine,
+    )
     return name
 
 
@@ -224,14 +256,16 @@ def _worst_section(summary: CampaignSummary) -> list[Block]:
         return [*blocks, Paragraph("No case to list.")]
     blocks.append(
         Paragraph(
-            "The finished cases with the largest rms error (worst joint), then the first cases "
-            "that are not ok. Each has a complete scenario file in `cases/`; the command under it "
-            "runs the case again."
+            f"The finished cases with the largest steady-state error (`{WORST_METRIC}`: max "
+            "|qd - q| over the second half of the horizon, worst joint; the rms error over the "
+            "whole horizon would rank them by the start-up transient, nearly the same for every "
+            "case), then the first cases that are not ok. Each has a complete scenario file in "
+            "`cases/`; the command under it runs the case again."
         )
     )
     blocks.append(
         Table(
-            ("case", "controller", "status", "rms error [rad]", "reason"),
+            ("case", "controller", "status", f"`{WORST_METRIC}` [rad]", "reason"),
             tuple(
                 (
                     str(w.case),
@@ -270,7 +304,10 @@ def _reproducibility(
     return [
         Heading("6. Reproducibility", 2),
         Paragraph("Command line (the last run; `--resume` continues an interrupted one):"),
-        Code(command_line or f"imdob campaign {campaign.source} --out {e.out_dir}"),
+        Code(
+            command_line
+            or shlex.join(["imdob", "campaign", str(campaign.source), "--out", str(e.out_dir)])
+        ),
         Paragraph(f"Campaign file `{campaign.source}`:"),
         Code(campaign.text, "toml"),
         Table(("package", "version"), tuple(versions.items())),

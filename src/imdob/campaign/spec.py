@@ -42,7 +42,7 @@ from imdob.campaign.keys import (
 )
 from imdob.errors import InputError, require_positive
 from imdob.observer import OBSERVERS
-from imdob.scenario.expressions import parse_expression
+from imdob.scenario.expressions import parse_expression, parse_integer, parse_toml
 from imdob.scenario.model import Scenario, load_scenario
 
 #: A campaign file with every key, as ``imdob campaign --help`` shows it.
@@ -79,6 +79,8 @@ DEFAULT_OUTPUTS: tuple[str, ...] = ("simulation", "loop", "a_psi")
 DISTRIBUTIONS: tuple[str, ...] = ("uniform", "loguniform", "normal", "integers")
 #: Most cases a campaign runs without ``--yes``.
 MAX_CASES = 1_000_000
+#: Most values one grid axis may have, with ``--yes`` too (counted before the axis is built).
+MAX_AXIS_VALUES = 1_000_000
 #: Version of the campaign definition (part of the fingerprint).
 FORMAT = 1
 
@@ -255,8 +257,14 @@ class Campaign:
 
 
 # ---------------------------------------------------------------------------- loading
-def load_campaign(path: str | Path, scenario: str | Path | None = None) -> Campaign:
+def load_campaign(
+    path: str | Path, scenario: str | Path | None = None, *, max_cases: int | None = MAX_CASES
+) -> Campaign:
     """Read and check a campaign file.
+
+    The cases are counted from the file before any axis is built (a range's ``num``, a
+    list's length): a campaign of more than ``max_cases`` cases, or a grid axis of more than
+    :data:`MAX_AXIS_VALUES` values, is refused at once.
 
     Parameters
     ----------
@@ -265,6 +273,9 @@ def load_campaign(path: str | Path, scenario: str | Path | None = None) -> Campa
     scenario : str or Path, optional
         Base scenario file; overrides the file's ``scenario`` key (which is relative to the
         campaign file).
+    max_cases : int or None
+        Most cases accepted (``None``: no limit but :data:`MAX_AXIS_VALUES` per axis; the
+        command line's ``--yes``).
 
     Returns
     -------
@@ -282,7 +293,7 @@ def load_campaign(path: str | Path, scenario: str | Path | None = None) -> Campa
         raise InputError.rule("campaign FILE", "be an existing file", str(path))
     try:
         text = file.read_text(encoding="utf-8")
-        data = tomllib.loads(text)
+        data = parse_toml(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"campaign FILE must be valid TOML, got {str(path)!r}: {exc}") from None
     except UnicodeDecodeError:
@@ -292,6 +303,7 @@ def load_campaign(path: str | Path, scenario: str | Path | None = None) -> Campa
             f"campaign FILE must be a readable file, got {str(path)!r}: {exc.strerror}"
         ) from None
     _check_names("campaign key", data, _FILE_KEYS)
+    _count_first(data, max_cases)
     if scenario is None and "scenario" in data:
         scenario = file.parent / _text(data["scenario"], "scenario")
     base = load_scenario(scenario)
@@ -311,8 +323,8 @@ def load_campaign(path: str | Path, scenario: str | Path | None = None) -> Campa
         if key in seen:
             raise InputError.rule("axis", "be given once (in [grid] or [random])", key)
         seen.add(key)
-    seed = _integer(data.get("seed", 0), "seed", low=0)
-    samples = _integer(data.get("samples", 1), "samples", low=1)
+    seed = parse_integer("seed", data.get("seed", 0), low=0)
+    samples = parse_integer("samples", data.get("samples", 1), low=1)
     if samples > 1 and not random:
         raise InputError.rule(
             "samples", "be 1 without [random] axes (the cases would repeat)", samples
@@ -338,6 +350,34 @@ def load_campaign(path: str | Path, scenario: str | Path | None = None) -> Campa
         controllers=controllers,
         outputs=outputs,
     )
+
+
+def _count_first(data: Mapping[str, Any], max_cases: int | None) -> None:
+    """Refuse too many cases from the counts the file gives, before anything is built."""
+    sizes: list[int] = []
+    for name, spec in _axes(data.get("grid", {}), "grid", _RANGE_KEYS).items():
+        if isinstance(spec, Mapping) and "num" in spec:
+            size = parse_integer(f"grid.{name}.num", spec["num"], low=2)
+        elif isinstance(spec, list):
+            size = len(spec)
+        else:
+            continue  # refused with its own rule when the axis is built
+        if size > MAX_AXIS_VALUES:
+            raise InputError.rule(
+                f"grid.{name}", f"have at most {MAX_AXIS_VALUES} values (counted first)", size
+            )
+        sizes.append(size)
+    grid_points = math.prod(sizes)
+    samples = parse_integer("samples", data.get("samples", 1), low=1)
+    controllers = data.get("controllers", ["proposed"])
+    n_controllers = len(controllers) if isinstance(controllers, list) else 1
+    cases = grid_points * samples * n_controllers
+    if max_cases is not None and cases > max_cases:
+        raise InputError(
+            f"campaign FILE must have at most {max_cases} cases without --yes, got {cases} "
+            f"({grid_points} grid points x {samples} draws x {n_controllers} controllers; "
+            "counted before the grid is built)"
+        )
 
 
 def _check_names(what: str, table: Mapping[str, Any], known: tuple[str, ...]) -> None:
@@ -401,7 +441,7 @@ def _range(spec: Mapping[str, Any], label: str) -> tuple[float, ...]:
             )
     low = parse_expression(f"{label}.low", spec["low"])
     high = parse_expression(f"{label}.high", spec["high"])
-    num = _integer(spec["num"], f"{label}.num", low=2)
+    num = parse_integer(f"{label}.num", spec["num"], low=2)
     spacing = spec.get("spacing", "linear")
     if spacing not in ("linear", "log"):
         raise InputError.rule(f"{label}.spacing", "be 'linear' or 'log'", spacing)
@@ -416,7 +456,7 @@ def _grid_value(value: Any, kind: str, label: str) -> Any:
     if kind == "number":
         return parse_expression(label, value)
     if kind == "integer":
-        return _integer(value, label)
+        return parse_integer(label, value)
     if kind == "text":
         return _text(value, label)
     if kind == "poles" and not isinstance(value, list):
@@ -471,7 +511,7 @@ def _random_axes(
     if not isinstance(relative, bool):
         raise InputError.rule(f"{label}.relative", "be true or false", relative)
     if distribution == "integers":
-        low, high = (_integer(spec[k], f"{label}.{k}") for k in ("low", "high"))
+        low, high = (parse_integer(f"{label}.{k}", spec[k]) for k in ("low", "high"))
         if relative:
             raise InputError.rule(f"{label}.relative", "be false for integers", relative)
     else:
@@ -531,14 +571,6 @@ def _ordered(label: str, low: float, high: float) -> None:
             f"{label} must have low < high (an empty or reversed range), got low = {low!r}, "
             f"high = {high!r}"
         )
-
-
-def _integer(value: Any, label: str, low: int | None = None) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise InputError.rule(label, "be an integer", value)
-    if low is not None and value < low:
-        raise InputError.rule(label, f"be >= {low}", value)
-    return value
 
 
 def _text(value: Any, label: str) -> str:

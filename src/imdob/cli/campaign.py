@@ -3,21 +3,23 @@
 The campaign file (:mod:`imdob.campaign.spec`) gives grid and random axes over a scenario;
 every case is a row of ``DIR/results.csv``, written as cases finish; the summary report
 (``DIR/report.md``, ``report.html``) follows when every case is in. By default the cases run on
-a local cluster of worker processes (``--workers N``, default one per core); ``--scheduler``
-or ``--scheduler-file`` use a running Dask scheduler instead. ``--resume`` continues an
-interrupted campaign (or starts it, if DIR holds none). Needs the ``campaign`` extra
-(``pip install 'imdob[campaign]'``).
+a local cluster of worker processes (``--workers N``, default one per core), whose dashboard
+address is printed on stderr; ``--scheduler`` or ``--scheduler-file`` use a running Dask
+scheduler instead. ``--resume`` continues an interrupted campaign (or starts it, if DIR holds
+none). Needs the ``campaign`` extra (``pip install 'imdob[campaign]'``).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 import time
+from pathlib import Path
 from typing import Any
 
 from imdob.cli.common import CommandOutput, output_folder
-from imdob.errors import InputError
+from imdob.scenario.expressions import parse_integer
 
 
 def register(subparsers: Any, parents: list[argparse.ArgumentParser]) -> None:
@@ -55,8 +57,7 @@ def register(subparsers: Any, parents: list[argparse.ArgumentParser]) -> None:
     where.add_argument(
         "--workers",
         metavar="N",
-        type=int,
-        help="worker processes of the local cluster (default: one per core)",
+        help="worker processes of the local cluster (default: one per core; at most 4 per core)",
     )
     parser.add_argument(
         "--resume",
@@ -72,29 +73,56 @@ def register(subparsers: Any, parents: list[argparse.ArgumentParser]) -> None:
 def run(args: argparse.Namespace) -> CommandOutput:
     """Check everything, run the cases left, write the report when every case is in."""
     from imdob.campaign import execute, store
-    from imdob.campaign.report import write_report
     from imdob.campaign.runner import columns
     from imdob.campaign.spec import MAX_CASES, load_campaign
+
+    workers = None if args.workers is None else parse_integer("--workers", args.workers, low=1)
+    execute.check_workers(workers)
+    # the cases are counted before the grid is built (spec.load_campaign)
+    campaign = load_campaign(args.file, args.scenario, max_cases=None if args.yes else MAX_CASES)
+    out = output_folder("--out", args.out)
+    assert out is not None  # --out is required
+    table_columns = columns(campaign)
+    # checked before anything is written, then again under the folder's lock
+    first = store.inspect_folder(out, campaign.fingerprint, table_columns, resume=args.resume)
+    if len(first.done) < campaign.cases:
+        execute.require_dask()
+    with store.locked_folder(out) as created:
+        try:
+            state = store.inspect_folder(
+                out, campaign.fingerprint, table_columns, resume=args.resume
+            )
+            return _run(args, campaign, out, table_columns, state, workers)
+        except BaseException:
+            if created:  # a folder this run made and left empty goes again
+                with contextlib.suppress(OSError):
+                    out.rmdir()
+            raise
+
+
+def _run(
+    args: argparse.Namespace,
+    campaign: Any,
+    out: Path,
+    table_columns: Any,
+    state: Any,
+    workers: int | None,
+) -> CommandOutput:
+    """The campaign's cases and report, with the folder locked and checked."""
+    from imdob.campaign import execute, store
+    from imdob.campaign.report import write_report
     from imdob.campaign.summary import summarize
 
-    campaign = load_campaign(args.file, args.scenario)
-    if campaign.cases > MAX_CASES and not args.yes:
-        raise InputError(
-            f"campaign FILE must have at most {MAX_CASES} cases without --yes, got "
-            f"{campaign.cases} ({campaign.grid_points} grid points x {campaign.samples} draws x "
-            f"{len(campaign.controllers)} controllers)"
-        )
-    out = output_folder("--out", args.out)
-    table_columns = columns(campaign)
-    state = store.inspect_folder(out, campaign.fingerprint, table_columns, resume=args.resume)
     printer = _ProgressPrinter(None if args.quiet else sys.stderr)
     printer.done = len(state.done)
     try:
         if len(state.done) < campaign.cases:
             execute.require_dask()
             with execute.connect(
-                scheduler=args.scheduler, scheduler_file=args.scheduler_file, workers=args.workers
+                scheduler=args.scheduler, scheduler_file=args.scheduler_file, workers=workers
             ) as cluster:
+                if cluster.dashboard is not None:
+                    printer.say(f"dashboard {cluster.dashboard}")
                 printer.say(
                     f"{campaign.cases - len(state.done)} cases to run on {cluster.description}"
                 )

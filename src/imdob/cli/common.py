@@ -2,16 +2,17 @@
 
 from __future__ import annotations
 
+import contextlib
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import IO, TYPE_CHECKING, Any
 
-from imdob._io import write_text_atomic
+from imdob._io import signals_deferred, signals_held, write_atomic, write_text_atomic
 from imdob._json import to_jsonable
 from imdob.errors import InputError
-from imdob.observer.filter import DisturbanceModel, validate_sigma
+from imdob.observer.filter import MAX_DEFAULT_NU, DisturbanceModel, validate_sigma
 from imdob.scenario.expressions import parse_expression
 
 if TYPE_CHECKING:
@@ -29,6 +30,7 @@ __all__ = [
     "parse_list",
     "record_outputs",
     "to_jsonable",
+    "write_outputs",
 ]
 
 
@@ -70,8 +72,8 @@ def parse_complex_list(name: str, text: str) -> list[complex]:
         raise InputError.rule(name, "be a comma-separated list of numbers", text)
     values: list[complex] = []
     for item in items:
-        try:
-            if not item.isascii():  # complex() would also read "-٣" as -3
+        try:  # complex() would also read "-٣" as -3 and "1_0" as 10: the forms refused
+            if not item.isascii() or "_" in item:
                 raise ValueError(item)
             value = complex(item)
         except ValueError:
@@ -95,7 +97,14 @@ def apply_design_options(scenario: Scenario, args: argparse.Namespace) -> Scenar
     if getattr(args, "frequencies", None) is not None:
         frequencies = tuple(parse_list("--frequencies", args.frequencies))
         changes["frequencies"] = frequencies
-        changes["alpha_poles"] = (-1.0 + 0j,) * DisturbanceModel(frequencies).nu
+        nu = DisturbanceModel(frequencies).nu
+        if getattr(args, "alpha_poles", None) is None and nu > MAX_DEFAULT_NU:
+            raise InputError(
+                f"--frequencies must give a model order nu <= {MAX_DEFAULT_NU} with the default "
+                f"alpha (p_alpha = (s + 1)^nu is not Hurwitz in double precision beyond), got "
+                f"{len(frequencies)} frequencies (nu = {nu})"
+            )
+        changes["alpha_poles"] = (-1.0 + 0j,) * nu
     if getattr(args, "alpha_poles", None) is not None:
         changes["alpha_poles"] = tuple(parse_complex_list("--alpha-poles", args.alpha_poles))
     if getattr(args, "sigma", None) is not None:
@@ -206,3 +215,103 @@ def _owned(folder: Path) -> set[str]:
     except (OSError, UnicodeDecodeError):
         return set()
     return {line for line in text.splitlines() if line}
+
+
+#: What :func:`write_outputs` writes: a relative name and (writer of the stream, binary).
+Outputs = Mapping[str, tuple[Callable[[IO[Any]], None], bool]]
+
+
+def write_outputs(name: str, folder: Path, outputs: Outputs) -> list[str]:
+    """Write ``outputs`` into ``folder`` (the ``--out`` of ``simulate`` and ``loop``).
+
+    The folder's files are checked again at this moment (:func:`claim_outputs`), the names
+    are recorded in :data:`OUTPUTS_MANIFEST` first and then each file is written atomically;
+    a new name is created only if it is still free when its file is put in place (a file a
+    user put there meanwhile is kept, and the command refuses). If anything fails or SIGINT or
+    SIGTERM arrives, the new files, the new manifest entries and the folders this call made
+    are removed again, so the folder is as it was (files imdob had written there before and
+    has replaced stay replaced).
+
+    Parameters
+    ----------
+    name : str
+        The option, for the error message.
+    folder : Path
+        The output folder (it may not exist yet).
+    outputs : mapping
+        Relative name -> (function writing the content to a stream, binary stream or not).
+
+    Returns
+    -------
+    list of str
+        The paths written.
+
+    Raises
+    ------
+    InputError
+        A name is taken by a file imdob did not write (also one that appeared while the
+        command ran), or the folder is not writable.
+    """
+    names = list(outputs)
+    claim_outputs(name, folder, names)
+    owned = _owned(folder)
+    had_manifest = (folder / OUTPUTS_MANIFEST).exists()
+    created: list[Path] = []
+    written: list[str] = []
+    try:
+        with signals_deferred() as signals:  # acted on between files, so ``written`` is exact
+            for rel in names:
+                _make_folders((folder / rel).parent, created)
+            record_outputs(folder, names)  # first: a file on disk is always listed
+            for rel, (write, binary) in outputs.items():
+                signals.check()
+                mine = rel in owned
+                write_atomic(folder / rel, write, binary=binary, may_replace=lambda _p, m=mine: m)
+                written.append(rel)
+    except BaseException as exc:
+        with signals_held():
+            _undo_outputs(folder, owned, had_manifest, written, created)
+        if isinstance(exc, FileExistsError):
+            rel = names[len(written)]
+            raise InputError(
+                f"{name} must not hold files imdob did not write, got {str(folder)!r} with "
+                f"{rel!r}, which appeared while the command ran (it was left alone and nothing "
+                "was written; move it or choose another folder)"
+            ) from None
+        if isinstance(exc, OSError):
+            raise InputError.rule(
+                name, "be a writable folder", f"{folder} ({exc.strerror})"
+            ) from None
+        raise
+    return [str(folder / rel) for rel in names]
+
+
+def _make_folders(path: Path, created: list[Path]) -> None:
+    """``mkdir -p path``, appending each folder made to ``created`` (outermost first)."""
+    missing = [p for p in (path, *path.parents) if not p.exists()]
+    for folder in reversed(missing):
+        try:
+            folder.mkdir()
+        except FileExistsError:
+            continue
+        created.append(folder)
+
+
+def _undo_outputs(
+    folder: Path, owned: set[str], had_manifest: bool, written: list[str], created: list[Path]
+) -> None:
+    """Put ``folder`` back as :func:`write_outputs` found it (best effort, never raises)."""
+    try:
+        for rel in written:
+            if rel not in owned:
+                (folder / rel).unlink(missing_ok=True)
+        kept = sorted(owned)
+        if kept or had_manifest:
+            write_text_atomic(folder / OUTPUTS_MANIFEST, "".join(f"{n}\n" for n in kept))
+        else:
+            (folder / OUTPUTS_MANIFEST).unlink(missing_ok=True)
+    except OSError:
+        pass
+    for path in reversed(created):
+        with contextlib.suppress(OSError):
+            path.rmdir()  # only if empty: a user's file keeps its folder

@@ -31,10 +31,10 @@ from imdob.cli.common import (
     to_jsonable,
 )
 from imdob.errors import InputError, require_positive
-from imdob.robust.certificate import CertificateFormatError, check_arrays, check_certificate
+from imdob.robust.certificate import CertificateFormatError, check_arrays, load_arrays
 from imdob.robust.defaults import DEFAULT_TIME_LIMIT, ROBOT_DENSE, STATEMENT
 from imdob.robust.sets import SETS
-from imdob.scenario.expressions import parse_expression
+from imdob.scenario.expressions import parse_expression, parse_integer
 
 if TYPE_CHECKING:
     from imdob.robust.lyapunov import SearchProgress
@@ -44,6 +44,13 @@ if TYPE_CHECKING:
 MAX_PAIRS = 100_000
 #: Seconds a search runs before its progress is shown, and between two progress lines.
 PROGRESS_AFTER, PROGRESS_EVERY = 3.0, 2.0
+
+
+#: ``--check``'s note: it re-checks the pairs it names and nothing denser.
+CHECK_STATEMENT = STATEMENT.replace(
+    "It holds here for the sampled pairs, verified on a denser grid,",
+    "--check re-checks the proof on exactly the pairs named above (no denser grid):",
+)
 
 
 class CertificateError(RuntimeError):
@@ -142,8 +149,12 @@ def run(args: argparse.Namespace) -> CommandOutput:
     elif stored is not None:
         set_scale = float(_stored(stored, "scale_of_set", 1.0))
     if stored is not None:
-        if samples is None:
-            samples = int(_stored(stored, "samples", len(stored["M"])))
+        if samples is None:  # the file's, held to the option's bound (no dense grid here)
+            samples = _stored_count(stored, "samples", largest_dense) or min(
+                len(stored["M"]), largest_dense
+            )
+        if "dense" in stored:
+            _stored_count(stored, "dense", largest_dense)
         return _check(args.check, stored, scenario, set_name, samples, set_scale, alpha, mu,
                       options)  # fmt: skip
     result = robust_analysis(
@@ -162,8 +173,14 @@ def run(args: argparse.Namespace) -> CommandOutput:
     data = to_jsonable(result.to_dict())  # a non-finite number fails before the file
     files: tuple[str, ...] = ()
     if certificate is not None:
-        try:
-            path = result.save_certificate(certificate)
+        try:  # checked again at the moment of replacing: a file put there meanwhile is kept
+            path = result.save_certificate(certificate, may_replace=_is_certificate)
+        except FileExistsError:
+            raise InputError(
+                f"--certificate must be a new file or a certificate imdob wrote, got "
+                f"{str(certificate)!r}: another file appeared there while the search ran (it "
+                "was left alone and the certificate was not written)"
+            ) from None
         except OSError as exc:
             raise InputError(
                 f"--certificate must be a writable file, got {str(certificate)!r}: {exc.strerror}"
@@ -237,14 +254,7 @@ def _largest_grid(set_name: str) -> int:
 def _integer(name: str, text: str | None, largest: int) -> int | None:
     if text is None:
         return None
-    try:
-        if not text.isascii():  # int() would also read "٣" as 3
-            raise ValueError(text)
-        value = int(text.strip())
-    except ValueError:
-        raise InputError.rule(name, "be an integer >= 2", text) from None
-    if value < 2:
-        raise InputError.rule(name, "be >= 2", value)
+    value = parse_integer(name, text, low=2)
     if value > largest:
         raise InputError.rule(name, f"be <= {largest} (at most {MAX_PAIRS} inertia pairs)", value)
     return value
@@ -276,13 +286,33 @@ def _is_certificate(path: Path) -> bool:
 
 # ------------------------------------------------------------------------------- --check
 def _read_certificate(text: str) -> dict[str, np.ndarray]:
-    """The arrays of a certificate file, checked on its own pairs first (malformed: exit 2)."""
+    """The arrays of a certificate file, checked on its own pairs first (malformed: exit 2).
+
+    The file is read once, only the arrays a certificate holds, each bounded before it is
+    inflated (:func:`imdob.robust.certificate.load_arrays`)."""
     try:
-        check_certificate(text)  # reads and validates every array it needs
-        with np.load(text, allow_pickle=False) as npz:
-            return {key: npz[key] for key in npz.files}
+        stored = load_arrays(text)
+        check_arrays(stored)  # validates every array it needs
     except CertificateFormatError as exc:
         raise InputError(f"--check: {exc}") from None
+    return stored
+
+
+def _stored_count(stored: dict[str, np.ndarray], key: str, largest: int) -> int | None:
+    """The file's sample count ``key``, held to the same bound as the option."""
+    if key not in stored:
+        return None
+    value = stored[key]
+    if value.ndim != 0 or value.dtype.kind not in "iu":
+        raise InputError.rule(f"--check: the file's {key!r}", "be an integer", value.tolist())
+    count = int(value)
+    if not 2 <= count <= largest:
+        raise InputError.rule(
+            f"--check: the file's {key!r}",
+            f"be in 2..{largest} (at most {MAX_PAIRS} inertia pairs)",
+            count,
+        )
+    return count
 
 
 def _stored(stored: dict[str, np.ndarray] | None, key: str, default: Any) -> Any:
@@ -316,7 +346,7 @@ def _check(
     requested = build_set(set_name, scenario, samples, scale=set_scale, **options)
     if "added" in stored and "dense" in stored:  # searched with samples added by refinement
         dense = build_set(set_name, scenario, int(stored["dense"]), scale=set_scale, **options)
-        requested = requested.extended(dense, stored["added"])
+        requested = requested.extended(dense, _added(stored["added"], dense.n_samples))
     arrays = {"M": requested.M, "M_bar": requested.M_bar, "alpha": np.array(alpha_t),
               "mu": np.array(mu_f)}  # fmt: skip
     same = all(
@@ -338,7 +368,7 @@ def _check(
         "n_samples": requested.n_samples,
         "same_pairs_as_file": same,
         "on_stored_pairs": own,
-        "statement": STATEMENT,
+        "statement": CHECK_STATEMENT,
     }
     data = to_jsonable(data)
     if not data["holds"]:
@@ -346,6 +376,21 @@ def _check(
         at = "" if worst is None else f"; worst sample {worst} ({_coordinates(data['worst_at'])})"
         raise CertificateError(f"certificate {path} does not hold{where}: {result['detail']}{at}")
     return CommandOutput(data, format_check(data))
+
+
+def _added(added: np.ndarray, dense: int) -> np.ndarray:
+    """The file's ``added`` indices: distinct integers of the ``dense``-sample set."""
+    if added.ndim != 1 or (added.size and added.dtype.kind not in "iu"):
+        raise InputError.rule("--check: the file's 'added'", "be a list of integers", added.shape)
+    if added.size and (added.min() < 0 or added.max() >= dense):
+        raise InputError.rule(
+            "--check: the file's 'added'",
+            f"hold sample indices in 0..{dense - 1} of its {dense}-sample verification set",
+            f"{int(added.min())}..{int(added.max())}",
+        )
+    if np.unique(added).size != added.size:
+        raise InputError.rule("--check: the file's 'added'", "hold distinct indices", added.size)
+    return added
 
 
 def _coordinates(point: dict[str, Any]) -> str:

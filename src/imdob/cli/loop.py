@@ -13,22 +13,22 @@ from __future__ import annotations
 
 import argparse
 import json
+from collections.abc import Callable
 from pathlib import Path
+from typing import IO, Any
 
-from imdob._io import write_text_atomic
 from imdob.cli.common import (
     CommandOutput,
     apply_design_options,
-    claim_outputs,
     load_scenario_from_args,
     output_folder,
     parse_list,
-    record_outputs,
     to_jsonable,
+    write_outputs,
 )
 from imdob.errors import InputError, require_positive
 from imdob.observer import OBSERVERS
-from imdob.scenario.expressions import parse_expression
+from imdob.scenario.expressions import parse_expression, parse_integer
 
 
 def register(
@@ -92,15 +92,25 @@ def run(args: argparse.Namespace) -> CommandOutput:
         )
     m_bar = None
     if args.m_bar is not None:
-        m_bar = require_positive("--m-bar", parse_expression("--m-bar", args.m_bar))
-    m = None if args.m is None else require_positive("--m", parse_expression("--m", args.m))
+        m_bar = _inertia("--m-bar", args.m_bar)
+    m = None if args.m is None else _inertia("--m", args.m)
+    if (
+        m is not None
+        and m_bar is not None
+        and not (1 / MAX_INERTIA_RATIO <= m / m_bar <= MAX_INERTIA_RATIO)
+    ):
+        raise InputError.rule(
+            "--m",
+            f"be within a factor {MAX_INERTIA_RATIO:g} of --m-bar = {m_bar:g} (m / m-bar in "
+            f"[{1 / MAX_INERTIA_RATIO:g}, {MAX_INERTIA_RATIO:g}])",
+            m,
+        )
     for option, text in (("--m", args.m), ("--joint", args.joint)):
         if text is not None and m_bar is None:
             raise InputError.rule(option, "be given only together with --m-bar", text)
-    joint_text = "1" if args.joint is None else args.joint
-    if joint_text not in [str(j) for j in range(1, scenario.n + 1)]:
-        raise InputError.rule("--joint", f"be an integer in 1..{scenario.n}", joint_text)
-    joint = int(joint_text)
+    joint = 1
+    if args.joint is not None:
+        joint = parse_integer("--joint", args.joint, low=1, high=scenario.n)
     omega = None
     if args.omega is not None:
         omega = validate_omega(
@@ -124,21 +134,35 @@ def run(args: argparse.Namespace) -> CommandOutput:
     return CommandOutput(data=data, text=_text(data, files), files=tuple(files))
 
 
+#: ``--m-bar`` and ``--m`` [kg m^2] lie in this range; beyond it the loop's numbers overflow.
+INERTIA_RANGE = (1e-9, 1e9)
+#: ... and ``m / m-bar`` within this factor of 1.
+MAX_INERTIA_RATIO = 1e6
+
+
+def _inertia(name: str, text: str) -> float:
+    """A SISO inertia option, positive and in :data:`INERTIA_RANGE`."""
+    value = require_positive(name, parse_expression(name, text))
+    low, high = INERTIA_RANGE
+    if not low <= value <= high:
+        raise InputError.rule(name, f"be in [{low:g}, {high:g}] kg m^2", value)
+    return value
+
+
 def _write(out: Path, result: object, data: dict) -> list[str]:
-    """Write ``loop.json`` and the figures; everything is computed before the first write."""
+    """Write ``loop.json`` and the figures (:func:`~imdob.cli.common.write_outputs`: checked
+    again, manifest first, nothing left half-written); everything is computed before."""
     text = json.dumps(data, indent=1, allow_nan=False)
     figures = result.plot()  # type: ignore[attr-defined]
-    names = ["loop.json", *(f"figures/{stem}.png" for stem in figures)]
-    claim_outputs("--out", out, names)
-    try:
-        (out / "figures").mkdir(parents=True, exist_ok=True)
-        write_text_atomic(out / "loop.json", text)
-        for stem, fig in figures.items():
-            fig.savefig(out / "figures" / f"{stem}.png", dpi=120)
-        record_outputs(out, names)
-    except OSError as exc:
-        raise InputError.rule("--out", "be a writable folder", f"{out} ({exc.strerror})") from None
-    return [str(out / n) for n in names]
+    outputs: dict[str, tuple[Callable[[IO[Any]], None], bool]] = {
+        "loop.json": (lambda stream: stream.write(text), False)
+    }
+    for stem, fig in figures.items():
+        outputs[f"figures/{stem}.png"] = (
+            lambda stream, fig=fig: fig.savefig(stream, format="png", dpi=120),
+            True,
+        )
+    return write_outputs("--out", out, outputs)
 
 
 def _text(d: dict, files: list[str]) -> str:

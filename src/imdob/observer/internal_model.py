@@ -50,6 +50,7 @@ from imdob.observer.base import (
     Vector,
 )
 from imdob.observer.filter import (
+    MAX_DEFAULT_NU,
     DisturbanceModel,
     InternalModel,
     output_row,
@@ -136,6 +137,13 @@ class InternalModelObserver(Observer):
             poles = context.complex_list(f"{key}.alpha_poles", table["alpha_poles"])
             validate_alpha_poles(poles, nu, f"{key}.alpha_poles")
         else:
+            if nu > MAX_DEFAULT_NU:  # the default alpha cannot hold this order: blame the order
+                raise InputError(
+                    f"{key}.frequencies must give a model order nu <= {MAX_DEFAULT_NU} with the "
+                    "default alpha (p_alpha = (s + 1)^nu is not Hurwitz in double precision "
+                    f"beyond; or give {key}.alpha_poles), got {len(frequencies)} frequencies "
+                    f"(nu = {nu})"
+                )
             poles = [-1.0 + 0j] * nu
         sigma = context.number(f"{key}.sigma", table.get("sigma", 0.001))
         validate_sigma(sigma, nu, f"{key}.sigma")

@@ -57,6 +57,15 @@ INERTIA_KEYS: tuple[str, ...] = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
 INERTIA_TOLERANCE = 1e-9
 #: Name stem of the links that carry payloads in the edited URDF.
 PAYLOAD_LINK = "imdob_payload"
+#: Largest URDF file read [bytes], checked before reading (the Panda's is about 20 kB).
+MAX_URDF_BYTES = 10 * 2**20
+#: Most joints (revolute or prismatic, after locking) of an arm. ``imdob loop`` took 25 s on
+#: an 8-joint chain and 121 s on a 16-joint one (2 shared cores, 2026-12-22), growing about
+#: as n^2.3: a 60-joint arm would run for hours, so it is refused up front.
+MAX_JOINTS = 16
+#: Largest condition number of the inertia matrix at the neutral configuration: beyond it
+#: ``M^-1`` (in every analysis) is not resolved in double precision.
+MAX_INERTIA_CONDITION = 1e12
 
 
 # ----------------------------------------------------------------------------- inputs
@@ -219,7 +228,18 @@ def read_urdf_file(path: str | Path, key: str = "plant.urdf") -> str:
     if not p.is_file():
         raise InputError.rule(key, "be an existing URDF file", str(path))
     try:
-        return p.read_text(encoding="utf-8")
+        size = p.stat().st_size
+        if size > MAX_URDF_BYTES:
+            raise InputError.rule(
+                key, f"be a URDF file of at most {MAX_URDF_BYTES} bytes (it has {size})", str(path)
+            )
+        with open(p, "rb") as stream:  # at most the bound, even if the file grows meanwhile
+            data = stream.read(MAX_URDF_BYTES + 1)
+        if len(data) > MAX_URDF_BYTES:
+            raise InputError.rule(
+                key, f"be a URDF file of at most {MAX_URDF_BYTES} bytes", str(path)
+            )
+        return data.decode("utf-8")
     except (OSError, UnicodeDecodeError) as exc:
         raise InputError.rule(key, f"be a readable UTF-8 file ({exc})", str(path)) from None
 
@@ -306,6 +326,36 @@ def _edit_urdf(root: ET.Element, changes: ArmChanges | None, key: str) -> ET.Ele
             )
         _attach_payload(root, payload, index)
     return root
+
+
+def edited_urdf(
+    text: str,
+    changes: ArmChanges | None = None,
+    *,
+    key: str = "plant.urdf",
+    source: str = "<URDF text>",
+) -> ET.Element:
+    """The URDF as an element tree, every link's inertial checked and ``changes`` applied.
+
+    What :meth:`UrdfArm.from_xml` gives Pinocchio, for another engine to read the same arm
+    (:mod:`imdob.plant.mujoco_arm`); rotor inertias (``changes.armature``) are not in a URDF
+    and are left to the caller.
+
+    Parameters
+    ----------
+    text : str
+        The URDF.
+    changes : ArmChanges, optional
+        Payloads and mass scales.
+    key, source : str
+        Name the input and the file in error messages.
+
+    Returns
+    -------
+    xml.etree.ElementTree.Element
+        A new tree (the caller may change it).
+    """
+    return _edit_urdf(_parse_xml(text, key, source), changes, key)
 
 
 @contextlib.contextmanager
@@ -411,6 +461,21 @@ class UrdfArm:
                 )
         if self._model.nv == 0:
             raise InputError.rule(key, "have at least one revolute or prismatic joint", name)
+        if self._model.nv > MAX_JOINTS:
+            raise InputError.rule(
+                key,
+                f"have at most {MAX_JOINTS} revolute or prismatic joints (the analyses grow "
+                "about as n^2.3; make the others fixed joints in the URDF)",
+                f"{name} with {self._model.nv}",
+            )
+        lower, upper = self._model.lowerPositionLimit, self._model.upperPositionLimit
+        for j in range(self._model.nv):
+            if lower[j] > upper[j]:
+                raise InputError.rule(
+                    f"{key} joint {self._model.names[j + 1]!r} limit",
+                    "have lower <= upper",
+                    f"lower = {lower[j]:g} > upper = {upper[j]:g}",
+                )
         self._model0 = pin.Model(self._model)
         self._model0.gravity = pin.Motion.Zero()
         self._local = _PerThreadData(self._model, self._model0)
@@ -421,6 +486,8 @@ class UrdfArm:
         q = self._pin.neutral(self._model)
         M = self.inertia(q)
         try:
+            if not np.all(np.isfinite(M)):
+                raise np.linalg.LinAlgError("non-finite")
             np.linalg.cholesky(M)
         except np.linalg.LinAlgError:
             weakest = self.joint_names[int(np.argmin(np.diag(M)))]
@@ -430,6 +497,17 @@ class UrdfArm:
                 f"(joint {weakest!r} has the smallest diagonal entry)",
                 np.diag(M).tolist(),
             ) from None
+        eigenvalues = np.linalg.eigvalsh(M)
+        if not eigenvalues[0] * MAX_INERTIA_CONDITION >= eigenvalues[-1]:
+            weakest = self.joint_names[int(np.argmin(np.diag(M)))]
+            raise InputError.rule(
+                key,
+                f"give an inertia matrix at the neutral configuration with condition number "
+                f"<= {MAX_INERTIA_CONDITION:g} (eigenvalues {eigenvalues[0]:.3g} to "
+                f"{eigenvalues[-1]:.3g}; joint {weakest!r} has the smallest diagonal entry: "
+                "a link mass or inertia too small for double precision)",
+                self._name,
+            )
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -477,8 +555,8 @@ class UrdfArm:
         import pinocchio as pin
 
         g = _vector("plant.gravity", gravity, 3)
-        root = _parse_xml(text, key, source)
-        model = _build_model(_edit_urdf(root, changes, key), key, source)
+        root = edited_urdf(text, changes, key=key, source=source)
+        model = _build_model(root, key, source)
         if locked:
             model = _reduce(model, locked, key)
         model.gravity = pin.Motion(np.array([*g, 0.0, 0.0, 0.0]))
@@ -555,6 +633,21 @@ got 'no/such/arm.urdf'
     def armature(self) -> np.ndarray:
         """Rotor inertia per joint, on the diagonal of ``M``."""
         return np.array(self._model.armature, dtype=float)
+
+    @property
+    def damping(self) -> np.ndarray:
+        """Viscous friction per joint, the URDF's ``<dynamics damping>`` [N m s/rad].
+
+        Pinocchio reads it (``model.damping``) but its dynamics ignore it, as do this arm's;
+        :class:`~imdob.plant.friction.JointFriction` applies it.
+        """
+        return np.array(self._model.damping, dtype=float)
+
+    @property
+    def friction(self) -> np.ndarray:
+        """Coulomb friction per joint, the URDF's ``<dynamics friction>`` [N m] (see
+        :attr:`damping`)."""
+        return np.array(self._model.friction, dtype=float)
 
     @property
     def total_mass(self) -> float:

@@ -8,7 +8,10 @@ for presentation.
 Writing never loses a user's file. The report replaces only a folder it wrote itself: the
 target must be new, empty, or a folder an earlier report wrote, marked by the file
 :data:`MARKER` that lists what it wrote and holding nothing else; anything else is refused
-before any work (:class:`~imdob.errors.InputError`). The report is built in a hidden temporary
+before any work (:class:`~imdob.errors.InputError`), and so is a target that is a symbolic
+link. The check is made again at the moment of replacing, and once more on the old folder
+after it has been moved aside, so a file a user adds while the report is built is kept (the
+old folder is put back and the report refused). The report is built in a hidden temporary
 folder beside the target (created with the umask's permissions) and moved into place only when
 every stage has succeeded, so a failing stage leaves the previous report untouched. A SIGINT
 or SIGTERM during the build removes the temporary folder (SIGTERM is turned into
@@ -19,20 +22,19 @@ of the old one, run with both signals held back until they are done.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import platform
 import secrets
 import shutil
-import signal
 import sys
-import threading
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from imdob._io import Terminated, signals_deferred, signals_held, sigterm_raises
 from imdob._json import to_jsonable
 from imdob._version import __version__
 from imdob.errors import InputError, ReportError
@@ -53,26 +55,21 @@ from imdob.simulation.simulate import check_resolution
 
 ProgressCallback = Callable[[str], None]
 
+__all__ = [
+    "MARKER",
+    "ReportResult",
+    "Terminated",
+    "build_report",
+    "check_replaceable",
+    "default_out_dir",
+]
+
 #: The file that marks a folder as written by ``imdob report``; it lists the files written.
 MARKER = ".imdob-report"
 _MARKER_HEAD = (
     "# Written by imdob report. The next `imdob report` to this folder replaces it as long as\n"
     "# it holds only the files listed here; add a file of your own and it is refused instead.\n"
 )
-
-
-class Terminated(KeyboardInterrupt):
-    """SIGTERM arrived while a report was being built (the partial report has been removed).
-
-    Parameters
-    ----------
-    signum : int
-        The signal (``signal.SIGTERM``).
-    """
-
-    def __init__(self, signum: int) -> None:
-        self.signum = signum
-        super().__init__(f"signal {signum}: the report was not written")
 
 
 @dataclass(frozen=True)
@@ -140,7 +137,7 @@ def build_report(
     target = Path(out_dir) if out_dir is not None else default_out_dir(scenario)
     check_replaceable(target)
     check_resolution(scenario, "proposed")
-    with _sigterm_raises():
+    with sigterm_raises():
         return _build(scenario, target, command_line, progress, {"max_seconds": max_seconds})
 
 
@@ -152,9 +149,10 @@ def _build(
     simulate_options: dict[str, Any],
 ) -> ReportResult:
     tmp: Path | None = None
+    parents: list[Path] = []  # folders made for the target (``reports/``): removed on failure
     try:
-        with _signals_held():  # a signal right after the folder exists still finds ``tmp`` set
-            tmp = _temporary_folder(target)
+        with signals_held():  # a signal right after the folder exists still finds ``tmp`` set
+            tmp = _temporary_folder(target, parents)
         (tmp / "figures").mkdir()
         blocks, results, seconds = _run_stages(scenario, tmp, progress, simulate_options)
         started = time.perf_counter()
@@ -174,12 +172,15 @@ def _build(
         written = sorted(str(p.relative_to(tmp)) for p in tmp.rglob("*") if p.is_file())
         (tmp / MARKER).write_text(_MARKER_HEAD + "".join(f"{f}\n" for f in written), "utf-8")
         files = tuple(sorted([*written, MARKER]))
-        with _signals_held():
+        with signals_deferred():  # held in whichever thread they reach, acted on after
             _replace_dir(tmp, target)
     except BaseException:
-        if tmp is not None:
-            with _signals_held():
+        with signals_held():
+            if tmp is not None:
                 shutil.rmtree(tmp, ignore_errors=True)
+            for folder in reversed(parents):
+                with contextlib.suppress(OSError):
+                    folder.rmdir()  # only if still empty
         raise
     return ReportResult(target, files, seconds)
 
@@ -195,9 +196,14 @@ def check_replaceable(target: Path) -> None:
     Raises
     ------
     InputError
-        ``target`` is a file, or a folder holding anything an earlier report did not write
-        (no :data:`MARKER`, or an entry the marker does not list).
+        ``target`` is a symbolic link or a file, or a folder holding anything an earlier
+        report did not write (no :data:`MARKER`, or an entry the marker does not list).
     """
+    if target.is_symlink():
+        raise InputError(
+            f"--out must not be a symbolic link, got {str(target)!r} (it points to "
+            f"{str(target.resolve())!r}: give that folder, which the report then replaces)"
+        )
     if not target.exists():
         return
     if not target.is_dir():
@@ -228,37 +234,6 @@ def check_replaceable(target: Path) -> None:
             f"--out must hold only what an earlier imdob report wrote (listed in {MARKER}), got "
             f"{str(target)!r}: {foreign[0]!r} is not the report's, and the report would remove it"
         )
-
-
-@contextmanager
-def _sigterm_raises() -> Iterator[None]:
-    """Within the block SIGTERM raises :class:`Terminated` (main thread only; restored after)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def terminate(signum: int, frame: object) -> None:
-        raise Terminated(signum)
-
-    previous = signal.signal(signal.SIGTERM, terminate)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-
-
-@contextmanager
-def _signals_held() -> Iterator[None]:
-    """SIGINT and SIGTERM wait until the block is done (they are delivered after it; POSIX)."""
-    if not hasattr(signal, "pthread_sigmask"):  # pragma: no cover - Windows
-        yield
-        return
-    held = {signal.SIGINT, signal.SIGTERM}
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
 
 
 def _run_stages(
@@ -339,11 +314,17 @@ def _versions() -> dict[str, str]:
     }
 
 
-def _temporary_folder(target: Path) -> Path:
+def _temporary_folder(target: Path, parents: list[Path]) -> Path:
     """A fresh hidden folder beside ``target`` (same file system, so the final move is a rename),
-    with the permissions the umask gives a new folder."""
+    with the permissions the umask gives a new folder; the missing folders above ``target``
+    are made and appended to ``parents`` (outermost first)."""
     try:
-        target.parent.mkdir(parents=True, exist_ok=True)
+        for folder in reversed([p for p in target.parents if not p.exists()]):
+            try:
+                folder.mkdir()
+            except FileExistsError:
+                continue
+            parents.append(folder)
         return _fresh_folder(target.parent, f".{target.name}.")
     except OSError as exc:
         raise InputError(
@@ -363,11 +344,34 @@ def _fresh_folder(parent: Path, prefix: str) -> Path:
 
 
 def _replace_dir(new: Path, target: Path) -> None:
-    """Move ``new`` to ``target``, replacing an existing folder with two renames."""
-    if target.exists():
-        old = _fresh_folder(target.parent, f".{target.name}.old.")
-        target.rename(old)  # onto the empty folder just made
-        new.rename(target)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        new.rename(target)
+    """Move ``new`` to ``target``, replacing an existing folder with two renames.
+
+    The check of :func:`check_replaceable` is made again here, at the moment of replacing,
+    and once more on the old folder after it has been moved aside (nothing can be added to it
+    through ``target`` any more): a file a user added to ``target`` while the report was being
+    built puts the old folder back as it was and refuses (:class:`InputError`), nothing lost.
+    """
+    check_replaceable(target)
+    if not target.exists():
+        try:
+            new.rename(target)
+            return
+        except OSError:  # created in the meantime: replace it only if it may be replaced
+            check_replaceable(target)
+    old = _fresh_folder(target.parent, f".{target.name}.old.")
+    target.rename(old)  # onto the empty folder just made
+    try:
+        check_replaceable(old)
+    except InputError:
+        try:
+            old.rename(target)
+            where = "it was left as it was"
+        except OSError:  # ``target`` was made again meanwhile: keep the old folder beside it
+            where = f"its previous content is in {str(old)!r}"
+        raise InputError(
+            f"--out must hold only what an earlier imdob report wrote, got {str(target)!r}: "
+            f"something was added to it while the report was being built; {where} and the "
+            "new report was not written"
+        ) from None
+    new.rename(target)
+    shutil.rmtree(old, ignore_errors=True)

@@ -1,4 +1,4 @@
-"""Certificate files for condition (15): written atomically, re-checked with numpy alone.
+"""Certificate files for condition (15): written atomically, re-checked with numpy and fractions.
 
 A certificate is an ``.npz`` file (``numpy.load``, no pickle) with
 
@@ -27,7 +27,12 @@ and one proof:
 ``H``, ``H_sample`` (``proof = "non_hurwitz"``)
     ``H = H^T`` with ``H A + A^T H > 0`` for ``A = A_psi`` of that sample and a positive
     eigenvalue: by the inertia theorem ``A`` has an eigenvalue in the right half-plane, and no
-    ``P > 0`` with ``P A + A^T P < 0`` exists for it.
+    ``P > 0`` with ``P A + A^T P < 0`` exists for it. This proof is checked in exact rational
+    arithmetic (:func:`witness_holds`): ``A`` is eq. (14) of the stored numbers with ``M^-1``
+    and ``M_bar^-1`` exact, ``H A + A^T H`` is formed exactly and rounded once, and ``v^T H v >
+    0`` is evaluated exactly for an eigenvector ``v``. A floating-point ``A_psi`` has entries
+    of size ``mu`` whose rounding moves its ``O(1)`` eigenvalues by ``eps mu`` (``mu = 1e20``:
+    by ``1e4``), so a witness checked against it would prove nothing.
 
 :func:`check_certificate` rebuilds ``A_psi`` of eq. (14) from ``M``, ``M_bar``, ``alpha``,
 ``mu`` with :func:`numpy.kron` (this module imports nothing from imdob) and checks the proof
@@ -47,6 +52,7 @@ pairs of another set) returns ``holds = False`` with the worst sample.
 from __future__ import annotations
 
 import zipfile
+from fractions import Fraction
 from pathlib import Path
 from typing import Any
 
@@ -75,6 +81,90 @@ def a_psi(M: np.ndarray, M_bar: np.ndarray, alpha: np.ndarray, mu: float) -> np.
     )
 
 
+#: A matrix held exactly: its columns, each as ``{row: value}`` of its non-zero entries.
+ExactColumns = list[dict[int, Fraction]]
+
+
+def exact_a_psi(M: np.ndarray, M_bar: np.ndarray, alpha: np.ndarray, mu: float) -> ExactColumns:
+    """Eq. (14) of one pair in exact rational arithmetic (``M^-1``, ``M_bar^-1`` exact).
+
+    Every float is a rational number, so this is ``A_psi`` of the stored numbers without any
+    rounding; returned by columns with their non-zero entries (the matrix is sparse).
+    """
+    n, nu = M.shape[0], len(alpha)
+    M_inv, M_bar_inv = _exact_inverse(M), _exact_inverse(M_bar)
+    m = Fraction(float(mu))
+    alpha_fl = [Fraction(float(a)) for a in np.asarray(alpha, dtype=float)[::-1]]
+    columns: ExactColumns = [{} for _ in range(n * (nu + 1))]
+    for i in range(n):
+        for r in range(1, nu):  # I_n (x) A_nu
+            columns[i * nu + r][i * nu + r - 1] = Fraction(1)
+        for r, a in enumerate(alpha_fl):  # mu (I_n (x) alpha^fl)
+            if a:
+                columns[n * nu + i][i * nu + r] = m * a
+        for j in range(n):  # -(M^-1 (x) C_nu) and -mu (M^-1 + M_bar^-1)
+            if M_inv[i][j]:
+                columns[j * nu][n * nu + i] = -M_inv[i][j]
+            if M_inv[i][j] + M_bar_inv[i][j]:
+                columns[n * nu + j][n * nu + i] = -m * (M_inv[i][j] + M_bar_inv[i][j])
+    return columns
+
+
+def exact_columns(A: np.ndarray) -> ExactColumns:
+    """A float matrix held exactly (each float is a rational number)."""
+    return [{i: Fraction(float(v)) for i, v in enumerate(col) if v} for col in np.asarray(A).T]
+
+
+def witness_holds(H: np.ndarray, A: ExactColumns) -> tuple[bool, float, float]:
+    """Does ``H`` prove, by the inertia theorem, that the exact matrix ``A`` is not Hurwitz?
+
+    ``S = (H + H^T) / 2`` and ``Y = S A + A^T S`` are formed exactly; ``Y`` is rounded once
+    to floats and must be positive definite beyond the rounding bound of :func:`_definite`;
+    ``S`` must have ``v^T S v > 0`` (exactly) for ``v`` the float eigenvector of the largest
+    eigenvalue of ``S`` equilibrated by powers of two (its entries span ``mu^2``; unscaled,
+    that eigenvector is round-off). Then ``A`` has an eigenvalue in the open right half-plane.
+
+    Returns
+    -------
+    tuple
+        ``(holds, lambda_min(Y), v^T S v / v^T v)``, the last two as floats (the last is a
+        lower bound on ``lambda_max(S)``).
+    """
+    N = len(A)
+    H = np.asarray(H, dtype=float)
+    S = [[(Fraction(float(H[i, j])) + Fraction(float(H[j, i]))) / 2 for j in range(N)]
+         for i in range(N)]  # fmt: skip
+    SA = [[sum((S[i][k] * a for k, a in A[j].items()), Fraction(0)) for j in range(N)]
+          for i in range(N)]  # fmt: skip
+    Y = np.array([[float(SA[i][j] + SA[j][i]) for j in range(N)] for i in range(N)])
+    lyapunov_ok, y_min = _definite(Y, np.abs(Y))
+    S_float = np.array([[float(v) for v in row] for row in S])
+    diag = np.abs(np.diagonal(S_float))
+    e = np.exp2(np.round(-0.5 * np.log2(np.where(diag > 0, diag, 1.0))))
+    _, V = np.linalg.eigh(e[:, None] * S_float * e[None, :])  # same inertia (Sylvester)
+    v = [Fraction(float(x)) for x in e * V[:, -1]]
+    quadratic = sum((v[i] * S[i][j] * v[j] for i in range(N) for j in range(N)), Fraction(0))
+    top = float(quadratic / sum((x * x for x in v), Fraction(0)))  # a lower bound on lambda_max
+    return bool(lyapunov_ok and quadratic > 0), y_min, top
+
+
+def _exact_inverse(M: np.ndarray) -> list[list[Fraction]]:
+    """The inverse of a float matrix in exact rational arithmetic (Gauss-Jordan)."""
+    n = M.shape[0]
+    rows = [[Fraction(float(v)) for v in M[i]] + [Fraction(int(i == j)) for j in range(n)]
+            for i in range(n)]  # fmt: skip
+    for c in range(n):
+        pivot = next(r for r in range(c, n) if rows[r][c])  # M is positive definite
+        rows[c], rows[pivot] = rows[pivot], rows[c]
+        head = rows[c][c]
+        rows[c] = [v / head for v in rows[c]]
+        for r in range(n):
+            if r != c and rows[r][c]:
+                factor = rows[r][c]
+                rows[r] = [v - factor * w for v, w in zip(rows[r], rows[c], strict=True)]
+    return [row[n:] for row in rows]
+
+
 def check_certificate(path: str | Path) -> dict[str, Any]:
     """Re-check a certificate file with numpy only.
 
@@ -90,16 +180,27 @@ def check_certificate(path: str | Path) -> dict[str, Any]:
         (in words), ``holds``, ``n_samples``, ``worst_sample`` and ``detail`` (why it holds
         or not), and per proof: ``P_symmetric``, ``P_min_eig``, ``worst_lmi_eig`` (``max_k
         lambda_max(P A_k + A_k^T P + I)``) for ``P``; ``G_min_eig`` (of the equilibrated
-        ``G``) for ``Z``; ``max_real_eig`` and ``H_max_eig`` for ``H``. With no proof in the
-        file, ``holds`` is False.
+        ``G``) for ``Z``; ``H_max_eig`` for ``H``. With no proof in the file, ``holds`` is
+        False.
 
     Raises
     ------
     CertificateFormatError
         If the file cannot be read as a certificate.
     """
-    data = _load(path)
-    return check_arrays(data)
+    return check_arrays(load_arrays(path))
+
+
+def load_arrays(path: str | Path) -> dict[str, np.ndarray]:
+    """The arrays of a certificate file (only :data:`MEMBERS`; each bounded by
+    :data:`MAX_MEMBER_BYTES` from its zip header before it is inflated).
+
+    Raises
+    ------
+    CertificateFormatError
+        If the file cannot be read as a certificate, or an array is over the bound.
+    """
+    return _load(path)
 
 
 def check_arrays(data: dict[str, np.ndarray]) -> dict[str, Any]:
@@ -202,31 +303,21 @@ def _check_witness(data: dict[str, np.ndarray], A: np.ndarray) -> dict[str, Any]
     N = A.shape[1]
     if H.shape != (N, N):
         return out | _wrong_shape("H", H.shape, (N, N))
-    S = 0.5 * (H + H.T)
-    Y = S @ A[k] + A[k].T @ S
-    lyapunov_ok, y_min = _definite(Y, np.abs(S) @ np.abs(A[k]) + np.abs(A[k].T) @ np.abs(S))
-    top = float(np.linalg.eigvalsh(S)[-1])
-    indefinite = top > 8 * N * _EPS * float(np.abs(S).max()) * N
-    holds = bool(lyapunov_ok and indefinite)
-    real = float(np.linalg.eigvals(A[k]).real.max())
+    M, M_bar, alpha, mu = _pairs(data)
+    holds, y_min, top = witness_holds(H, exact_a_psi(M[k], M_bar[k], alpha, mu))
     if holds:
         detail = (
-            f"H A + A^T H > 0 (smallest eigenvalue {y_min:.3g}) and H has the positive "
-            f"eigenvalue {top:.3g}: A_psi of sample {k} has an eigenvalue in the right "
-            f"half-plane (numpy: max real part {real:.3g})"
+            f"H A + A^T H > 0 (formed exactly from eq. (14) of the stored numbers; smallest "
+            f"eigenvalue {y_min:.3g}) and v^T H v > 0 (exactly; largest eigenvalue of H "
+            f"{top:.3g}): A_psi of sample {k} has an eigenvalue in the right half-plane"
         )
     else:
         detail = (
-            f"H does not prove sample {k} unstable: H A + A^T H > 0 {lyapunov_ok}, largest "
-            f"eigenvalue of H {top:.3g}"
+            f"H does not prove sample {k} unstable: H A + A^T H (formed exactly) has smallest "
+            f"eigenvalue {y_min:.3g} (positive definite beyond rounding required), largest "
+            f"eigenvalue of H {top:.3g} (positive required)"
         )
-    return out | {
-        "holds": holds,
-        "worst_sample": k,
-        "detail": detail,
-        "max_real_eig": real,
-        "H_max_eig": top,
-    }
+    return out | {"holds": holds, "worst_sample": k, "detail": detail, "H_max_eig": top}
 
 
 def _definite(
@@ -268,21 +359,78 @@ def _wrong_shape(name: str, got: tuple[int, ...], want: tuple[int, ...]) -> dict
 
 
 # ------------------------------------------------------------------------------- reading
+#: The arrays a certificate may hold; any other member of the archive is never read.
+MEMBERS = (
+    "M", "M_bar", "alpha", "mu", "nu", "n", "found", "status", "proof", "set", "description",
+    "reserve", "samples", "scale_of_set", "added", "dense", "P", "Z_factor", "Z_samples", "H",
+    "H_sample",
+)  # fmt: skip
+#: Most bytes one member may hold uncompressed (from its zip header, checked before inflating).
+MAX_MEMBER_BYTES = 256 * 2**20
+#: Most bytes all members read may hold together.
+MAX_TOTAL_BYTES = 512 * 2**20
+#: Most inertia pairs a certificate may hold (as ``imdob lmi`` may write).
+MAX_PAIRS = 100_000
+
+
 def _load(path: str | Path) -> dict[str, np.ndarray]:
+    """The :data:`MEMBERS` of the archive, each checked against its zip header's uncompressed
+    size and its ``.npy`` header before a byte of it is inflated; other members are skipped."""
     try:
-        loaded = np.load(path, allow_pickle=False)
-        if not isinstance(loaded, np.lib.npyio.NpzFile):
-            raise ValueError(path)
-        with loaded as npz:
-            return {key: npz[key] for key in npz.files}
+        with zipfile.ZipFile(path) as archive:
+            infos = {
+                info.filename[:-4]: info
+                for info in archive.infolist()
+                if info.filename.endswith(".npy") and info.filename[:-4] in MEMBERS
+            }
+            total = sum(info.file_size for info in infos.values())
+            for name, info in infos.items():
+                if info.file_size > MAX_MEMBER_BYTES or total > MAX_TOTAL_BYTES:
+                    raise CertificateFormatError(
+                        f"certificate array {name!r} holds {info.file_size} bytes uncompressed "
+                        f"(zip header; {total} for all arrays read), more than the "
+                        f"{MAX_MEMBER_BYTES} per array and {MAX_TOTAL_BYTES} in all a "
+                        "certificate may hold: not read"
+                    )
+            return {name: _member(archive, info, name) for name, info in infos.items()}
+    except CertificateFormatError:
+        raise
     except FileNotFoundError:
         raise CertificateFormatError(f"certificate file {str(path)!r} does not exist") from None
     except IsADirectoryError:
         raise CertificateFormatError(f"certificate {str(path)!r} is a directory") from None
-    except (ValueError, OSError, EOFError, zipfile.BadZipFile):
+    except (ValueError, OSError, EOFError, zipfile.BadZipFile, KeyError):
         raise CertificateFormatError(
             f"{str(path)!r} is not a certificate file (an .npz archive of arrays)"
         ) from None
+
+
+def _member(archive: zipfile.ZipFile, info: zipfile.ZipInfo, name: str) -> np.ndarray:
+    """One ``.npy`` member, its declared shape checked against its size before reading."""
+    with archive.open(info) as stream:
+        version = np.lib.format.read_magic(stream)
+        if version == (1, 0):
+            shape, fortran, dtype = np.lib.format.read_array_header_1_0(stream)
+        elif version == (2, 0):
+            shape, fortran, dtype = np.lib.format.read_array_header_2_0(stream)
+        else:
+            raise ValueError(f"npy format {version}")
+        if dtype.hasobject:
+            raise ValueError("object arrays are not read")
+        count = 1
+        for size in shape:
+            count *= int(size)
+        nbytes = count * dtype.itemsize
+        if nbytes > info.file_size:
+            raise CertificateFormatError(
+                f"certificate array {name!r} declares shape {shape} ({nbytes} bytes) but its "
+                f"member holds {info.file_size}"
+            )
+        data = stream.read(nbytes)
+        if len(data) != nbytes:
+            raise EOFError(name)
+    array = np.frombuffer(data, dtype=dtype, count=count)
+    return array.reshape(shape, order="F" if fortran else "C").copy()
 
 
 def _array(data: dict[str, np.ndarray], key: str, ndim: int) -> np.ndarray:
@@ -330,6 +478,10 @@ def _pairs(data: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndar
         raise CertificateFormatError(
             f"certificate arrays 'M' and 'M_bar' must both be (K, n, n), got {M.shape} and "
             f"{M_bar.shape}"
+        )
+    if M.shape[0] > MAX_PAIRS:
+        raise CertificateFormatError(
+            f"certificate must hold at most {MAX_PAIRS} inertia pairs, got {M.shape[0]}"
         )
     if len(alpha) == 0 or not mu > 0:
         raise CertificateFormatError("certificate needs a non-empty 'alpha' and 'mu' > 0")

@@ -17,8 +17,8 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 from imdob._registry import Registry
-from imdob.errors import InputError, format_value
-from imdob.scenario.expressions import parse_value
+from imdob.errors import InputError, format_value, unknown_key
+from imdob.scenario.expressions import parse_integer, parse_value
 
 _METHODS = {
     "zoh": "zero-order-hold equivalent: exact for inputs held over a sample (default)",
@@ -227,10 +227,7 @@ def digital_from_mapping(data: Mapping[str, Any], key_path: str = "digital") -> 
         raise InputError.rule(key_path, "be a table", data)
     unknown = sorted(set(data) - set(DEFAULTS))
     if unknown:
-        raise InputError(
-            f"unknown scenario key {key_path + '.' + unknown[0]!r} "
-            f"(known keys here: {', '.join(sorted(DEFAULTS))})"
-        )
+        raise unknown_key(f"{key_path}.{unknown[0]}", unknown[0], DEFAULTS)
     if "sample_rate" in data and "sample_period" in data:
         raise InputError.rule(
             key_name(key_path, "sample_period"), "not be given together with sample_rate", data
@@ -253,9 +250,7 @@ def digital_from_mapping(data: Mapping[str, Any], key_path: str = "digital") -> 
             values[key] = data[key]
     for key in ("delay", "noise_seed"):
         if key in data:
-            if isinstance(data[key], bool) or not isinstance(data[key], int):
-                raise InputError.rule(key_name(key_path, key), "be an integer", data[key])
-            values[key] = data[key]
+            values[key] = parse_integer(key_name(key_path, key), data[key])
     if "torque_limits" in data:
         limits = _numbers(data["torque_limits"], key_name(key_path, "torque_limits"))
         values["torque_limits"] = tuple(limits) if limits else None
