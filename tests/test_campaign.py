@@ -216,8 +216,8 @@ def test_adding_an_axis_keeps_the_other_draws(tmp_path):
         ("[grid]\nsigma = [0.1, 0.1]\n", "must not repeat a value"),
         (
             "[grid]\nsigma = [0.1, 1.5]\n",
-            "grid.controller.sigma = 1.5 breaks a scenario rule: controller.sigma must be in "
-            "(0, 1)",
+            "grid.controller.sigma = 1.5 breaks a scenario rule: "
+            "observer.internal_model.sigma must be in (0, 1)",
         ),
         (
             '[random]\nmu = { distribution = "uniform" }\n',
@@ -244,7 +244,10 @@ def test_adding_an_axis_keeps_the_other_draws(tmp_path):
             "use distribution = 'integers' on an integer key",
         ),
         ("samples = 3\n[grid]\nsigma = [0.1]\n", "samples must be 1 without [random] axes"),
-        ('controllers = ["proposed", "smith"]\n', "controllers must hold only proposed, chen, ct"),
+        (
+            'controllers = ["proposed", "smith"]\n',
+            "controllers must hold only proposed, chen, dob, eso, ct",
+        ),
         (
             "[grid]\nsigma = [0.1]\n[random]\nsigma = "
             '{ distribution = "uniform", low = 0.01, high = 0.1 }\n',
@@ -318,7 +321,7 @@ outputs = ["simulation", "a_psi"]
     assert "reason" not in ok and ok["rms_error_1"] > 0 and ok["sim_steps"] > 0
     assert ok["a_psi_hurwitz"] is True
     assert invalid["reason"] == (
-        "scenario: controller.frequencies must not repeat a frequency, got 4.0"
+        "scenario: observer.internal_model.frequencies must not repeat a frequency, got 4.0"
     )
     assert "rms_error_1" not in invalid
     assert failed["reason"].startswith("simulation: ") and 0 < failed["failed_at"] < 1

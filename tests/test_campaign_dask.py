@@ -201,7 +201,7 @@ def test_an_unreachable_scheduler_is_bad_input(tmp_path, capsys):
     assert main(["campaign", str(path), "--out", str(out), "--scheduler-file", "nope.json"]) == 2
     assert "--scheduler-file must be an existing file, got 'nope.json'" in capsys.readouterr().err
     assert main(["campaign", str(path), "--out", str(out), "--workers", "0"]) == 2
-    assert "--workers must be a positive integer, got 0" in capsys.readouterr().err
+    assert "--workers must be >= 1, got 0" in capsys.readouterr().err
     assert not out.exists()
 
 

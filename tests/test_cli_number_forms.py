@@ -121,7 +121,7 @@ def test_every_option_decides_every_form_alike(kind, argv, probe, capsys, tmp_pa
 
 #: Scenario keys: (kind, table, key, a value refused by the key's range rule).
 SCENARIO_KEYS = [
-    ("real", "controller", "mu", "-1"),
+    ("real", "observer.internal_model", "mu", "-1"),
     ("real", "plant.actual", "m1", "-1"),
     ("integer", "simulation", "samples", "1"),
     ("integer", "digital", "noise_seed", "-1"),

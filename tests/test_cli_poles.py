@@ -95,7 +95,9 @@ def test_human_text(capsys) -> None:
 
 def test_scenario_supplies_defaults(tmp_path, capsys) -> None:
     scenario = tmp_path / "s.toml"
-    scenario.write_text("[controller]\nsigma = 0.01\nfrequencies = [1.5, 7]\n", encoding="utf-8")
+    scenario.write_text(
+        "[observer.internal_model]\nsigma = 0.01\nfrequencies = [1.5, 7]\n", encoding="utf-8"
+    )
     data = _json(capsys, "--scenario", str(scenario))
     assert data["exact"]["sigma"] == "1/100" and data["exact"]["frequencies"] == ["3/2", "7"]
     assert data["verified"] is True

@@ -233,11 +233,11 @@ def test_bad_scenario_gives_one_line_and_no_output(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     bad = tmp_path / "bad.toml"
-    bad.write_text("[controller]\nmu = -3\n", encoding="utf-8")
+    bad.write_text("[observer.internal_model]\nmu = -3\n", encoding="utf-8")
     out = tmp_path / "out"
     assert main(["report", "--scenario", str(bad), "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["imdob: error: controller.mu must be > 0, got -3.0"]
+    assert err == ["imdob: error: observer.internal_model.mu must be > 0, got -3.0"]
     assert not out.exists()
 
 

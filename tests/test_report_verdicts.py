@@ -24,9 +24,10 @@ def _verdict_text(blocks) -> str:
 
 
 def test_paper_verdict_is_stable_with_nyquist_agreeing():
-    out = frequency_section(load_scenario(), {})
+    scenario = load_scenario()
+    out = frequency_section(scenario, {})
     text = _verdict_text(out.blocks)
-    assert text.count("is stable") == 2 and "Nyquist agrees" in text
+    assert text.count("is stable") == len(scenario.observers) and "Nyquist agrees" in text
     assert "the actual arm (s = 1) is inside" in text
     table = next(b for b in out.blocks if isinstance(b, Table) and "verdict (poles)" in b.header)
     assert all(row[-2] == "stable" and row[-1] == "agrees" for row in table.rows)
@@ -39,7 +40,7 @@ def test_heavy_link_2_is_unstable_although_each_joint_ratio_is_below_its_limit(t
     context: dict = {}
     out = frequency_section(scenario, context)
     text = _verdict_text(out.blocks)
-    assert "With the proposed observer the coupled linear loop is **UNSTABLE**" in text
+    assert "With proposed (internal model): the coupled linear loop is **UNSTABLE**" in text
     assert "the actual arm (s = 1) is **OUTSIDE**" in text
     analysis = context["loop"]
     assert all(j.ratio < j.limit.limit for j in analysis.inertia)  # the per-joint trap

@@ -262,7 +262,7 @@ def test_exact_number(value, exact) -> None:
     ("value", "rule"),
     [
         ("abc", "be a number or an arithmetic expression"),
-        ("nan", "be a finite real number, got 'nan'"),
+        ("nan", "must be a number or an arithmetic expression of numbers, pi and e"),
         (float("inf"), "be a finite real number"),
         ("1e999", "representable"),
         ("1e-400", "representable"),

@@ -76,6 +76,11 @@ def scenario_mapping(scenario: Scenario) -> dict[str, Any]:
             "frequencies": list(scenario.frequencies),
             "chen_c": scenario.chen_c,
         },
+        **(
+            {"observer": {o.table: o.to_table() for o in scenario.observer_settings}}
+            if scenario.observer_settings
+            else {}
+        ),
         "initial": {"q": list(scenario.q0), "dq": list(scenario.dq0)},
         "simulation": {
             "t_final": scenario.t_final,

@@ -52,8 +52,10 @@ MAX_ORDER = 6
 
 
 def binomial_gains(order: int, omega: float) -> np.ndarray:
-    """``l_k = C(order, k) omega^k``, ``k = 1..order``: ``(s + omega)^order = s^order + l_1
-    s^(order-1) + ... + l_order``.
+    """The binomial gains ``l_k = C(order, k) omega^k``, ``k = 1..order``.
+
+    They are the coefficients of ``(s + omega)^order = s^order + l_1 s^(order-1) + ... +
+    l_order``.
 
     Examples
     --------

@@ -447,7 +447,7 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
 
 
 def robot_scenario(source: str, key: str = "plant.robot") -> Scenario:
-    """The template scenario of a robot (``imdob ... --robot panda``).
+    """The template scenario of a robot, as ``--robot panda`` gives it on every command.
 
     Parameters
     ----------
