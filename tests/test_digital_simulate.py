@@ -230,7 +230,11 @@ def test_a_registered_toy_observer_runs_its_own_law_on_the_generic_path():
         scenario = PAPER.replace(t_final=0.1, samples=101)  # its observers: with the toy
         run = simulate_digital(scenario, settings, DiagonalChen(400.0))
         by_name = simulate_digital(scenario.replace(), settings, "chen_diagonal")
-    assert (run.path, run.controller, run.status) == ("generic", "chen_diagonal", "finished")
+    assert (run.path, run.controller, run.status) == (
+        "generic law, two-link float plant",
+        "chen_diagonal",
+        "finished",
+    )
     assert run.to_dict()["observer"] == {"name": "chen_diagonal", "c": 400.0}
     assert by_name.to_dict()["observer"]["c"] == 1000.0  # the table's default
     model, T, X = scenario.arm("nominal"), settings.sample_period, 400.0 * np.eye(2)

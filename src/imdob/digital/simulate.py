@@ -142,8 +142,9 @@ class DigitalRun:
     wall_seconds : float
     joint_names : tuple of str
         The arm's, for tables and figures.
-    path : {"generic", "two-link floats"}
-        Which arithmetic ran (module docstring).
+    path : {"generic", "two-link floats", "generic law, two-link float plant"}
+        Which arithmetic ran (module docstring): an observer without a float law on the
+        2-link arm still has the arm stepped on floats.
     """
 
     controller: str
@@ -338,9 +339,8 @@ def simulate_digital(
     observer = resolve_observer(scenario, controller)
     name = controller_name(controller)
     plant, model = scenario.arm("actual"), scenario.arm("nominal")
-    fast = None
-    if not generic and isinstance(plant, TwoLinkArm) and isinstance(model, TwoLinkArm):
-        fast = FAST_LAWS.get((TwoLinkArm, name))
+    two_link = not generic and isinstance(plant, TwoLinkArm) and isinstance(model, TwoLinkArm)
+    fast = FAST_LAWS.get((TwoLinkArm, name)) if two_link else None
     if limits is None:
         limits = RunLimits(torque=DIVERGENCE_FACTOR * task_torque(scenario))
     start = time.perf_counter()
@@ -351,10 +351,12 @@ def simulate_digital(
     context = digital_context(scenario, settings, references, model)
     if fast is not None:
         law = fast(observer, context)
+    else:
+        law = computed_torque(context) if observer is None else observer.digital_law(context)
+    if two_link:  # the 2-link arm's float arithmetic, whichever law drives it
         step = _two_link_step(plant, disturbance, T, substeps)  # type: ignore[arg-type]
         within = _two_link_within(references, limits)
     else:
-        law = computed_torque(context) if observer is None else observer.digital_law(context)
         step = _rk4_step(plant, disturbance, T, substeps)
         within = _within(references, limits)
     data, status, message, failure = _run(
@@ -381,9 +383,16 @@ def simulate_digital(
         substeps=substeps,
         wall_seconds=time.perf_counter() - start,
         joint_names=tuple(plant.joint_names),
-        path="generic" if fast is None else "two-link floats",
+        path=_PATHS[(fast is not None, two_link)],
     )
 
+
+#: ``DigitalRun.path`` by (a float law, the float plant).
+_PATHS = {
+    (True, True): "two-link floats",
+    (False, True): "generic law, two-link float plant",
+    (False, False): "generic",
+}
 
 #: ``step(k, q_k, q'_k, u_k) -> (q_k+1, q'_k+1)``: the arm over one sample, the torque held.
 Step = Callable[[int, Vector, Vector, Vector], tuple[Vector, Vector]]
