@@ -59,7 +59,7 @@ def plot_limit_curves(curves: LimitCurves, ax: Axes | None = None) -> Figure:
     -------
     matplotlib.figure.Figure
     """
-    fig, ax = _axes(ax, (7.0, 4.4))
+    fig, ax = _axes(ax, (9.5, 4.4))
     sig = np.array(curves.sigmas)
     others = {name: value for name, value in curves.limits.items() if value}
     levels = [1 / curves.sample_period] + [1 / v for v in others.values()]
@@ -86,7 +86,8 @@ def plot_limit_curves(curves: LimitCurves, ax: Axes | None = None) -> Figure:
     ax.set_ylabel("sample rate needed for stability [Hz]")
     ax.set_title(f"Largest stable sample period, {curves.label}", fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
-    ax.legend(loc="best", ncols=2, **LEGEND)
+    # beside the axes: inside, it hid the other observers' lines near the bottom
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), **LEGEND)
     return fig
 
 
