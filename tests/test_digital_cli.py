@@ -64,6 +64,23 @@ def test_options_reach_the_analysis(capsys):
     assert data["settings"]["velocity"] == "difference"
 
 
+def test_alpha_poles_reach_the_analysis(capsys):
+    """``--alpha-poles`` as on ``loop`` and ``poles``: the limit is that of the loop built with
+    those roots (the API on the replaced scenario), and differs from the default roots'."""
+    from imdob.digital.linear import DigitalLoop
+    from imdob.loop.linear import LinearLoop
+    from imdob.scenario.model import load_scenario
+
+    roots = (-2.0,) * 7
+    code, out, _ = run(capsys, "digital", "--alpha-poles=" + ",".join(map(str, roots)), "--json")
+    data = json.loads(out)
+    scenario = load_scenario().replace(alpha_poles=tuple(complex(r) for r in roots))
+    expected = DigitalLoop(LinearLoop.from_scenario(scenario), 1e-3).spectral_radius
+    default = DigitalLoop(LinearLoop.from_scenario(load_scenario()), 1e-3).spectral_radius
+    assert code == 0 and data["spectral_radius"]["proposed"] == pytest.approx(expected, rel=1e-12)
+    assert abs(expected - default) > 1e-6 * default
+
+
 def test_single_joint_and_a_simulation(capsys):
     argv = ["digital", "--m-bar", "1", "--m", "1", "--sigma", "0.01", "--json"]
     code, out, _ = run(capsys, *argv)
