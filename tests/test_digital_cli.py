@@ -93,7 +93,8 @@ def test_single_joint_and_a_simulation(capsys):
     argv = ["digital", "--simulate", "chen", "--t-final", "1", "--curves", "--json"]
     code, out, _ = run(capsys, *argv)
     data = json.loads(out)
-    assert code == 0 and data["simulation"]["status"] == "diverged"  # c = 1000 at 1 kHz
+    assert code == 0 and data["simulation"]["outcome"] == "diverged"  # c = 1000 at 1 kHz
+    assert data["simulation"]["status"] == -2  # the status codes of every run
     assert data["curves"]["sigmas"] and data["curves"]["chen_limit"] < 1e-3
 
 
@@ -164,7 +165,7 @@ def test_robot_simulation_takes_every_simulation_option(capsys):
     code, out, err = run(capsys, *argv)
     assert code == 0 and err == ""
     sim = json.loads(out)["simulation"]
-    assert (sim["status"], sim["samples"], sim["path"], sim["chen_c"]) == (
+    assert (sim["outcome"], sim["samples"], sim["path"], sim["chen_c"]) == (
         "finished",
         501,
         "generic",

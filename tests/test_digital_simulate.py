@@ -23,12 +23,13 @@ from imdob.digital.simulate import (
     simulate_digital,
     true_disturbance,
 )
-from imdob.errors import InputError
+from imdob.errors import InputError, SimulationError
 from imdob.loop.linear import LinearLoop
 from imdob.observer import OBSERVERS
 from imdob.plant.two_link import TwoLinkArm
 from imdob.scenario.digital import DigitalSettings
 from imdob.scenario.model import load_scenario, signals_at
+from imdob.simulation.metrics import DIVERGED
 from imdob.simulation.simulate import simulate
 
 PAPER = load_scenario()
@@ -88,9 +89,12 @@ def test_nonlinear_arm_agrees_with_the_predicted_limit(method, delay, sigma, t_f
         sigma=sigma,
         t_final=t_final,
     )
-    assert unstable.status == "diverged" and unstable.t_failure < t_final
+    assert unstable.outcome == "diverged" and unstable.t_failure < t_final
+    assert unstable.status == DIVERGED and not unstable.success
     assert unstable.message.startswith(f"diverged at t = {unstable.t_failure:.4g} s: ")
-    assert unstable.metrics() is None and unstable.to_dict()["metrics"] is None
+    assert unstable.to_dict()["metrics"] is None
+    with pytest.raises(SimulationError, match="diverged"):  # as a continuous run: no metrics
+        unstable.metrics()
 
 
 @pytest.mark.slow
@@ -101,7 +105,7 @@ def test_chen_with_tustin_agrees_with_the_predicted_limit():
         run = simulate_digital(
             PAPER, dataclasses.replace(settings, sample_period=factor * limit), "chen"
         )
-        assert run.status == outcome
+        assert run.outcome == outcome
 
 
 def test_runge_kutta_steps_against_dop853():
@@ -230,7 +234,7 @@ def test_a_registered_toy_observer_runs_its_own_law_on_the_generic_path():
         scenario = PAPER.replace(t_final=0.1, samples=101)  # its observers: with the toy
         run = simulate_digital(scenario, settings, DiagonalChen(400.0))
         by_name = simulate_digital(scenario.replace(), settings, "chen_diagonal")
-    assert (run.path, run.controller, run.status) == (
+    assert (run.path, run.controller, run.outcome) == (
         "generic law, two-link float plant",
         "chen_diagonal",
         "finished",
@@ -333,7 +337,7 @@ def test_urdf_arm_sensors_saturation_delay_and_divergence(three_link):
     again = simulate_digital(three_link, settings, "chen", chen_c=100.0, t_final=0.2)
     np.testing.assert_array_equal(run.u, again.u)
     unstable = simulate_digital(three_link, DigitalSettings(), "proposed", sigma=0.3)
-    assert unstable.status == "diverged" and unstable.t_failure < 0.01
+    assert unstable.outcome == "diverged" and unstable.t_failure < 0.01
     assert unstable.message.startswith(f"diverged at t = {unstable.t_failure:.4g} s: |tau")
     assert np.all(np.isfinite(unstable.q))
 

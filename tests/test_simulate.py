@@ -18,9 +18,9 @@ from imdob.errors import InputError, SimulationError
 from imdob.scenario.model import load_scenario, signals_at
 from imdob.simulation.closed_loop import RunLimits
 from imdob.simulation.integrators import INTEGRATORS
+from imdob.simulation.metrics import STATUSES
 from imdob.simulation.simulate import (
     MAX_PERIODS,
-    STATUSES,
     SimulationResult,
     check_resolution,
     simulate,

@@ -347,7 +347,7 @@ def test_toy_through_simulate_digital_against_a_sampled_reference() -> None:
     scenario = load_scenario()
     settings = DigitalSettings()
     run = simulate_digital(scenario, settings, ToyDOB(200.0), t_final=0.3)
-    assert run.status == "finished" and run.controller == "toy"
+    assert run.outcome == "finished" and run.controller == "toy"
     assert run.path == "generic law, two-link float plant"  # no float law of its own
     want = sampled_reference(scenario, 200.0, settings.sample_period, run.t.size - 1)
     np.testing.assert_allclose(run.q, want, rtol=0, atol=1e-10)

@@ -119,7 +119,7 @@ def plot_sweep(sweep: SigmaSweep, ax: Axes | None = None, kind: str = "ss_max_er
         note = sweep.notes.get(observer, "")
         label = cls.label + (f" ({_greek(note)})" if note else "")
         ax.plot(x, np.where(y > 0, y, np.nan), marker="o", ms=4, label=label, **style)
-        failed = [p.sigma for p in points if p.status != "finished"]
+        failed = [p.sigma for p in points if p.outcome != "finished"]
         if failed:
             ax.plot(
                 failed,
@@ -257,7 +257,7 @@ def _greek(text: str) -> str:
     return text.replace("mu", "μ").replace("sigma", "σ")
 
 
-def plot_run(run: DigitalRun, ax: Axes | None = None, kind: str = "error") -> Figure:
+def plot_run(run: DigitalRun, kind: str = "error", *, ax: Axes | None = None) -> Figure:
     """The tracking error (``kind="error"``) or applied torque (``"torque"``) of a run.
 
     Given ``ax``, every joint is a line on it; otherwise each joint gets its own panel (two

@@ -76,37 +76,18 @@ from imdob.plant.two_link import TwoLinkArm
 from imdob.scenario.digital import DigitalSettings
 from imdob.scenario.model import MAX_SAMPLES, Scenario, Signal, Sinusoid, signals_at
 from imdob.simulation.closed_loop import RunLimits
+from imdob.simulation.metrics import (
+    DIVERGED,
+    FINISHED,
+    RunStatus,
+    TrackingMetrics,
+    tracking_metrics,
+)
 
 #: Largest Runge-Kutta step between samples [s] (the default number of substeps follows).
 MAX_STEP = 1e-3
 #: Default divergence bound on the commanded torque, in units of :func:`task_torque`.
 DIVERGENCE_FACTOR = 100.0
-
-
-@dataclass(frozen=True)
-class DigitalMetrics:
-    """Per-joint metrics of a finished run, on the sample grid.
-
-    ``rms_error`` over the whole horizon, ``ss_max_error`` = max ``|qd - q|`` over the second
-    half; ``rms_torque`` and ``peak_torque`` of the applied (held, saturated) torque;
-    ``saturated_share`` is the share of samples with some joint at its limit.
-    """
-
-    rms_error: tuple[float, ...]
-    ss_max_error: tuple[float, ...]
-    rms_torque: tuple[float, ...]
-    peak_torque: tuple[float, ...]
-    saturated_share: float
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready."""
-        return {
-            "rms_error": list(self.rms_error),
-            "ss_max_error": list(self.ss_max_error),
-            "rms_torque": list(self.rms_torque),
-            "peak_torque": list(self.peak_torque),
-            "saturated_share": self.saturated_share,
-        }
 
 
 #: Keys of :meth:`DigitalRun.to_dict` from before observers were plug-ins, kept for its
@@ -115,7 +96,7 @@ LEGACY_KEYS: dict[str, tuple[str, str]] = {"sigma": ("proposed", "sigma"), "chen
 
 
 @dataclass(frozen=True)
-class DigitalRun:
+class DigitalRun(RunStatus):
     """One sampled-data run. Arrays are ``(n, K)`` (joint, sample) on ``t_k = k Ts``.
 
     Attributes
@@ -133,7 +114,9 @@ class DigitalRun:
         delayed).
     tau_d : ndarray
         The true disturbance at the samples.
-    status : {"finished", "diverged"}
+    status : int
+        A key of :data:`~imdob.simulation.metrics.STATUSES`, as for a continuous run: 0
+        finished, -2 diverged.
     message : str
         ``finished``, or when and what left its bound.
     t_failure : float or None
@@ -158,7 +141,7 @@ class DigitalRun:
     tau: np.ndarray = field(repr=False)
     u: np.ndarray = field(repr=False)
     tau_d: np.ndarray = field(repr=False)
-    status: str
+    status: int
     message: str
     t_failure: float | None
     substeps: int
@@ -166,38 +149,22 @@ class DigitalRun:
     joint_names: tuple[str, ...] = ()
     path: str = "generic"
 
-    @property
-    def success(self) -> bool:
-        """Whether the run reached the horizon."""
-        return self.status == "finished"
+    def metrics(self) -> TrackingMetrics:
+        """The tracking metrics of a finished run on its sample grid
+        (:func:`~imdob.simulation.metrics.tracking_metrics`, the formula of every run; the
+        torque is the one applied, ``u``).
 
-    @property
-    def summary(self) -> str:
-        """``finished`` or ``diverged at t = 0.0123 s``."""
-        return self.status if self.success else f"diverged at t = {self.t_failure:.4g} s"
-
-    def metrics(self) -> DigitalMetrics | None:
-        """:class:`DigitalMetrics` of a finished run; ``None`` for a diverged one."""
-        if not self.success:
-            return None
-        second = self.t >= self.t[-1] / 2
-        limits = self.settings.torque_limits
-        if limits is None:
-            share = 0.0
-        else:
-            at_limit = np.abs(self.u) >= np.asarray(limits)[:, None] * (1 - 1e-12)
-            share = float(np.mean(np.any(at_limit, axis=0)))
-        return DigitalMetrics(
-            rms_error=_per_joint(np.sqrt(np.mean(self.e**2, axis=1))),
-            ss_max_error=_per_joint(np.max(np.abs(self.e[:, second]), axis=1)),
-            rms_torque=_per_joint(np.sqrt(np.mean(self.u**2, axis=1))),
-            peak_torque=_per_joint(np.max(np.abs(self.u), axis=1)),
-            saturated_share=share,
-        )
+        Raises
+        ------
+        SimulationError
+            The run diverged: it has no metrics.
+        """
+        self.raise_for_status()
+        return tracking_metrics(self.t, self.e, self.u, torque_limits=self.settings.torque_limits)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary (no trajectories)."""
-        m = self.metrics()
+        m = self.metrics() if self.success else None
         table = {} if self.observer is None else self.observer.to_table()
         return {
             "controller": self.controller,
@@ -209,25 +176,18 @@ class DigitalRun:
             "sample_period": self.settings.sample_period,
             "samples": int(self.t.size),
             "status": self.status,
+            "outcome": self.outcome,
             "message": self.message,
             "t_failure": self.t_failure,
             "metrics": None if m is None else m.to_dict(),
-            "windows": {
-                "rms": "whole horizon, every sample",
-                "ss_max": "second half of the horizon",
-            },
             "substeps": self.substeps,
             "path": self.path,
             "wall_seconds": self.wall_seconds,
         }
 
-    def plot(self, ax: Axes | None = None, kind: str = "error") -> Figure:
+    def plot(self, kind: str = "error", *, ax: Axes | None = None) -> Figure:
         """:func:`imdob.digital.figures.plot_run`: tracking error or applied torque."""
-        return figures.plot_run(self, ax, kind)
-
-
-def _per_joint(values: np.ndarray) -> tuple[float, ...]:
-    return tuple(float(v) for v in values)
+        return figures.plot_run(self, kind, ax=ax)
 
 
 def true_disturbance(scenario: Scenario, settings: DigitalSettings) -> tuple[Signal, ...]:
@@ -311,8 +271,8 @@ def simulate_digital(
     >>> from imdob.scenario.model import load_scenario
     >>> run = simulate_digital(load_scenario(), DigitalSettings(), "proposed", sigma=0.3,
     ...                        t_final=1.0)
-    >>> run.status, run.t.size, run.path
-    ('finished', 1001, 'two-link floats')
+    >>> run.status, run.outcome, run.t.size, run.path
+    (0, 'finished', 1001, 'two-link floats')
     """
     settings = DigitalSettings() if settings is None else settings
     controller = check_controller(controller)
@@ -422,7 +382,7 @@ def _run(
     delay = settings.delay
     out: list[tuple[float, ...]] = []
     record = out.append
-    status, message, failure = "finished", "finished", None
+    status, message, failure = FINISHED, "finished", None
     for k in range(count + 1):
         qm, wm = (q, w) if measure is None else measure(k, q, w)
         tau, u = law(k, qm, wm)
@@ -430,7 +390,7 @@ def _run(
             u, held = held, u
         record((*q, *w, *tau, *u))
         if not within(k, q, w, tau):
-            status, failure = "diverged", k * T
+            status, failure = DIVERGED, k * T
             e, de = references[0, :, k] - q, references[1, :, k] - w
             message = f"diverged at t = {failure:.4g} s: " + _violation(e, de, tau, limits)
             break

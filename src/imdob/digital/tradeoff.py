@@ -132,8 +132,8 @@ class SweepPoint:
         Chen's ``c`` (``None`` for other observers).
     predicted_stable : bool
         The linear prediction at the rate (coupled arm at ``q*``).
-    status, message : str
-        The simulated run's outcome.
+    outcome, message : str
+        The simulated run's outcome (:attr:`DigitalRun.outcome`) and how it ended.
     ss_max_error, rms_torque, peak_torque, rms_torque_noise : tuple of float or None
         Per joint (``None`` for a diverged run); the noise is 0 with exact sensors.
     saturated_share : float or None
@@ -143,7 +143,7 @@ class SweepPoint:
     sigma: float
     chen_c: float | None
     predicted_stable: bool
-    status: str
+    outcome: str
     message: str
     ss_max_error: tuple[float, ...] | None
     rms_torque: tuple[float, ...] | None
@@ -263,7 +263,7 @@ def sigma_sweep(
 def _point(
     observer: Observer, sigma: float, stable: bool, run: DigitalRun, clean: DigitalRun
 ) -> SweepPoint:
-    m = run.metrics()
+    m = run.metrics() if run.success else None
     noise = None
     if m is not None and clean.success:
         noise = tuple(float(v) for v in np.sqrt(np.mean((run.u - clean.u) ** 2, axis=1)))
@@ -272,7 +272,7 @@ def _point(
         float(sigma),
         observer.c if isinstance(observer, ChenObserver) else None,
         bool(stable),
-        run.status,
+        run.outcome,
         run.message,
         None if m is None else m.ss_max_error,
         None if m is None else m.rms_torque,
@@ -414,8 +414,7 @@ def mismatch_study(
         shifted = dataclasses.replace(settings, frequency_mismatch=(float(m),))
         for observer in observers:
             run = simulate_digital(scenario, shifted, observer, t_final=t_final)
-            metrics = run.metrics()
-            error[observer.name].append(None if metrics is None else max(metrics.ss_max_error))
+            error[observer.name].append(max(run.metrics().ss_max_error) if run.success else None)
     return MismatchStudy(
         float(sigma),
         observers,

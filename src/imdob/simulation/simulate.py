@@ -86,7 +86,7 @@ from matplotlib.figure import Figure
 
 from imdob._io import write_text_atomic
 from imdob.controllers import CONTROLLERS, Run
-from imdob.errors import InputError, SimulationError, require_positive
+from imdob.errors import InputError, require_positive
 from imdob.observer import OBSERVERS, InternalModelObserver, Observer
 from imdob.observer.internal_model import Realization
 from imdob.scenario.model import Scenario, load_scenario
@@ -99,6 +99,15 @@ from imdob.simulation.integrators import (
     Integration,
     samples_until,
 )
+from imdob.simulation.metrics import (
+    DIVERGED,
+    FAILED,
+    FINISHED,
+    STOPPED,
+    RunStatus,
+    TrackingMetrics,
+    tracking_metrics,
+)
 
 #: ``torque_scale`` numerator: ``atol * TORQUE_SCALE / T`` for torque states (module docstring).
 TORQUE_SCALE = 10.0
@@ -106,10 +115,6 @@ TORQUE_SCALE = 10.0
 MIN_SAMPLES_PER_PERIOD = 8
 #: Periods of the fastest internal-model frequency the horizon may hold.
 MAX_PERIODS = 100_000
-
-#: ``SimulationResult.status`` -> outcome (SciPy's convention: 0 finished, negative failed).
-STATUSES: dict[int, str] = {0: "finished", -1: "failed", -2: "diverged", -3: "stopped"}
-FINISHED, FAILED, DIVERGED, STOPPED = 0, -1, -2, -3
 
 
 @dataclass(frozen=True)
@@ -135,40 +140,6 @@ class SolverStats:
     def to_dict(self) -> dict[str, Any]:
         """Plain dictionary."""
         return dict(self.__dict__)
-
-
-@dataclass(frozen=True)
-class TrackingMetrics:
-    """Per-joint metrics of one finished run (see the module docstring for the windows)."""
-
-    rms_error: tuple[float, ...]
-    ss_max_error: tuple[float, ...]
-    rms_diff_nominal: tuple[float, ...] | None
-    rms_window: tuple[float, float]
-    ss_window: tuple[float, float]
-    rms_samples: int
-    ss_samples: int
-
-    @property
-    def windows(self) -> dict[str, str]:
-        """The two windows as printed: interval and number of samples."""
-        return {
-            "rms": f"whole horizon [{self.rms_window[0]:g}, {self.rms_window[1]:g}] s, "
-            f"{self.rms_samples} samples",
-            "ss_max": f"second half [{self.ss_window[0]:g}, {self.ss_window[1]:g}] s, "
-            f"{self.ss_samples} samples",
-        }
-
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready; ``rms_diff_nominal`` only when a nominal run was given."""
-        out: dict[str, Any] = {
-            "rms_error": list(self.rms_error),
-            "ss_max_error": list(self.ss_max_error),
-        }
-        if self.rms_diff_nominal is not None:
-            out["rms_diff_nominal"] = list(self.rms_diff_nominal)
-        out["windows"] = self.windows
-        return out
 
 
 @dataclass(frozen=True)
@@ -214,7 +185,7 @@ class TorqueUse:
 
 
 @dataclass(frozen=True)
-class SimulationResult:
+class SimulationResult(RunStatus):
     """One closed-loop run sampled on the scenario grid. Arrays are ``(n, K)`` (joint, sample).
 
     A run that did not finish holds the ``K`` grid samples before ``t_failure``.
@@ -260,43 +231,10 @@ class SimulationResult:
     observer: Observer | None = None
 
     @property
-    def success(self) -> bool:
-        """Whether the run reached ``t_final``."""
-        return self.status == FINISHED
-
-    @property
-    def outcome(self) -> str:
-        """``finished``, ``failed``, ``diverged`` or ``stopped``."""
-        return STATUSES[self.status]
-
-    @property
-    def summary(self) -> str:
-        """``finished`` or ``diverged at t = 1.16 s``, for tables and legends."""
-        return self.outcome if self.success else f"{self.outcome} at t = {self.t_failure:.3g} s"
-
-    @property
     def sigma(self) -> float | None:
         """``sigma`` of an observer that has one (the proposed controller's), else ``None``."""
         sigma = getattr(self.observer, "sigma", None)
         return None if sigma is None else float(sigma)
-
-    def raise_for_status(self) -> SimulationResult:
-        """This result if it finished; else :class:`~imdob.errors.SimulationError` with the time.
-
-        Returns
-        -------
-        SimulationResult
-            ``self``, for chaining: ``simulate(...).raise_for_status()``.
-
-        Raises
-        ------
-        SimulationError
-            The run failed, diverged or was stopped.
-        """
-        if not self.success:
-            assert self.t_failure is not None
-            raise SimulationError(self.t_failure, f"the {self.controller} run {self.message}")
-        return self
 
     # ------------------------------------------------------------------ metrics
     def metrics(self, nominal: SimulationResult | None = None) -> TrackingMetrics:
@@ -325,23 +263,11 @@ class SimulationResult:
         [0.136, 0.676]
         """
         self.raise_for_status()
-        t_final = float(self.t[-1])
-        second_half = self.t >= t_final / 2
-        diff = None
+        reference = None
         if nominal is not None:
             nominal.raise_for_status()
-            if nominal.t.shape != self.t.shape or not np.array_equal(nominal.t, self.t):
-                raise InputError("nominal run must be sampled on the same grid")
-            diff = _rms(self.q - nominal.q)
-        return TrackingMetrics(
-            rms_error=_rms(self.e),
-            ss_max_error=tuple(float(x) for x in np.max(np.abs(self.e[:, second_half]), axis=1)),
-            rms_diff_nominal=diff,
-            rms_window=(float(self.t[0]), t_final),
-            ss_window=(t_final / 2, t_final),
-            rms_samples=int(self.t.size),
-            ss_samples=int(np.count_nonzero(second_half)),
-        )
+            reference = (nominal.t, nominal.q)
+        return tracking_metrics(self.t, self.e, self.tau, q=self.q, nominal=reference)
 
     def torque_use(self) -> TorqueUse | None:
         """Peak ``|tau|`` per joint against the effort limits of the arm the torque drove.
@@ -428,10 +354,6 @@ class SimulationResult:
     ) -> Figure:
         """The run over time: :func:`imdob.simulation.figures.tracking`."""
         return figures.tracking(self, kind, ax=ax, labels=labels)
-
-
-def _rms(x: np.ndarray) -> tuple[float, ...]:
-    return tuple(float(v) for v in np.sqrt(np.mean(x * x, axis=1)))
 
 
 # ---------------------------------------------------------------------------- resolution

@@ -334,7 +334,7 @@ def _sweep_blocks(sweep: SigmaSweep) -> list[Any]:
                 p.observer + (f" (c = {p.chen_c:.3g})" if p.chen_c else ""),
                 f"{p.sigma:.3g}",
                 "stable" if p.predicted_stable else "unstable",
-                p.status if p.status == "finished" else p.message,
+                p.outcome if p.outcome == "finished" else p.message,
                 _joints(p.ss_max_error),
                 _joints(p.rms_torque),
                 _joints(p.rms_torque_noise),
