@@ -16,10 +16,10 @@ from imdob.cli.common import to_jsonable
 from imdob.controllers import ComputedTorque
 from imdob.errors import InputError, SimulationError
 from imdob.scenario.model import load_scenario, signals_at
+from imdob.scenario.resolution import MAX_PERIODS
 from imdob.simulation.closed_loop import RunLimits
 from imdob.simulation.integrators import INTEGRATORS
 from imdob.simulation.simulate import (
-    MAX_PERIODS,
     STATUSES,
     SimulationResult,
     check_resolution,

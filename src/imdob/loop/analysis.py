@@ -65,6 +65,7 @@ from imdob.loop.time_response import LinearTimeResponse, linear_time_response
 from imdob.loop.transfer import EXACT, loop_transfer_function
 from imdob.observer import Observer
 from imdob.observer.internal_model import InternalModelObserver
+from imdob.scenario.resolution import check_resolution
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.figure import Figure
@@ -481,11 +482,18 @@ def loop_analysis(
     time_domain : bool
         Also simulate the coupled linear loop over the scenario's horizon
         (:func:`imdob.loop.time_response.linear_time_response`, every observer; about 0.5 s
-        each).
+        each); its grid and horizon are checked first
+        (:func:`imdob.scenario.resolution.check_resolution`).
 
     Returns
     -------
     LoopAnalysis
+
+    Raises
+    ------
+    InputError
+        Bad joint, inertias or frequency grid, or with ``time_domain`` a grid or horizon the
+        time responses cannot resolve.
 
     Examples
     --------
@@ -495,6 +503,9 @@ def loop_analysis(
     (True, True, True)
     """
     start = time.perf_counter()
+    if time_domain:  # before any work
+        for obs in scenario.observers:
+            check_resolution(scenario, obs)
     coupled = LinearLoop.from_scenario(scenario, configuration)
     q_star = coupled.configuration
     if joint not in range(1, scenario.n + 1):

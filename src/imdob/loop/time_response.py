@@ -15,7 +15,10 @@ The nominal response ``q-bar`` is computed torque on the nominal linear plant,
 ``e'' + kd e' + kp e = 0``. Metrics follow ``imdob simulate`` (docs/theory.md, section 12): rms
 over the whole
 grid, max over the second half. What the linear model cannot show: the variation of ``M(q)``
-along the path and ``N(q) - N(qd)``.
+along the path and ``N(q) - N(qd)``. The grid and horizon follow the rule of every time
+integration (:func:`imdob.scenario.resolution.check_resolution`, as ``imdob simulate``): a
+grid too coarse for the signals or the outer loop's modes, or a horizon of too many periods of
+the observer's own frequencies, is refused before any work.
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ from imdob.loop import figures
 from imdob.loop.blocks import closed_loop_system
 from imdob.loop.linear import LinearLoop
 from imdob.loop.poles import rest_state
+from imdob.scenario.resolution import check_resolution
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
@@ -127,6 +131,12 @@ def linear_time_response(
     -------
     LinearTimeResponse
 
+    Raises
+    ------
+    InputError
+        A grid or horizon the run cannot resolve
+        (:func:`~imdob.scenario.resolution.check_resolution`).
+
     Examples
     --------
     >>> from imdob.scenario.model import load_scenario
@@ -137,6 +147,7 @@ def linear_time_response(
     start = time.perf_counter()
     loop = LinearLoop.from_scenario(scenario) if loop is None else loop
     obs = loop.observer(observer)
+    check_resolution(scenario, obs)
     t = scenario.time_grid
     ref = scenario.reference
     qd, dqd, ddqd = (np.array([r.derivative(t, k) for r in ref]) for k in (0, 1, 2))

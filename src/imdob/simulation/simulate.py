@@ -19,11 +19,12 @@ beyond 1e3 rad/s, torque beyond 1e5 N m, or a value that is not finite); ``-3`` 
 run used its wall-time budget ``max_seconds``, default :data:`DEFAULT_MAX_SECONDS`). Each
 failure carries the time it was detected (``t_failure``) and which quantity.
 
-What a run can resolve is checked before any work (:func:`check_resolution`): the output grid
+What a run can resolve is checked before any work (:func:`check_resolution`, the rule of
+:mod:`imdob.scenario.resolution` that every time integration applies): the output grid
 must sample every frequency of the reference, of the disturbance and the outer loop's fastest
-mode at least :data:`MIN_SAMPLES_PER_PERIOD` times per period (else the metrics, a max and an
+mode at least 8 times per period (else the metrics, a max and an
 rms over samples, would not be of the signal), and the horizon may hold at most
-:data:`MAX_PERIODS` periods of the fastest frequency of the observer's own states
+100 000 periods of the fastest frequency of the observer's own states
 (:meth:`~imdob.observer.base.Observer.horizon_frequency`; the integrator follows each period
 with about 13 steps, for the internal-model observer: ``frequencies = [0, 2, 3, 5, 1e4]`` at
 sigma = 0.1 takes 213 000 steps over 16 000 periods).
@@ -89,6 +90,7 @@ from imdob.controllers import CONTROLLERS, Run
 from imdob.errors import InputError, SimulationError, require_positive
 from imdob.observer import OBSERVERS, InternalModelObserver, Observer
 from imdob.observer.internal_model import Realization
+from imdob.scenario import resolution
 from imdob.scenario.model import Scenario, load_scenario
 from imdob.simulation import figures
 from imdob.simulation.closed_loop import FAST_PATHS, DivergenceError, FusedClosedLoop, RunLimits
@@ -102,10 +104,6 @@ from imdob.simulation.integrators import (
 
 #: ``torque_scale`` numerator: ``atol * TORQUE_SCALE / T`` for torque states (module docstring).
 TORQUE_SCALE = 10.0
-#: Grid samples per period the output grid must give every frequency of the run.
-MIN_SAMPLES_PER_PERIOD = 8
-#: Periods of the fastest internal-model frequency the horizon may hold.
-MAX_PERIODS = 100_000
 
 #: ``SimulationResult.status`` -> outcome (SciPy's convention: 0 finished, negative failed).
 STATUSES: dict[int, str] = {0: "finished", -1: "failed", -2: "diverged", -3: "stopped"}
@@ -457,14 +455,8 @@ def resolve_controller(
 
 
 def check_resolution(scenario: Scenario, controller: str | Observer = "proposed") -> None:
-    """Refuse, before any work, a run that its grid or horizon cannot resolve.
-
-    Two rules (module docstring): the output grid gives at least
-    :data:`MIN_SAMPLES_PER_PERIOD` samples per period of every reference and disturbance
-    frequency and of the outer loop's fastest mode ``max |s|``, ``s^2 + kd s + kp = 0``
-    (``w dt <= 2 pi / 8``); for an observer whose own states oscillate
-    (:meth:`~imdob.observer.base.Observer.horizon_frequency`: the internal-model
-    frequencies), the horizon holds at most :data:`MAX_PERIODS` periods of the fastest.
+    """Refuse, before any work, a run that its grid or horizon cannot resolve:
+    :func:`imdob.scenario.resolution.check_resolution` for the run's observer.
 
     Parameters
     ----------
@@ -485,33 +477,7 @@ def check_resolution(scenario: Scenario, controller: str | Observer = "proposed"
     ...
     imdob.errors.InputError: simulation.samples must give 8 samples per period ... got 20
     """
-    _, _, observer = resolve_controller(scenario, controller)
-    dt = scenario.t_final / (scenario.samples - 1)
-    outer = float(np.max(np.abs(np.roots([1.0, scenario.kd, scenario.kp]))))
-    sources = [(outer, "the outer loop's fastest mode")]
-    for key, signals in (("reference", scenario.reference), ("disturbance", scenario.disturbance)):
-        sources += [(w, f"of the {key}") for s in signals for w in s.frequencies()]
-    w, source = max(sources)
-    if w * dt > 2 * math.pi / MIN_SAMPLES_PER_PERIOD:
-        needed = math.ceil(w * scenario.t_final * MIN_SAMPLES_PER_PERIOD / (2 * math.pi)) + 1
-        raise InputError(
-            f"simulation.samples must give {MIN_SAMPLES_PER_PERIOD} samples per period of the "
-            f"fastest frequency of the run (w dt <= 2 pi / {MIN_SAMPLES_PER_PERIOD}: w = "
-            f"{w:.4g} rad/s, {source}, needs samples >= {needed} on [0, {scenario.t_final:g}] "
-            f"s), got {scenario.samples}"
-        )
-    w_model = None if observer is None else observer.horizon_frequency()
-    if w_model is None:
-        return
-    periods = w_model * scenario.t_final / (2 * math.pi)
-    if periods > MAX_PERIODS:
-        raise InputError(
-            f"observer.{observer.table}.frequencies must hold at most {MAX_PERIODS} periods of "
-            "the fastest "
-            f"frequency on the horizon (max w * t_final / (2 pi) <= {MAX_PERIODS}: the "
-            f"integrator follows each period), got max w = {w_model:g} rad/s, "
-            f"{periods:.3g} periods on [0, {scenario.t_final:g}] s"
-        )
+    resolution.check_resolution(scenario, resolve_controller(scenario, controller)[2])
 
 
 # ---------------------------------------------------------------------------- simulate
