@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> CommandOutput:
     """Analyse (and optionally simulate) the digital loop."""
     from imdob.digital.analysis import digital_analysis, scenario_settings
     from imdob.digital.controller import check_controller
-    from imdob.digital.simulate import simulate_digital
+    from imdob.digital.simulate import check_sampled_data, simulate_digital
     from imdob.scenario.digital import digital_from_mapping
 
     scenario = apply_design_options(load_scenario_from_args(args), args)
@@ -106,6 +106,8 @@ def run(args: argparse.Namespace) -> CommandOutput:
         if controller is None:
             raise InputError.rule("--t-final", "be given only together with --simulate", t_final)
         settings.validate_for(scenario.n, t_final, len(scenario.frequencies), "--")
+    if controller is not None:  # before any work
+        check_sampled_data(scenario, settings, scenario.t_final if t_final is None else t_final)
     loop = None
     if args.m_bar is not None:
         loop = _single_joint(scenario, args)

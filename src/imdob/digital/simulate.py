@@ -6,7 +6,11 @@ equations; the torque it commands is held until the next sample (zero-order hold
 saturation and the computation delay). Between samples the arm (``M(q) q'' + N(q, q') = u +
 tau_d(t)``, the scenario's actual arm, ``tau_d`` with its true -- possibly mismatched --
 frequencies) is integrated with the classical 4th-order Runge-Kutta method, ``substeps`` steps
-per sample (default: steps of at most :data:`MAX_STEP`). The torque is constant over a sample,
+per sample (default: steps of at most :data:`MAX_STEP`, and 8 per period of the fastest
+frequency of the reference and the true disturbance). A run whose steps cannot resolve those
+frequencies -- more than 100 000 periods on the horizon, or too few ``substeps`` given -- is
+refused before any work (:func:`check_sampled_data`, the rule of every time integration,
+:mod:`imdob.scenario.resolution`). The torque is constant over a sample,
 so the arm's right-hand side is smooth there and RK4 converges at 4th order: at 1 kHz with one
 step per sample, a sample's step is within about 1e-15 rad of a DOP853 integration with
 ``rtol = 1e-12`` (:func:`plant_integration_error`; ``analysis/benchmark.py``, section
@@ -75,6 +79,12 @@ from imdob.plant.base import Manipulator
 from imdob.plant.two_link import TwoLinkArm
 from imdob.scenario.digital import DigitalSettings
 from imdob.scenario.model import MAX_SAMPLES, Scenario, Signal, Sinusoid, signals_at
+from imdob.scenario.resolution import (
+    MIN_SAMPLES_PER_PERIOD,
+    check_periods,
+    signal_frequencies,
+    steps_needed,
+)
 from imdob.simulation.closed_loop import RunLimits
 
 #: Largest Runge-Kutta step between samples [s] (the default number of substeps follows).
@@ -258,6 +268,79 @@ def true_disturbance(scenario: Scenario, settings: DigitalSettings) -> tuple[Sig
     )
 
 
+def check_sampled_data(
+    scenario: Scenario, settings: DigitalSettings, horizon: float, substeps: int | None = None
+) -> int:
+    """Refuse, before any work, a sampled-data run that its samples or Runge-Kutta steps cannot
+    resolve; return its steps per sample.
+
+    The rules of every time integration (:mod:`imdob.scenario.resolution`) for the steps that
+    integrate the arm: at most ``MAX_SAMPLES`` samples over the horizon; the horizon holds at
+    most :data:`~imdob.scenario.resolution.MAX_PERIODS` periods of the fastest frequency of the
+    reference and of the true disturbance (:func:`true_disturbance`); the steps ``Ts /
+    substeps`` give 8 per period of it. The default ``substeps`` is the fewest that do and that
+    keep the steps at most :data:`MAX_STEP`.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    settings : DigitalSettings
+        Validated for the scenario and ``horizon`` here.
+    horizon : float
+        [s].
+    substeps : int, optional
+        Runge-Kutta steps per sample; default as above.
+
+    Returns
+    -------
+    int
+        The Runge-Kutta steps per sample.
+
+    Raises
+    ------
+    InputError
+        One line naming the parameter, its value and the rule.
+
+    Examples
+    --------
+    >>> from imdob.scenario.model import load_scenario
+    >>> paper = load_scenario()
+    >>> check_sampled_data(paper, DigitalSettings(sample_period=0.01), 10.0)
+    10
+    >>> spin = Signal(0.0, (Sinusoid(1.0, 1e6),))
+    >>> spinning = paper.replace(disturbance=(spin, spin))
+    >>> check_sampled_data(spinning, DigitalSettings(), 10.0)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    imdob.errors.InputError: disturbance[0].sinusoids[0].frequency must hold at most 100000 ...
+    """
+    settings.validate_for(scenario.n, horizon, len(scenario.frequencies))
+    T = settings.sample_period
+    if math.floor(horizon / T * (1 + 1e-12)) + 1 > MAX_SAMPLES:
+        raise InputError.rule(
+            "digital.sample_period",
+            f"give at most {MAX_SAMPLES} samples over the horizon of {horizon:g} s",
+            T,
+        )
+    sources = signal_frequencies(scenario.reference, true_disturbance(scenario, settings))
+    w, source = max(sources, key=lambda found: found[0], default=(0.0, ""))
+    check_periods(source, w, horizon, "the Runge-Kutta integration of the arm")
+    needed = steps_needed(w, T)
+    if substeps is None:
+        return max(needed, math.ceil(T / MAX_STEP * (1 - 1e-12)))
+    if not (isinstance(substeps, int) and substeps >= 1):
+        raise InputError.rule("substeps", "be an integer >= 1", substeps)
+    if substeps < needed:
+        raise InputError.rule(
+            "substeps",
+            f"give {MIN_SAMPLES_PER_PERIOD} Runge-Kutta steps per period of the fastest "
+            f"frequency the arm is driven at (w Ts / substeps <= 2 pi / {MIN_SAMPLES_PER_PERIOD}: "
+            f"w = {w:.4g} rad/s ({source}), needs substeps >= {needed} at Ts = {T:g} s)",
+            substeps,
+        )
+    return substeps
+
+
 def simulate_digital(
     scenario: Scenario,
     settings: DigitalSettings | None = None,
@@ -286,7 +369,8 @@ def simulate_digital(
     t_final : float, optional
         Override the horizon [s].
     substeps : int, optional
-        Runge-Kutta steps per sample (default ``ceil(Ts / MAX_STEP)``).
+        Runge-Kutta steps per sample (default: the fewest that give steps of at most
+        :data:`MAX_STEP` and 8 per period of the fastest frequency, :func:`check_sampled_data`).
     limits : RunLimits, optional
         Divergence bounds. Default: :class:`RunLimits`' angle and rate bounds, and
         :data:`DIVERGENCE_FACTOR` times :func:`task_torque` on the commanded torque (a sampled
@@ -304,7 +388,8 @@ def simulate_digital(
     ------
     InputError
         Bad settings for this scenario (limits of the wrong length, a sample period longer
-        than the horizon, a mismatch of the wrong length) or too many samples.
+        than the horizon, a mismatch of the wrong length), too many samples, or a reference or
+        disturbance its Runge-Kutta steps cannot resolve (:func:`check_sampled_data`).
 
     Examples
     --------
@@ -323,19 +408,9 @@ def simulate_digital(
         changes["chen_c"] = chen_c
     scenario = scenario.replace(**changes) if changes else scenario
     horizon = scenario.t_final if t_final is None else float(t_final)
-    settings.validate_for(scenario.n, horizon, len(scenario.frequencies))
     T = settings.sample_period
     count = math.floor(horizon / T * (1 + 1e-12))
-    if count + 1 > MAX_SAMPLES:
-        raise InputError.rule(
-            "digital.sample_period",
-            f"give at most {MAX_SAMPLES} samples over the horizon of {horizon:g} s",
-            T,
-        )
-    if substeps is None:
-        substeps = max(1, math.ceil(T / MAX_STEP * (1 - 1e-12)))
-    elif not (isinstance(substeps, int) and substeps >= 1):
-        raise InputError.rule("substeps", "be an integer >= 1", substeps)
+    substeps = check_sampled_data(scenario, settings, horizon, substeps)
     observer = resolve_observer(scenario, controller)
     name = controller_name(controller)
     plant, model = scenario.arm("actual"), scenario.arm("nominal")

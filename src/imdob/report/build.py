@@ -37,6 +37,8 @@ from typing import Any
 from imdob._io import Terminated, signals_deferred, signals_held, sigterm_raises
 from imdob._json import to_jsonable
 from imdob._version import __version__
+from imdob.digital.analysis import scenario_settings
+from imdob.digital.simulate import check_sampled_data
 from imdob.errors import InputError, ReportError
 from imdob.report.document import (
     Block,
@@ -61,6 +63,7 @@ __all__ = [
     "Terminated",
     "build_report",
     "check_replaceable",
+    "check_runs",
     "default_out_dir",
 ]
 
@@ -136,9 +139,29 @@ def build_report(
     """
     target = Path(out_dir) if out_dir is not None else default_out_dir(scenario)
     check_replaceable(target)
-    check_resolution(scenario, "proposed")
+    check_runs(scenario)
     with sigterm_raises():
         return _build(scenario, target, command_line, progress, {"max_seconds": max_seconds})
+
+
+def check_runs(scenario: Scenario) -> None:
+    """Refuse a scenario whose runs over time the sections cannot resolve, before any work: the
+    rules of :mod:`imdob.scenario.resolution` for the closed loop with every observer (the
+    observers' and time-domain sections) and for the sampled-data runs at the scenario's
+    digital settings (section 6).
+
+    Parameters
+    ----------
+    scenario : Scenario
+
+    Raises
+    ------
+    InputError
+        One line naming the parameter, its value and the rule.
+    """
+    for observer in scenario.observers:
+        check_resolution(scenario, observer)
+    check_sampled_data(scenario, scenario_settings(scenario)[0], scenario.t_final)
 
 
 def _build(

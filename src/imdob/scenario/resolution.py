@@ -40,12 +40,12 @@ MIN_SAMPLES_PER_PERIOD = 8
 #: Periods of the fastest frequency an integrator follows that the horizon may hold.
 MAX_PERIODS = 100_000
 
-#: ``(w [rad/s], where it comes from)``: a frequency a grid must resolve, named for messages.
+#: ``(w [rad/s], its scenario key or what it is)``: a frequency a grid must resolve.
 Source = tuple[float, str]
 
 
 def signal_frequencies(reference: Sequence[Signal], disturbance: Sequence[Signal]) -> list[Source]:
-    """Every frequency of the reference and of the disturbance, each with its source.
+    """Every frequency of the reference and of the disturbance, each with its scenario key.
 
     Parameters
     ----------
@@ -55,13 +55,22 @@ def signal_frequencies(reference: Sequence[Signal], disturbance: Sequence[Signal
     Returns
     -------
     list of (float, str)
-        ``(w, "of the reference")`` and ``(w, "of the disturbance")`` pairs.
+        ``(w, "disturbance[0].sinusoids[2].frequency")`` for each sinusoid of non-zero
+        amplitude (a constant needs no resolution).
+
+    Examples
+    --------
+    >>> from imdob.scenario.model import load_scenario
+    >>> paper = load_scenario()
+    >>> max(signal_frequencies(paper.reference, paper.disturbance))
+    (5.0, 'disturbance[1].sinusoids[2].frequency')
     """
     return [
-        (w, f"of the {key}")
+        (x.frequency, f"{key}[{j}].sinusoids[{i}].frequency")
         for key, signals in (("reference", reference), ("disturbance", disturbance))
-        for s in signals
-        for w in s.frequencies()
+        for j, signal in enumerate(signals)
+        for i, x in enumerate(signal.sinusoids)
+        if x.amplitude != 0.0
     ]
 
 
@@ -151,13 +160,14 @@ def check_resolution(scenario: Scenario, observer: Observer | None) -> None:
     """
     outer = float(np.max(np.abs(np.roots([1.0, scenario.kd, scenario.kp]))))
     sources = [(outer, "the outer loop's fastest mode")]
-    w, source = max(sources + signal_frequencies(scenario.reference, scenario.disturbance))
+    sources += signal_frequencies(scenario.reference, scenario.disturbance)
+    w, source = max(sources, key=lambda found: found[0])  # the first of the fastest
     needed = steps_needed(w, scenario.t_final)
     if scenario.samples - 1 < needed:
         raise InputError.rule(
             "simulation.samples",
             f"give {MIN_SAMPLES_PER_PERIOD} samples per period of the fastest frequency of the "
-            f"run (w dt <= 2 pi / {MIN_SAMPLES_PER_PERIOD}: w = {w:.4g} rad/s, {source}, needs "
+            f"run (w dt <= 2 pi / {MIN_SAMPLES_PER_PERIOD}: w = {w:.4g} rad/s ({source}), needs "
             f"samples >= {needed + 1} on [0, {scenario.t_final:g}] s)",
             scenario.samples,
         )
