@@ -169,7 +169,8 @@ def _intro(a: DigitalAnalysis) -> str:
         "the internal-model controller C(s) = 1/(1 - Q_chi), whose zoh equivalent keeps the "
         "internal-model poles exactly at exp(+-j w_k Ts) (discretizing Q_chi alone would not). "
         "The linear results are for the arm linearised at q*; the simulations integrate the "
-        f"nonlinear arm between samples with RK4 (steps of at most {MAX_STEP:g} s; at 1 kHz a "
+        f"nonlinear arm between samples with RK4 (steps of at most {MAX_STEP:g} s and 8 per "
+        "period of the fastest reference or disturbance frequency; at 1 kHz a "
         "sample's step is within 2e-14 rad of DOP853 at rtol 1e-12, and a 10-s run within "
         "3e-12 rad of one with 16 steps per sample)."
     )
