@@ -268,6 +268,11 @@ def true_disturbance(scenario: Scenario, settings: DigitalSettings) -> tuple[Sig
     )
 
 
+def _sample_count(horizon: float, T: float) -> int:
+    """The last sample's index ``k``: ``k Ts <= horizon`` (to one part in 1e12)."""
+    return math.floor(horizon / T * (1 + 1e-12))
+
+
 def check_sampled_data(
     scenario: Scenario, settings: DigitalSettings, horizon: float, substeps: int | None = None
 ) -> int:
@@ -316,7 +321,7 @@ def check_sampled_data(
     """
     settings.validate_for(scenario.n, horizon, len(scenario.frequencies))
     T = settings.sample_period
-    if math.floor(horizon / T * (1 + 1e-12)) + 1 > MAX_SAMPLES:
+    if _sample_count(horizon, T) + 1 > MAX_SAMPLES:
         raise InputError.rule(
             "digital.sample_period",
             f"give at most {MAX_SAMPLES} samples over the horizon of {horizon:g} s",
@@ -408,9 +413,9 @@ def simulate_digital(
         changes["chen_c"] = chen_c
     scenario = scenario.replace(**changes) if changes else scenario
     horizon = scenario.t_final if t_final is None else float(t_final)
-    T = settings.sample_period
-    count = math.floor(horizon / T * (1 + 1e-12))
     substeps = check_sampled_data(scenario, settings, horizon, substeps)
+    T = settings.sample_period
+    count = _sample_count(horizon, T)
     observer = resolve_observer(scenario, controller)
     name = controller_name(controller)
     plant, model = scenario.arm("actual"), scenario.arm("nominal")

@@ -20,11 +20,11 @@ run used its wall-time budget ``max_seconds``, default :data:`DEFAULT_MAX_SECOND
 failure carries the time it was detected (``t_failure``) and which quantity.
 
 What a run can resolve is checked before any work (:func:`check_resolution`, the rule of
-:mod:`imdob.scenario.resolution` that every time integration applies): the output grid
-must sample every frequency of the reference, of the disturbance and the outer loop's fastest
-mode at least 8 times per period (else the metrics, a max and an
-rms over samples, would not be of the signal), and the horizon may hold at most
-100 000 periods of the fastest frequency of the observer's own states
+:mod:`imdob.scenario.resolution` that every time integration applies): the output grid must
+sample every frequency of the reference, of the disturbance and the outer loop's fastest mode
+at least 8 times per period (else the metrics, a max and an rms over samples, would not be of
+the signal), and the horizon may hold at most 100 000 periods of the fastest frequency of the
+observer's own states
 (:meth:`~imdob.observer.base.Observer.horizon_frequency`; the integrator follows each period
 with about 13 steps, for the internal-model observer: ``frequencies = [0, 2, 3, 5, 1e4]`` at
 sigma = 0.1 takes 213 000 steps over 16 000 periods).
