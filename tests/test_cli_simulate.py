@@ -118,7 +118,7 @@ def test_what_the_grid_cannot_resolve_is_refused(capsys, tmp_path: Path) -> None
     slow.write_text("[observer.internal_model]\nfrequencies = [0, 2, 3, 5, 1e6]\n")
     err = _error(capsys, "--scenario", str(slow))
     assert "observer.internal_model.frequencies must hold at most 100000 periods" in err
-    assert "got max w = 1e+06 rad/s, 1.59e+06 periods on [0, 10] s" in err
+    assert "1.59e+06 periods on [0, 10] s), got 1000000.0" in err
     coarse = tmp_path / "coarse.toml"
     coarse.write_text("[simulation]\nsamples = 2\n")
     err = _error(capsys, "--scenario", str(coarse), "--controller", "ct")
