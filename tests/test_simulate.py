@@ -16,11 +16,11 @@ from imdob.cli.common import to_jsonable
 from imdob.controllers import ComputedTorque
 from imdob.errors import InputError, SimulationError
 from imdob.scenario.model import load_scenario, signals_at
+from imdob.scenario.resolution import MAX_PERIODS
 from imdob.simulation.closed_loop import RunLimits
 from imdob.simulation.integrators import INTEGRATORS
 from imdob.simulation.metrics import STATUSES
 from imdob.simulation.simulate import (
-    MAX_PERIODS,
     SimulationResult,
     check_resolution,
     simulate,
