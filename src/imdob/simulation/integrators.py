@@ -9,6 +9,7 @@ imported when an integrator runs, so the command line can list the names at star
 
 from __future__ import annotations
 
+import math
 import time
 import warnings
 from collections.abc import Callable
@@ -23,6 +24,9 @@ from imdob._registry import Registry
 DEFAULT_MAX_SECONDS = 30.0
 #: Output intervals LSODA may spend at most this many steps on (far above any normal need).
 _MAX_STEPS_PER_SAMPLE = 200_000
+
+#: First step of the retry after LSODA took none, as a share of ``1 / ||df/dy (t0, y0)||``.
+_FIRST_STEP_SHARE = 1e-2
 
 Function = Callable[[float, np.ndarray], np.ndarray]
 
@@ -61,6 +65,11 @@ def lsoda(
 ) -> Integration:
     """LSODA through :func:`scipy.integrate.odeint` over the grid ``t``.
 
+    When LSODA gives up before its first step (its own first step is sized for the
+    non-stiff Adams method, and a loop with modes far faster than that can fail every
+    corrector iteration), it runs once more from a first step of
+    ``1e-2 / ||df/dy (t0, y0)||_inf``, within the fastest mode's time scale.
+
     When LSODA gives up at output ``k``, odeint has written rows ``0..k-1``, the state it
     reached into row ``k`` and nothing after: ``tcur`` of each call tells which outputs were
     reached.
@@ -86,19 +95,29 @@ def lsoda(
     from scipy.integrate import ODEintWarning, odeint
 
     start = time.perf_counter()
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", ODEintWarning)  # its message is in info
-        Y, info = odeint(
-            rhs,
-            y0,
-            t,
-            Dfun=jacobian,
-            tfirst=True,
-            rtol=rtol,
-            atol=atol,
-            full_output=True,
-            mxstep=_MAX_STEPS_PER_SAMPLE,
-        )
+    first_step = 0.0  # LSODA's own choice
+    while True:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ODEintWarning)  # its message is in info
+            Y, info = odeint(
+                rhs,
+                y0,
+                t,
+                Dfun=jacobian,
+                tfirst=True,
+                rtol=rtol,
+                atol=atol,
+                full_output=True,
+                mxstep=_MAX_STEPS_PER_SAMPLE,
+                h0=first_step,
+            )
+        if first_step or t.size < 2 or info["nst"][0] > 0 or info["tcur"][0] >= t[1]:
+            break
+        # no step taken: LSODA's first (non-stiff) step was too large for a loop this fast
+        scale = float(np.max(np.sum(np.abs(jacobian(float(t[0]), y0)), axis=1)))
+        if not 0 < scale < math.inf:
+            break
+        first_step = _FIRST_STEP_SHARE / scale
     seconds = time.perf_counter() - start
     reached = info["tcur"] >= t[1:]
     calls = t.size - 1 if reached.all() else int(np.argmin(reached)) + 1

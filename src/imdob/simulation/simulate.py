@@ -74,7 +74,7 @@ import dataclasses
 import io
 import math
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -106,6 +106,9 @@ TORQUE_SCALE = 10.0
 MIN_SAMPLES_PER_PERIOD = 8
 #: Periods of the fastest internal-model frequency the horizon may hold.
 MAX_PERIODS = 100_000
+
+#: Limits no finite value leaves: those of a loop whose evaluations are not checked.
+_UNCHECKED = RunLimits(*(3 * (float(np.finfo(float).max),)))
 
 #: ``SimulationResult.status`` -> outcome (SciPy's convention: 0 finished, negative failed).
 STATUSES: dict[int, str] = {0: "finished", -1: "failed", -2: "diverged", -3: "stopped"}
@@ -617,21 +620,41 @@ def simulate(
     plant, model = scenario.arm(run_choice.arm), scenario.arm("nominal")
     fast = FAST_PATHS.get((type(plant), None if observer is None else observer.name))
     closed_loop = fast if fast is not None and type(model) is type(plant) else GenericClosedLoop
-    loop = closed_loop(
-        plant,
-        observer,
-        model,
-        scenario.kp,
-        scenario.kd,
-        scenario.reference,
-        disturbance,
-        limits=limits,
+    loop, free = (
+        closed_loop(
+            plant,
+            observer,
+            model,
+            scenario.kp,
+            scenario.kd,
+            scenario.reference,
+            disturbance,
+            limits=bounds,
+        )
+        for bounds in (limits, _UNCHECKED)
     )
     grid = scenario.time_grid
     y0 = loop.initial_state(np.array(scenario.q0), np.array(scenario.dq0))
-    guard = _Guard(loop, max_seconds)
     atol_vector = atol * loop.tolerance_scale(torque_scale)
-    run = integrate(guard.rhs, guard.jacobian, y0, grid, rtol, atol_vector, method)
+    _check_time_scale(loop.jacobian(float(grid[0]), y0), scenario.t_final)
+    deadline = time.perf_counter() + max_seconds
+    guard = _Guard(loop, free, max_seconds, deadline)
+    while True:
+        run = integrate(guard.rhs, guard.jacobian, y0, grid, rtol, atol_vector, method)
+        if not guard.suspect:
+            break
+        # an evaluation left the limits: a trial step of the integrator, or the solution? The
+        # same run unchecked up to the next grid sample tells (the same steps up to there)
+        assert guard.stop is not None
+        k = min(max(int(np.searchsorted(grid, guard.stop[1])), 1), grid.size - 1)
+        trial = _Guard(loop, free, max_seconds, deadline, t_grace=math.inf)
+        confirm = integrate(trial.rhs, trial.jacobian, y0, grid[: k + 1], rtol, atol_vector, method)
+        if trial.stop is not None or k == grid.size - 1 or _violation(loop, grid, confirm):
+            guard, run = trial, confirm
+            break
+        guard = _Guard(
+            loop, free, max_seconds, deadline, t_grace=float(grid[k])
+        )  # later than before
     status, t_failure, message = _outcome(guard, run, grid, scenario.t_final, method)
     torque_atol = atol * torque_scale if loop.n_obs else None
     stats = SolverStats(
@@ -644,8 +667,7 @@ def simulate(
     rows = run.rows if t_failure is None else min(run.rows, samples_until(grid, t_failure))
     data = loop.from_error_coordinates(grid[:rows], run.Y[:, :rows])
     # a sample outside the limits between two evaluations of f is earlier evidence
-    n = data["e"].shape[0]
-    found = loop.limits.first_violation(data["e"], run.Y[n : 2 * n, :rows], data["tau"])
+    found = _violation(loop, grid, run, rows, data)
     if found is not None:
         rows, reason = found
         status, t_failure = DIVERGED, float(grid[rows])
@@ -670,43 +692,81 @@ def simulate(
     )
 
 
+def _check_time_scale(jacobian: np.ndarray, t_final: float) -> None:
+    """Refuse a loop whose fastest mode the integrator cannot step at near ``t_final``.
+
+    A step of the fastest mode's time scale ``1 / |lambda|max`` (``lambda`` the eigenvalues of
+    ``df/dy`` at the initial state) must change ``t`` in double precision up to ``t_final``:
+    ``|lambda|max * t_final * eps < 1`` (for the proposed observer on the paper's arm
+    ``|lambda|max = 345 / sigma``: sigma above 7.7e-13 for ``t_final = 10`` s). Below it LSODA
+    fails or spends its budget on the transient (measured at sigma = 1e-14).
+
+    Raises
+    ------
+    InputError
+        The rule does not hold.
+    """
+    if not np.all(np.isfinite(jacobian)):
+        return  # the run reports the state that is not finite
+    fastest = float(np.max(np.abs(np.linalg.eigvals(jacobian)), initial=0.0))
+    eps = float(np.finfo(float).eps)
+    if fastest * t_final * eps >= 1:
+        raise InputError.rule(
+            "the fastest closed-loop mode's time scale 1 / |lambda|max",
+            f"exceed eps * t_final = {eps * t_final:.3g} s (so that the integrator can step at "
+            "it over the horizon; sigma, mu or the gains set it)",
+            float(f"{1 / fastest:.3g}"),
+        )
+
+
 # ---------------------------------------------------------------------------- integration
 class _Guard:
     """``f`` and ``df/dy`` of a loop that stop the run at the first evaluation outside its limits
     or past the budget: the time and reason are kept in ``stop`` and every later evaluation
-    returns NaN (module docstring)."""
+    returns NaN (module docstring).
 
-    def __init__(self, loop: FusedClosedLoop | GenericClosedLoop, max_seconds: float) -> None:
-        self.loop = loop
+    Up to ``t_grace`` the evaluations are those of ``free``, the same loop with limits no
+    finite value leaves: there the integrator's rejected trial states go unchecked.
+    ``suspect`` says that the run was stopped by a value outside the limits, which the
+    solution (the grid samples) has to confirm.
+    """
+
+    def __init__(
+        self,
+        loop: FusedClosedLoop | GenericClosedLoop,
+        free: FusedClosedLoop | GenericClosedLoop,
+        max_seconds: float,
+        deadline: float,
+        t_grace: float = -math.inf,
+    ) -> None:
+        self.loops = (loop, free)
         self.max_seconds = max_seconds
-        self.deadline: float | None = None  # set by the first evaluation
+        self.deadline = deadline
+        self.t_grace = t_grace
         self.stop: tuple[int, float, str] | None = None
+        self.suspect = False
         self._nan = np.full(loop.n_states, np.nan)
         self._nan_jacobian = np.full((loop.n_states, loop.n_states), np.nan)
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         """``f(t, y)``, or NaN once stopped."""
-        return self._call(self.loop.rhs, t, y, self._nan)
+        return self._call("rhs", t, y, self._nan)
 
     def jacobian(self, t: float, y: np.ndarray) -> np.ndarray:
         """``df/dy (t, y)``, or NaN once stopped."""
-        return self._call(self.loop.jacobian, t, y, self._nan_jacobian)
+        return self._call("jacobian", t, y, self._nan_jacobian)
 
-    def _call(
-        self, f: Callable[..., np.ndarray], t: float, y: np.ndarray, nan: np.ndarray
-    ) -> np.ndarray:
+    def _call(self, name: str, t: float, y: np.ndarray, nan: np.ndarray) -> np.ndarray:
         if self.stop is None and self._running(t):
             try:
-                return f(t, y)
+                loop = self.loops[1] if t <= self.t_grace else self.loops[0]
+                return getattr(loop, name)(t, y)
             except (ArithmeticError, ValueError) as exc:
                 self._diverged(t, exc)
         return nan
 
     def _running(self, t: float) -> bool:
-        now = time.perf_counter()
-        if self.deadline is None:
-            self.deadline = now + self.max_seconds
-        if now <= self.deadline:
+        if time.perf_counter() <= self.deadline:
             return True
         self.stop = (STOPPED, t, "")
         return False
@@ -714,8 +774,25 @@ class _Guard:
     def _diverged(self, t: float, exc: Exception) -> None:
         if isinstance(exc, DivergenceError):
             self.stop = (DIVERGED, exc.t, exc.reason)
+            self.suspect = True
         else:  # overflow or a math domain error: a state is not finite
             self.stop = (DIVERGED, t, f"a state is not finite ({exc})")
+
+
+def _violation(
+    loop: FusedClosedLoop | GenericClosedLoop,
+    grid: np.ndarray,
+    run: Integration,
+    rows: int | None = None,
+    data: dict[str, np.ndarray] | None = None,
+) -> tuple[int, str] | None:
+    """The first of the first ``rows`` (default ``run.rows``) grid samples of ``run`` outside
+    the loop's limits (:meth:`~imdob.simulation.closed_loop.RunLimits.first_violation`)."""
+    rows = run.rows if rows is None else rows
+    if data is None:
+        data = loop.from_error_coordinates(grid[:rows], run.Y[:, :rows])
+    n = data["e"].shape[0]
+    return loop.limits.first_violation(data["e"], run.Y[n : 2 * n, :rows], data["tau"])
 
 
 def _outcome(
