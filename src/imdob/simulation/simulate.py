@@ -44,6 +44,11 @@ evaluation outside the limits or past the budget, records the time and the reaso
 then on returns NaN. Both integrators then end within a step (a NaN step is accepted or fails),
 every sample written after that is NaN, and the result keeps the grid samples before it. An
 exception would end :func:`~scipy.integrate.odeint` too, but it discards every sample computed.
+A value outside the limits may be a trial state the integrator would have rejected (LSODA's
+first Adams step at sigma = 1.5e-8 meets ``|tau1| > 1e5`` at t = 2.1e-8 s; the solution stays
+below 34 N m), so the verdict comes from the solution: the run is repeated, unchecked, up to
+the next grid sample; a sample outside the limits there is the divergence, else the run goes
+on, unchecked up to that sample.
 
 States are error coordinates (:mod:`imdob.simulation.closed_loop`), so ``atol`` bounds the error
 of the small tracking errors themselves. ``rtol`` and ``atol`` apply to ``e``, ``e'`` and
