@@ -7,7 +7,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from imdob.digital.analysis import digital_analysis
+from imdob.digital.linear import RHO_RESOLUTION, DigitalLoop, sigma_min
 from imdob.errors import InputError
+from imdob.loop.linear import LinearLoop
+from imdob.scenario.digital import DigitalSettings
 from imdob.scenario.model import Scenario, load_scenario
 from imdob.simulation.simulate import simulate
 
@@ -43,3 +47,32 @@ def test_a_genuine_divergence_is_still_found_from_the_samples() -> None:
     """mu = 0.1 at sigma = 0.1 is unstable: the verdict stands, at a grid sample outside."""
     r = simulate(PAPER.replace(mu=0.1, t_final=3.0, samples=3001), "proposed", sigma=0.1)
     assert r.outcome == "diverged" and 0.1 < r.t_failure < 2.0
+
+
+@pytest.mark.parametrize("sample_period", [1e-4, 1e-6, 1e-9, 1e-11, 1e-13, 1e-15, 1e-20])
+def test_digital_verdicts_are_resolved_or_say_why_not(sample_period: float) -> None:
+    """Once every controller was "UNSTABLE (spectral radius 1.0000 > 1)" at Ts = 1e-15 s:
+    rounding of poles 1 - O(Ts lambda). Computed torque and Chen's observer are stable at
+    every rate up to their limits; the proposed one below its limit, 6.6e-6 s."""
+    loop = LinearLoop.from_scenario(PAPER)
+    for controller in ("ct", "chen", "proposed"):
+        dl = DigitalLoop(loop, sample_period, controller=controller)
+        expected = controller != "proposed" or sample_period < 6.6e-6
+        if dl.resolved:
+            assert dl.stable == expected, (controller, dl.spectral_radius)
+        else:
+            assert abs(1 - dl.spectral_radius) < RHO_RESOLUTION and sample_period < 1e-10
+    b = sigma_min(loop, DigitalSettings(sample_period=sample_period))
+    assert b.status in {"found", "unresolved"}
+    if b.status == "unresolved":
+        assert "cannot be resolved in double precision" in b.reason
+    else:
+        # sigma_min grows with Ts (the observer's gain per sample Ts mu / sigma)
+        assert 140 * sample_period < b.value < 160 * sample_period  # measured 151 Ts
+
+
+def test_digital_at_1e_15_s_says_it_cannot_resolve_the_rate() -> None:
+    a = digital_analysis(PAPER, DigitalSettings(sample_period=1e-15), curves=False)
+    assert not a.resolved() and not a.stable()
+    assert "cannot be resolved in double precision" in a.verdict()
+    assert a.limits["proposed"].value == pytest.approx(6.621e-6, rel=1e-3)

@@ -38,8 +38,10 @@ from imdob.digital.linear import (
     Boundary,
     DigitalLoop,
     internal_model_observer,
+    resolved,
     sample_period_limit,
     sigma_min,
+    unresolved_reason,
     with_sigma,
 )
 from imdob.digital.methods import DISCRETIZATIONS
@@ -251,8 +253,15 @@ class DigitalAnalysis:
         return describe(self._observer(controller))
 
     def stable(self, controller: str = "proposed") -> bool:
-        """Whether the discrete loop of ``controller`` is stable at the sample period."""
-        return self.spectral_radius[self._controller(controller)] < 1.0
+        """Whether the discrete loop of ``controller`` is stable at the sample period (``False``
+        also where that cannot be resolved: :meth:`resolved`)."""
+        rho = self.spectral_radius[self._controller(controller)]
+        return rho < 1.0 and resolved(rho)
+
+    def resolved(self, controller: str = "proposed") -> bool:
+        """Whether the spectral radius of ``controller``'s loop can be told from 1
+        (:data:`~imdob.digital.linear.RHO_RESOLUTION`)."""
+        return resolved(self.spectral_radius[self._controller(controller)])
 
     def verdict(self, controller: str = "proposed") -> str:
         """One sentence: stable or not at the rate, and why."""
@@ -261,8 +270,12 @@ class DigitalAnalysis:
         b = self.limits[controller]
         limit = f"limit {b.value:.4g} s ({1 / b.value:.4g} Hz)" if b.value else b.reason
         name = self.name(controller)
+        if not resolved(rho):
+            reason = unresolved_reason(rho, self.settings.sample_period)
+            return f"{name}: {reason}; {limit}"
         if rho < 1:
-            return f"{name}: stable at {rate:g} Hz (spectral radius {rho:.6f}; {limit})"
+            shown = f"{rho:.6f}" if rho < 0.99999 else f"1 - {1 - rho:.3g}"
+            return f"{name}: stable at {rate:g} Hz (spectral radius {shown}; {limit})"
         return f"{name}: UNSTABLE at {rate:g} Hz (spectral radius {rho:.4f} > 1; {limit})"
 
     def to_dict(self) -> dict[str, Any]:

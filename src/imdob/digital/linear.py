@@ -51,6 +51,27 @@ from imdob.scenario.digital import VELOCITY_SOURCES, DigitalSettings
 SCAN_FACTOR = 1.25
 #: Largest ``sigma`` a scan starts from.
 SIGMA_CEILING = 0.999
+#: Smallest ``|1 - rho|`` a verdict rests on. A loop sampled far faster than its dynamics has
+#: poles ``1 - O(Ts lambda)``: on the paper's arm ``1 - rho = 5 Ts`` is exact to 3 digits down
+#: to ``Ts = 1e-12`` s and lost in the rounding of the eigenvalues at ``1e-13`` s (``rho``
+#: then reads above 1 for every controller); below this margin the spectral radius cannot be
+#: told from 1 in double precision (100 times the error measured at ``1e-12``), so
+#: ``Ts |lambda|_slowest`` must exceed about ``1e-10``.
+RHO_RESOLUTION = 1e-10
+
+
+def resolved(rho: float) -> bool:
+    """Whether the spectral radius ``rho`` can be told from 1 (:data:`RHO_RESOLUTION`)."""
+    return not abs(1.0 - rho) < RHO_RESOLUTION
+
+
+def unresolved_reason(rho: float, sample_period: float) -> str:
+    """Why a verdict at ``rho`` is not given, with the rule."""
+    return (
+        f"cannot be resolved in double precision at Ts = {sample_period:.3g} s (spectral radius "
+        f"1 {'-' if rho <= 1 else '+'} {abs(1 - rho):.2g}: |1 - rho| must be >= "
+        f"{RHO_RESOLUTION:g}, that is Ts times the slowest decay rate of the loop)"
+    )
 
 
 def _interconnect(
@@ -256,6 +277,11 @@ class DigitalLoop:
         """Whether :attr:`spectral_radius` is below 1."""
         return self.spectral_radius < 1.0
 
+    @property
+    def resolved(self) -> bool:
+        """Whether :attr:`spectral_radius` can be told from 1 (:func:`resolved`)."""
+        return resolved(self.spectral_radius)
+
     def _output_rows(self, name: str) -> np.ndarray:
         _, Y, names = self._closed
         i = self.n * names.index(name)
@@ -389,7 +415,7 @@ class Boundary:
         The boundary: the largest stable ``Ts`` [s] or the smallest stable ``sigma``. ``0.0``
         for a period limit when the loop is unstable however fast it samples; ``None`` when no
         boundary was found (stable over the whole scan, or no stable ``sigma``).
-    status : {"found", "unstable", "stable"}
+    status : {"found", "unstable", "stable", "unresolved"}
         ``found``; ``unstable`` (no stable value in the scan); ``stable`` (stable over the whole
         scan, the boundary lies beyond it).
     reason : str
@@ -525,6 +551,17 @@ def sample_period_limit(
 
     fast = fast_time_constant(loop, controller)
     floor = fast / 100
+    while not resolved(base.replace(sample_period=floor).spectral_radius):
+        floor *= SCAN_FACTOR  # rounding, not the design: start where rho is resolved
+        count += 1
+        if floor > span * fast:
+            return Boundary(
+                "sample_period",
+                None,
+                "unresolved",
+                unresolved_reason(base.replace(sample_period=floor).spectral_radius, floor),
+                evaluations=count,
+            )
     if f(floor) >= 0:
         return Boundary(
             "sample_period",
@@ -623,7 +660,9 @@ def sigma_boundary(
     """The stable interval of ``build(sigma)`` found scanning ``sigma`` down from 0.999.
 
     ``sigma`` is divided by 1.25 until the loop is stable and on until it is not; both ends of
-    that stable interval are refined by Brent's method on ``log rho``.
+    that stable interval are refined by Brent's method on ``log rho``. A spectral radius that
+    cannot be told from 1 (:func:`resolved`) is no verdict: the scan goes on past it above the
+    interval and ends with status ``"unresolved"`` (and the rule) below it.
 
     Parameters
     ----------
@@ -644,21 +683,37 @@ def sigma_boundary(
         when stable at 0.999).
     """
     floor = max(floor, 1.01 * np.finfo(float).tiny ** (1.0 / nu))
+    T = build(SIGMA_CEILING).sample_period
     count = 0
 
-    def f(sigma: float) -> float:
+    def radius(sigma: float) -> float:
         nonlocal count
         count += 1
-        return _log_radius(build(sigma))
+        return build(sigma).spectral_radius
+
+    def f(sigma: float) -> float:
+        return math.log(radius(sigma))
 
     def refine(a: float, b: float) -> float:
         return float(brentq(f, a, b, xtol=rtol * min(a, b), rtol=rtol))
 
-    T = build(SIGMA_CEILING).sample_period
-    sigma, above, upper = SIGMA_CEILING, None, None
-    while f(sigma) >= 0:  # unstable at the top: look for a stable interval below
-        above, sigma = sigma, sigma / SCAN_FACTOR
+    sigma, above, upper, seen = SIGMA_CEILING, None, None, None
+    while True:  # down to a stable sigma; an unresolved rho is no verdict either way
+        rho = radius(sigma)
+        if resolved(rho) and rho < 1:
+            break
+        above, seen = (sigma, seen) if resolved(rho) else (above, rho)
+        sigma /= SCAN_FACTOR
         if sigma < floor:
+            if seen is not None:  # no stable sigma, but no verdict where rho was unresolved
+                return Boundary(
+                    "sigma",
+                    None,
+                    "unresolved",
+                    f"no sigma in [{floor:.2g}, {SIGMA_CEILING}] is stable at Ts = {T:.6g} s "
+                    f"where the loop {unresolved_reason(seen, T)}",
+                    evaluations=count,
+                )
             return Boundary(
                 "sigma",
                 None,
@@ -679,7 +734,17 @@ def sigma_boundary(
                 upper=upper,
                 evaluations=count,
             )
-        if f(lower) >= 0:
+        rho = radius(lower)
+        if not resolved(rho):
+            return Boundary(
+                "sigma",
+                None,
+                "unresolved",
+                f"stable down to sigma = {sigma:.3g}; below, {unresolved_reason(rho, T)}",
+                upper=upper,
+                evaluations=count,
+            )
+        if rho >= 1:
             value = refine(lower, sigma)
             return Boundary(
                 "sigma",
