@@ -7,10 +7,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from imdob.cli import main
 from imdob.digital.analysis import digital_analysis
 from imdob.digital.linear import RHO_RESOLUTION, DigitalLoop, sigma_min
 from imdob.errors import InputError
 from imdob.loop.linear import LinearLoop
+from imdob.loop.margins import loop_margins
 from imdob.scenario.digital import DigitalSettings
 from imdob.scenario.model import Scenario, load_scenario
 from imdob.simulation.simulate import simulate
@@ -76,3 +78,30 @@ def test_digital_at_1e_15_s_says_it_cannot_resolve_the_rate() -> None:
     assert not a.resolved() and not a.stable()
     assert "cannot be resolved in double precision" in a.verdict()
     assert a.limits["proposed"].value == pytest.approx(6.621e-6, rel=1e-3)
+
+
+# the central difference of |1 + L|^2 in the stability margin overflows far above the fast loop
+@pytest.mark.filterwarnings("ignore:overflow encountered in multiply:RuntimeWarning")
+@pytest.mark.parametrize("sigma", [1e-3, 1e-8, 1e-15, 1e-30, 1e-38, 1e-40, 1e-43])
+def test_loop_verdicts_agree_and_the_margins_do_not_depend_on_sigma(sigma: float) -> None:
+    """The verdict (closed-loop poles) is stable at every sigma the loop accepts (down to
+    1.1e-44 for nu = 7); the margins of the fast loop are sigma-free (GM 0.4725, PM 98.85 deg
+    on joint 1), or not determined with the reason, never a number made up by rounding."""
+    loop = LinearLoop.from_scenario(PAPER.replace(sigma=sigma)).joint(0)
+    m = loop_margins(loop, "proposed")[0]
+    assert m.stable
+    if m.notes:
+        assert np.isnan(m.gain_margin) and "not representable" in m.notes[0]
+        assert sigma < 1e-39  # issue 23, open: the contour of L overflows below about 1e-39
+    else:
+        assert m.gain_margin == pytest.approx(0.47247, rel=1e-4)
+        assert m.phase_margin == pytest.approx(98.8477, rel=1e-4)
+
+
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")
+def test_loop_command_says_why_margins_are_missing(capsys) -> None:
+    """Once "gain margin inf, phase margin inf" at sigma = 1e-40, as if no crossover existed."""
+    assert main(["loop", "--sigma", "1e-40"]) == 0
+    out = capsys.readouterr().out
+    assert "gain and phase margins not determined" in out
+    assert "L is not representable in double precision" in out and "margin inf" not in out

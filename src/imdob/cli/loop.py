@@ -186,11 +186,18 @@ def _text(d: dict, files: list[str]) -> str:
     )
     for obs, r in d["admissible_scale"].items():
         lines.append(f"  {labels[obs]:<{width}}{_scale(r)}")
-    lines += [
+    scope = " (coupled loop-at-a-time, tau_r frozen)" if coupled else " (tau_r frozen)"
+    unresolved = [m["notes"][0] for m in d["margins"]["proposed L"] if _undetermined(m)]
+    margin_line = (
         f"gain margin {_f(d['gain_margin'], '.4g')} ({_f(d['gain_margin_db'], '.2f')} dB; "
         "python-control convention, < 1 = gain-reduction margin), "
-        f"phase margin {_f(d['phase_margin'], '.2f')} deg"
-        + (" (coupled loop-at-a-time, tau_r frozen)" if coupled else " (tau_r frozen)"),
+        f"phase margin {_f(d['phase_margin'], '.2f')} deg{scope}"
+    )
+    if d["gain_margin"] is None and unresolved:
+        reason = unresolved[0].removeprefix("Nyquist count not determined: ")
+        margin_line = f"gain and phase margins not determined{scope}: {reason}"
+    lines += [
+        margin_line,
         "",
         "loop (proposed, L = C m-bar F / m)      GM       PM [deg]  wc [rad/s]  "
         "L closed                   whole loop",
@@ -203,10 +210,13 @@ def _text(d: dict, files: list[str]) -> str:
             where = where.replace("(diagonal, SISO)", "alone (decoupled SISO)")
         inner = f"{'stable' if m['stable'] else 'UNSTABLE'} ({_nyquist(m)})"
         whole = f"{'stable' if full['stable'] else 'UNSTABLE'} ({_nyquist(full)})"
-        lines.append(
-            f"  {where:<36} {_f(m['gain_margin'], '<8.4g')} {_f(m['phase_margin'], '<9.2f')} "
-            f"{_f(m['gain_crossover'], '<11.4g')} {inner:<26} {whole}"
+        numbers = (
+            f"{_f(m['gain_margin'], '<8.4g')} {_f(m['phase_margin'], '<9.2f')} "
+            f"{_f(m['gain_crossover'], '<11.4g')}"
         )
+        if _undetermined(m):
+            numbers = f"{'-':<8} {'-':<9} {'-':<11}"
+        lines.append(f"  {where:<36} {numbers} {inner:<26} {whole}")
     lines.append(
         "  verdicts from each closed loop's poles: 'L closed' with tau_r frozen, 'whole loop' "
         "with computed torque" + ("; joint rows are the decoupled joint alone" if coupled else "")
@@ -269,6 +279,12 @@ def _scale(r: dict) -> str:
         f"s < {r['admissible']:.4g} (first pole crossing into Re >= 0, bracketed to "
         f"{r['rtol']:.0e}); the actual arm (s = 1) is {inside}"
     )
+
+
+def _undetermined(m: dict[str, Any]) -> bool:
+    """Whether the margins of a row could not be computed (NaN, ``None`` in JSON like an
+    infinite margin): its contour did not resolve, and its notes say why."""
+    return m["nyquist_count"] is None and m["gain_margin"] is None and bool(m["notes"])
 
 
 def _f(x: float | None, spec: str) -> str:
