@@ -657,9 +657,8 @@ def simulate(
         if trial.stop is not None or k == grid.size - 1 or _violation(loop, grid, confirm):
             guard, run = trial, confirm
             break
-        guard = _Guard(
-            loop, free, max_seconds, deadline, t_grace=float(grid[k])
-        )  # later than before
+        # go on, unchecked up to that sample (each round reaches a later one)
+        guard = _Guard(loop, free, max_seconds, deadline, t_grace=float(grid[k]))
     status, t_failure, message = _outcome(guard, run, grid, scenario.t_final, method)
     torque_atol = atol * torque_scale if loop.n_obs else None
     stats = SolverStats(
