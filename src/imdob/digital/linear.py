@@ -710,8 +710,8 @@ def sigma_boundary(
                     "sigma",
                     None,
                     "unresolved",
-                    f"no sigma in [{floor:.2g}, {SIGMA_CEILING}] is stable at Ts = {T:.6g} s "
-                    f"where the loop {unresolved_reason(seen, T)}",
+                    f"no sigma in [{floor:.2g}, {SIGMA_CEILING}] is shown stable: where it is not "
+                    f"unstable, the loop {unresolved_reason(seen, T)}",
                     evaluations=count,
                 )
             return Boundary(
