@@ -160,11 +160,14 @@ def test_a_design_that_does_not_work_is_a_result(capsys):
     assert "note: closed loop with the proposed observer is UNSTABLE" in out
 
 
-def test_tiny_sigma_declines_the_nyquist_check_with_a_reason(capsys):
+def test_tiny_sigma_keeps_the_nyquist_check(capsys):
+    """Once declined ("not representable") at sigma = 1e-40; issue 23: 1 - Q_chi as a product of
+    ratios stays representable down to the smallest sigma accepted."""
     code, out, err = run(capsys, "loop", "--sigma", "1e-40", "--json")
     assert code == 0 and err == ""
     data = json.loads(out)
     assert data["verdict"]["proposed"]["stable"] is True
-    assert data["verdict"]["proposed"]["nyquist_agrees"] is None
-    assert any("not representable in double precision" in n for n in data["notes"])
+    assert data["verdict"]["proposed"]["nyquist_agrees"] is True
+    assert not any("not representable in double precision" in n for n in data["notes"])
+    assert data["gain_margin"] == pytest.approx(0.5523, rel=1e-3)
     assert data["verdict"]["chen"]["nyquist_agrees"] is True  # Chen's loop has no sigma

@@ -257,13 +257,14 @@ def test_the_slow_poles_stay_resolved(sweep):
             assert abs(m.max_real_pole + 5.0) < 5 * sigma
 
 
-def test_extreme_sigma_declines_the_nyquist_check_but_keeps_the_verdict():
-    """sigma = 1e-40 (allowed: sigma^nu = 1e-280 is normal): |s|^nu overflows on the contour, so
-    margins and counts are declined with a note; the poles still decide (-5 1/s)."""
+def test_extreme_sigma_keeps_the_nyquist_check_and_the_verdict():
+    """sigma = 1e-40 (allowed: sigma^nu = 1e-280 is normal): |s|^nu overflows on the contour,
+    but 1 - Q_chi is a product of ratios that tend to 1 (issue 23), so margins and counts are
+    those of any sigma (the fast loop's, scaled by 1 / sigma); the poles decide (-5 1/s)."""
     loop = LinearLoop.from_scenario(PAPER.replace(sigma=1e-40))
     (m,) = loop_margins(loop.joint(0), outer=True)
-    assert m.stable and m.nyquist_agrees is None and m.nyquist_count is None
-    assert "not representable in double precision" in m.notes[0]
+    assert m.stable and m.nyquist_agrees and m.nyquist_count == 0 and not m.notes
+    assert m.gain_margin == pytest.approx(0.47247, rel=1e-4)
     assert abs(m.max_real_pole + 5.0) < 1e-12
 
 

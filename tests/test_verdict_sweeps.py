@@ -80,28 +80,22 @@ def test_digital_at_1e_15_s_says_it_cannot_resolve_the_rate() -> None:
     assert a.limits["proposed"].value == pytest.approx(6.621e-6, rel=1e-3)
 
 
-# the central difference of |1 + L|^2 in the stability margin overflows far above the fast loop
-@pytest.mark.filterwarnings("ignore:overflow encountered in multiply:RuntimeWarning")
-@pytest.mark.parametrize("sigma", [1e-3, 1e-8, 1e-15, 1e-30, 1e-38, 1e-40, 1e-43])
+@pytest.mark.parametrize("sigma", [1e-3, 1e-8, 1e-15, 1e-30, 1e-39, 1e-40, 1e-43, 1.2e-44])
 def test_loop_verdicts_agree_and_the_margins_do_not_depend_on_sigma(sigma: float) -> None:
     """The verdict (closed-loop poles) is stable at every sigma the loop accepts (down to
-    1.1e-44 for nu = 7); the margins of the fast loop are sigma-free (GM 0.4725, PM 98.85 deg
-    on joint 1), or not determined with the reason, never a number made up by rounding."""
+    1.1e-44 for nu = 7), and the margins of the fast loop are sigma-free (GM 0.4725, PM 98.85
+    deg on joint 1). Once "inf" below sigma = 1e-39: ``1 - Q_chi`` overflowed (inf / inf) on
+    the top of the band, ``|s|^7 > 1e308``."""
     loop = LinearLoop.from_scenario(PAPER.replace(sigma=sigma)).joint(0)
     m = loop_margins(loop, "proposed")[0]
-    assert m.stable
-    if m.notes:
-        assert np.isnan(m.gain_margin) and "not representable" in m.notes[0]
-        assert sigma < 1e-39  # issue 23, open: the contour of L overflows below about 1e-39
-    else:
-        assert m.gain_margin == pytest.approx(0.47247, rel=1e-4)
-        assert m.phase_margin == pytest.approx(98.8477, rel=1e-4)
+    assert m.stable and not m.notes
+    assert m.gain_margin == pytest.approx(0.47247, rel=1e-4)
+    assert m.phase_margin == pytest.approx(98.8477, rel=1e-4)
+    assert m.gain_crossover * sigma == pytest.approx(8.128, rel=1e-3)  # the fast loop's
 
 
-@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")
-def test_loop_command_says_why_margins_are_missing(capsys) -> None:
-    """Once "gain margin inf, phase margin inf" at sigma = 1e-40, as if no crossover existed."""
-    assert main(["loop", "--sigma", "1e-40"]) == 0
-    out = capsys.readouterr().out
-    assert "gain and phase margins not determined" in out
-    assert "L is not representable in double precision" in out and "margin inf" not in out
+def test_loop_command_margins_at_the_smallest_sigmas(capsys) -> None:
+    for sigma in ("1e-40", "1.2e-44"):
+        assert main(["loop", "--sigma", sigma]) == 0
+        out = capsys.readouterr().out
+        assert "gain margin 0.5523 (-5.16 dB" in out and "phase margin 89.42 deg" in out

@@ -539,8 +539,9 @@ def _stability_margin(L: LoopFunction, contour: _Contour) -> tuple[float, float]
         x = np.atleast_1d(np.asarray(x, dtype=float))
         h = 1e-6 * x
         n, d = L.factors(1j * np.concatenate([x, x + h, x - h]))
-        value = (n / d).reshape(3, -1)
-        return (np.conj(1 + value[0]) * (value[1] - value[2])).real / h
+        with np.errstate(over="ignore", invalid="ignore"):  # |L| -> inf at a pole: NaN, no minimum
+            value = (n / d).reshape(3, -1)
+            return (np.conj(1 + value[0]) * (value[1] - value[2])).real / h
 
     rising = slope(w) > 0
     best = (np.inf, np.nan)
@@ -603,7 +604,7 @@ def margins(
             f"Nyquist count Z = N + P = {Z} disagrees with the closed-loop poles ({poles.unstable} "
             f"in Re >= 0, max Re {poles.max_real:.3g} 1/s); the verdict is the poles'"
         )
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # |L| beyond 1e308
         response = np.concatenate(contour.N) / np.concatenate(contour.D)
     return Margins(
         label=L.label,

@@ -527,14 +527,19 @@ class InternalModel:
         and keeps full relative accuracy near them (no cancellation of ``1 - Q``).
         """
         s = np.asarray(s, dtype=complex)
-        numerator = np.ones_like(s)
+        # p_alpha(sigma s) / sigma^nu = prod (s - r / sigma). Each factor of D is divided by as
+        # many of these as its degree: the ratios tend to 1 at large |s|, where the products
+        # themselves overflow (|s|^nu > 1e308: |s| > 1e44 for nu = 7, the band of the margins
+        # at sigma = 1e-40).
+        roots = [r / self.sigma for r in self.alpha_poles]
+        value = np.ones_like(s)
         for w in self.disturbance.frequencies:
-            numerator = numerator * (s if w == 0.0 else (s * s + w * w))
-        # p_alpha(sigma s) / sigma^nu = prod (s - r / sigma): product form avoids overflow.
-        denominator = np.ones_like(s)
-        for r in self.alpha_poles:
-            denominator = denominator * (s - r / self.sigma)
-        return numerator / denominator
+            factor = [s] if w == 0.0 else [s - 1j * w, s + 1j * w]
+            for f in factor:
+                value = value * (f / (s - roots.pop(0)) if roots else f)
+        for r in roots:
+            value = value / (s - r)
+        return value
 
     def q(self, s: complex | np.ndarray) -> np.ndarray:
         """``Q_chi(s)`` evaluated from the scaled realization."""
