@@ -12,7 +12,8 @@ samples it on the scenario's uniform grid and returns a :class:`SimulationResult
 does not work is a result too: its ``status`` says how it ended (SciPy's ``OdeResult``
 convention), its arrays hold what was computed up to then.
 
-Statuses (:data:`~imdob.simulation.metrics.STATUSES`): ``0`` finished (reached ``t_final``); ``-1`` failed (the
+Statuses (:data:`~imdob.simulation.metrics.STATUSES`): ``0`` finished (reached
+``t_final``); ``-1`` failed (the
 integrator gave up, with its message); ``-2`` diverged (a state left the physical
 :class:`~imdob.simulation.closed_loop.RunLimits`: tracking error beyond two turns, rate error
 beyond 1e3 rad/s, torque beyond 1e5 N m, or a value that is not finite); ``-3`` stopped (the
@@ -210,7 +211,8 @@ class SimulationResult(RunStatus):
         ``z`` ``(n, K)``; empty for computed torque.
     solver : SolverStats
     status : int
-        A key of :data:`~imdob.simulation.metrics.STATUSES`: 0 finished, -1 failed, -2 diverged, -3 stopped.
+        A key of :data:`~imdob.simulation.metrics.STATUSES`: 0 finished, -1 failed, -2
+        diverged, -3 stopped.
     message : str
         How the run ended, one sentence (time and quantity for a failure).
     t_failure : float or None
