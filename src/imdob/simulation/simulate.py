@@ -12,11 +12,12 @@ samples it on the scenario's uniform grid and returns a :class:`SimulationResult
 does not work is a result too: its ``status`` says how it ended (SciPy's ``OdeResult``
 convention), its arrays hold what was computed up to then.
 
-Statuses (:data:`~imdob.simulation.metrics.STATUSES`): ``0`` finished (reached
-``t_final``); ``-1`` failed (the integrator gave up, with its message); ``-2`` diverged (a
-state left the physical :class:`~imdob.simulation.closed_loop.RunLimits`: tracking error beyond two turns, rate error
-beyond 1e3 rad/s, torque beyond 1e5 N m, or a value that is not finite); ``-3`` stopped (the
-run used its wall-time budget ``max_seconds``, default :data:`DEFAULT_MAX_SECONDS`). Each
+Statuses (:data:`~imdob.simulation.metrics.STATUSES`): ``0`` finished (reached ``t_final``);
+``-1`` failed (the integrator gave up, with its message); ``-2`` diverged (a state left the
+physical :class:`~imdob.simulation.closed_loop.RunLimits`: tracking error beyond two turns,
+rate error beyond 1e3 rad/s, torque beyond 1e5 N m, or a value that is not finite); ``-3``
+stopped (the run used its wall-time budget ``max_seconds``, default
+:data:`DEFAULT_MAX_SECONDS`). Each
 failure carries the time it was detected (``t_failure``) and which quantity.
 
 What a run can resolve is checked before any work (:func:`check_resolution`, the rule of
