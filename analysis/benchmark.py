@@ -1045,6 +1045,78 @@ def section_robot(options: Options) -> list[Row]:
     return rows
 
 
+def section_physics(options: Options) -> list[Row]:
+    """10 s of the Panda at 1 kHz on MuJoCo (computed torque from Pinocchio each period, the
+    scenario's gains, from 0.1 rad off the home posture back to it), per integrator, beside the
+    same loop on an RK4 of Pinocchio's forward dynamics (the sampled-data simulation's plant
+    step). Needs the ``physics`` extra."""
+    try:
+        import mujoco  # noqa: F401
+    except ImportError:
+        return [Row("physics", "MuJoCo not installed (pip install imdob[physics])", None, "")]
+    from imdob.scenario.model import robot_scenario
+
+    scenario = robot_scenario("panda").replace(engine="mujoco")
+    model = scenario.arm("nominal")
+    n, T, periods = model.n, 1e-3, 10_000
+    q0 = np.array(scenario.q0)
+
+    def law(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+        v = scenario.kp * (q0 - q) - scenario.kd * dq
+        return model.inertia(q) @ v + model.bias(q, dq)
+
+    def mujoco_run(integrator: str) -> Callable[[], np.ndarray]:
+        arm = scenario.mujoco_arm(T / 10, integrator)
+
+        def run() -> np.ndarray:
+            q, dq = q0 + 0.1, np.zeros(n)
+            for _ in range(periods):
+                q, dq = arm.step(q, dq, law(q, dq), T)
+            return q
+
+        return run
+
+    def rk4_run() -> np.ndarray:
+        plant = scenario.arm("actual")
+        q, dq, h = q0 + 0.1, np.zeros(n), T / 10
+        for _ in range(periods):
+            u = law(q, dq)
+            for _ in range(10):
+                k1q, k1v = dq, plant.acceleration(q, dq, u)
+                k2q, k2v = (
+                    dq + h / 2 * k1v,
+                    plant.acceleration(q + h / 2 * k1q, dq + h / 2 * k1v, u),
+                )
+                k3q, k3v = (
+                    dq + h / 2 * k2v,
+                    plant.acceleration(q + h / 2 * k2q, dq + h / 2 * k2v, u),
+                )
+                k4q, k4v = dq + h * k3v, plant.acceleration(q + h * k3q, dq + h * k3v, u)
+                q = q + h / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
+                dq = dq + h / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+        return q
+
+    rows = []
+    sec_rk4, q_rk4 = median_time(rk4_run, options.repeat)
+    rows.append(
+        Row("physics", "Panda 10 s at 1 kHz, RK4 of Pinocchio (10 steps/period)", sec_rk4, "")
+    )
+    for integrator in ("implicitfast", "RK4"):
+        sec, q = median_time(mujoco_run(integrator), options.repeat)
+        dev = float(np.max(np.abs(q - q_rk4)))
+        rows.append(
+            Row(
+                "physics",
+                f"Panda 10 s at 1 kHz on MuJoCo, {integrator} (10 steps/period)",
+                sec,
+                f"max |q - q_RK4(Pinocchio)| at 10 s {dev:.2g} rad; {sec / sec_rk4:.2f}x the RK4 "
+                "time (target < 2 s)",
+                sec < 2.0,
+            )
+        )
+    return rows
+
+
 SECTIONS: dict[str, Callable[[Options], list[Row]]] = {
     "simulation": section_simulation,
     "accuracy": section_accuracy,
@@ -1056,6 +1128,7 @@ SECTIONS: dict[str, Callable[[Options], list[Row]]] = {
     "campaign": section_campaign,
     "digital": section_digital,
     "robot": section_robot,
+    "physics": section_physics,
 }
 
 
