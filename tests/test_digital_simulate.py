@@ -361,3 +361,19 @@ def test_run_figure_has_a_panel_per_joint(three_link):
     assert titles == ["joint1", "joint2", "joint3"]
     paper = simulate_digital(SHORT, DigitalSettings(), "ct", t_final=0.05)
     assert len(paper.plot().axes) == 2
+
+
+@pytest.mark.parametrize("observer", ["dob", "eso"])
+def test_new_observers_limit_is_confirmed_on_the_nonlinear_arm(observer):
+    """The linear sample-period limit of the DOB and the ESO (7.3 ms and 9.0 ms on the paper
+    arm) checked by a second route: the sampled-data run on the nonlinear arm finishes at 0.8x
+    the limit and diverges at 1.25x, as for the proposed observer."""
+    settings = DigitalSettings()
+    limit = sample_period_limit(LinearLoop.from_scenario(PAPER), settings, observer).value
+    below = simulate_digital(
+        PAPER, dataclasses.replace(settings, sample_period=0.8 * limit), observer
+    )
+    above = simulate_digital(
+        PAPER, dataclasses.replace(settings, sample_period=1.25 * limit), observer
+    )
+    assert below.outcome == "finished" and above.outcome == "diverged"
