@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import NullFormatter
 
 from imdob._style import LEGEND
 from imdob.errors import InputError
@@ -138,6 +139,7 @@ def plot_sweep(sweep: SigmaSweep, ax: Axes | None = None, kind: str = "ss_max_er
         for i, lim in enumerate(sweep.settings.torque_limits):
             ax.axhline(lim, color="0.4", lw=0.8, ls="-.", label="torque limits" if i == 0 else None)
     ax.set_xscale("log")
+    ax.xaxis.set_minor_formatter(NullFormatter())  # minor labels ran into each other
     values = [max(getattr(p, kind)) for p in sweep.points if getattr(p, kind)]
     if kind in ("ss_max_error", "rms_torque_noise") and any(v > 0 for v in values):
         ax.set_yscale("log")
@@ -158,7 +160,8 @@ def plot_sweep(sweep: SigmaSweep, ax: Axes | None = None, kind: str = "ss_max_er
 
 
 def sweep_figure(sweep: SigmaSweep) -> Figure:
-    """The four panels of :func:`plot_sweep`, with the rate and sensors in the title.
+    """The panels of :func:`plot_sweep` (the torque-noise panel only when there is noise), one
+    shared sigma axis and one legend, with the rate and sensors in the title.
 
     Parameters
     ----------
@@ -168,9 +171,16 @@ def sweep_figure(sweep: SigmaSweep) -> Figure:
     -------
     matplotlib.figure.Figure
     """
-    fig = Figure(figsize=(10.0, 7.0), layout="constrained")
-    for ax, kind in zip(fig.subplots(2, 2).ravel(), SWEEP_KINDS, strict=True):
+    noise = any(p.rms_torque_noise and max(p.rms_torque_noise) > 0 for p in sweep.points)
+    kinds = [k for k in SWEEP_KINDS if noise or k != "rms_torque_noise"]  # no empty panel
+    fig = Figure(figsize=(10.0, 7.0 if len(kinds) == 4 else 4.4), layout="constrained")
+    shape = (2, 2) if len(kinds) == 4 else (1, len(kinds))
+    axes = fig.subplots(*shape, sharex=True, squeeze=False).ravel()
+    for ax, kind in zip(axes, kinds, strict=True):
         plot_sweep(sweep, ax, kind)
+        ax.get_legend().remove()  # one legend for the figure, below the panels
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=3, **LEGEND)
     s = sweep.settings
     fig.suptitle(
         f"σ sweep at {s.sample_rate:g} Hz ({s.method}, delay {s.delay}, "
