@@ -83,3 +83,18 @@ def test_section_for_a_urdf_arm_runs_the_check_and_says_what_it_skipped(tmp_path
     assert cost["seconds"] == pytest.approx(cost["runs"] * 20001 * 120e-6) and cost["seconds"] > 30
     assert set(part.figures) == {"digital_limits"} and "sweep" not in part.data
     json.dumps(to_jsonable(part.data), allow_nan=False)
+
+
+def test_sweep_figure_is_readable():
+    """digital_sweep.png (issue 22): tick labels do not overlap, no empty panel (the noise
+    panel is left out with exact sensors), one legend for the figure."""
+    from figure_checks import figure_problems  # tests/ is on the path (pytest's rootdir)
+
+    from imdob.digital import figures
+    from imdob.digital.tradeoff import sigma_sweep
+    from imdob.scenario.model import load_scenario
+
+    sweep = sigma_sweep(load_scenario(), DigitalSettings(), [0.137, 0.23, 0.386], t_final=1.0)
+    fig = figures.sweep_figure(sweep)
+    assert figure_problems(fig, legends=1) == []
+    assert len(fig.axes) == 3
