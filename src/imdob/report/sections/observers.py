@@ -19,6 +19,7 @@ from imdob.loop.poles import InertiaScale
 from imdob.report.document import Paragraph, Table
 from imdob.report.sections.common import SectionOutput, fmt, opt
 from imdob.scenario.model import Scenario
+from imdob.simulation.reproduction import PaperReproduction
 from imdob.simulation.simulate import SimulationResult, simulate
 
 
@@ -30,8 +31,9 @@ def observers_section(scenario: Scenario, context: dict[str, Any]) -> SectionOut
     scenario : Scenario
         The study.
     context : dict
-        ``"loop"`` (:class:`~imdob.loop.analysis.LoopAnalysis`) and ``"digital"``
-        (:class:`~imdob.digital.analysis.DigitalAnalysis`) from the earlier sections.
+        ``"loop"`` (:class:`~imdob.loop.analysis.LoopAnalysis`), ``"digital"``
+        (:class:`~imdob.digital.analysis.DigitalAnalysis`) and ``"reproduction"`` (section 5's
+        runs, reused where they are at the scenario's settings) from the earlier sections.
 
     Returns
     -------
@@ -40,8 +42,12 @@ def observers_section(scenario: Scenario, context: dict[str, Any]) -> SectionOut
     loop: LoopAnalysis = context["loop"]
     digital: DigitalAnalysis | None = context.get("digital")
     options = context.get("simulate_options", {})
-    runs = {o.name: simulate(scenario, o, **options) for o in scenario.observers}
-    runs[CT] = simulate(scenario, CT, **options)
+    runs = _earlier_runs(scenario, context.get("reproduction"))
+    for o in scenario.observers:
+        if o.name not in runs:
+            runs[o.name] = simulate(scenario, o, **options)
+    if CT not in runs:
+        runs[CT] = simulate(scenario, CT, **options)
     frequencies = sorted({n.frequency for n in loop.notches})
     rows = []
     data: dict[str, Any] = {}
@@ -140,3 +146,13 @@ def _scale(scale: InertiaScale) -> str:
     if scale.inadmissible is None:
         return f">= {fmt(scale.s_max)} (every scale tested)"
     return f"< {fmt(scale.admissible)}"
+
+
+def _earlier_runs(scenario: Scenario, rep: PaperReproduction | None) -> dict[str, SimulationResult]:
+    """The runs section 5 made at this scenario's own settings (not run twice)."""
+    if rep is None:
+        return {}
+    runs = {CT: rep.ct, "chen": rep.chen}
+    if scenario.sigma in rep.proposed:
+        runs["proposed"] = rep.proposed[scenario.sigma]
+    return runs

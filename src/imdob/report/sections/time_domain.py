@@ -64,7 +64,9 @@ def time_section(scenario: Scenario, context: dict[str, Any]) -> SectionOutput:
         The study.
     context : dict
         Reads the :class:`~imdob.loop.analysis.LoopAnalysis` of section 3 under ``"loop"``
-        and the options of every simulation (``max_seconds``) under ``"simulate_options"``.
+        and the options of every simulation (``max_seconds``) under ``"simulate_options"``;
+        receives the :class:`~imdob.simulation.reproduction.PaperReproduction` under
+        ``"reproduction"``.
 
     Returns
     -------
@@ -76,6 +78,7 @@ def time_section(scenario: Scenario, context: dict[str, Any]) -> SectionOutput:
         rep = reproduce_paper(scenario, **options)
     except SimulationError as exc:  # q-bar did not finish: a result, reported as such
         return _without_nominal(exc, options)
+    context["reproduction"] = rep  # its runs at the scenario's settings, for section 7
     if not rep.paper_arm:
         return robot_time_section(rep)
     raw = _comparison(rep)
