@@ -19,19 +19,6 @@ OKABE_ITO: dict[str, str] = {
 #: Keyword arguments of every ``Axes.legend`` call.
 LEGEND: dict[str, float] = {"fontsize": 8.5, "framealpha": 0.92}
 
-#: Line style of each observer in the loop figures.
-OBSERVER_STYLE: dict[str, dict[str, str]] = {
-    "proposed": {"color": "C0"},
-    "chen": {"color": "C3", "ls": "--"},
-}
-
-#: Legend label of each observer.
-OBSERVER_NAMES: dict[str, str] = {
-    "proposed": "proposed (internal model)",
-    "chen": "Chen et al. [11]",
-}
-
-
 def positive(x: np.ndarray) -> np.ndarray:
     """Magnitudes for log axes: exact zeros and infinities become gaps (NaN)."""
     x = np.abs(np.asarray(x, dtype=complex)).astype(float)
