@@ -1,4 +1,4 @@
-"""Figure style shared by every figure module: legends, the colour-blind-safe palette, magnitudes."""
+"""Figure style shared by every figure module: legends, the colour-blind palette, magnitudes."""
 
 from __future__ import annotations
 
