@@ -733,8 +733,8 @@ def _two_link_proposed(observer: Observer | None, context: DigitalContext) -> La
     outer = _two_link_outer(context)[0]
     method, T, sat = context.method, context.sample_period, context.saturate
     d3, lowpass = context.model.d3, method.lowpass_2x2
-    g = observer.gain
-    Tg = T * g
+    g1, g2 = observer.gains(2).tolist()
+    Tg1, Tg2 = T * g1, T * g2
     ext, dd = internal_model_recursion(observer.internal_model, method, T)
     nu = ext.shape[0] - 1
     row = np.zeros((2, nu + 1))  # eta(0) = 0
@@ -744,15 +744,18 @@ def _two_link_proposed(observer: Observer | None, context: DigitalContext) -> La
         nonlocal row
         (q1, q2), (w1, w2) = q, w
         m11, m12, v1, v2 = outer(k, q1, q2, w1, w2)
-        s = Tg / (m11 * d3 - m12 * m12)  # S = Ts (mu / sigma) M-bar^-1
-        (p11, p12, p21, p22), (f11, f12, f21, f22) = lowpass(s * d3, -s * m12, -s * m12, s * m11)
+        det = m11 * d3 - m12 * m12
+        s1, s2 = Tg1 / det, Tg2 / det  # S = Ts M-bar^-1 K / sigma
+        (p11, p12, p21, p22), (f11, f12, f21, f22) = lowpass(
+            s1 * d3, -s2 * m12, -s1 * m12, s2 * m11
+        )
         if k == 0:
             xi[:] = [w1, w2]  # zeta(0) = q'(0): the filter starts at rest
         x1, x2 = xi[0] - w1, xi[1] - w2
         x1, x2 = p11 * x1 + p12 * x2, p21 * x1 + p22 * x2  # zeta - q'
         xi[:] = [w1 + f11 * x1 + f12 * x2, w2 + f21 * x1 + f22 * x2]
-        r1 = m11 * v1 + m12 * v2 + g * x1  # r = tau_r - tau_p-hat
-        r2 = m12 * v1 + d3 * v2 + g * x2
+        r1 = m11 * v1 + m12 * v2 + g1 * x1  # r = tau_r - tau_p-hat
+        r2 = m12 * v1 + d3 * v2 + g2 * x2
         tau1, tau2 = row.item(0, nu) + dd * r1, row.item(1, nu) + dd * r2
         u1, u2 = sat((tau1, tau2))
         row[0, nu], row[1, nu] = r1 + (u1 - tau1) / dd, r2 + (u2 - tau2) / dd

@@ -576,7 +576,7 @@ def loop_analysis(
             c,
             float(jl.M[0, 0]),
             float(jl.M_bar[0, 0]),
-            inertia_ratio_limit(proposed.mu / jl.M_bar[0, 0], alpha),
+            inertia_ratio_limit(proposed.for_joint(c).mu / jl.M_bar[0, 0], alpha),
         )
         for jl, c in zip(joint_loops, channels, strict=True)
     )

@@ -43,7 +43,7 @@ from imdob.loop.margins import LoopFunction, Margins, margins
 from imdob.loop.poles import EIGENVALUES, ClosedLoopPoles
 from imdob.observer.fast_matrix import A_psi
 from imdob.observer.filter import output_row, shift_matrix, signal_names, validate_alpha
-from imdob.observer.internal_model import InternalModelObserver
+from imdob.observer.internal_model import InternalModelObserver, validate_gains
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
@@ -64,14 +64,14 @@ class FastLoop:
 
     M: np.ndarray
     M_bar: np.ndarray
-    mu: float
+    mu: float | tuple[float, ...]
     alpha: tuple[float, ...]
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "M", np.atleast_2d(np.asarray(self.M, dtype=float)))
         object.__setattr__(self, "M_bar", np.atleast_2d(np.asarray(self.M_bar, dtype=float)))
         object.__setattr__(self, "alpha", tuple(float(a) for a in validate_alpha(self.alpha)))
-        object.__setattr__(self, "mu", require_positive("mu", self.mu))
+        object.__setattr__(self, "mu", validate_gains("mu", self.mu))
 
     @classmethod
     def from_loop(cls, loop: LinearLoop, observer: InternalModelObserver) -> FastLoop:
@@ -103,6 +103,11 @@ class FastLoop:
                 type(observer).__name__,
             )
         return cls(loop.M, loop.M_bar, observer.mu, observer.internal_model.alpha)
+
+    @property
+    def gains(self) -> np.ndarray:
+        """The diagonal of ``K`` (``(n,)``)."""
+        return np.broadcast_to(np.asarray(self.mu, dtype=float), (self.n,))
 
     @property
     def n(self) -> int:
@@ -150,9 +155,9 @@ class FastLoop:
                 outputs=signal_names("acc", n),
                 name="inertia",
             ),
-            control.ss(  # p w = mu M-bar^-1 (acc - w), tau_p_hat = M-bar w
-                -self.mu * Mb_inv,
-                self.mu * Mb_inv,
+            control.ss(  # p w = M-bar^-1 K (acc - w), tau_p_hat = M-bar w
+                -(Mb_inv * self.gains),
+                Mb_inv * self.gains,
                 self.M_bar,
                 0.0,
                 inputs=signal_names("acc", n),
@@ -206,7 +211,7 @@ class FastLoop:
         """
         if self.n != 1:
             raise InputError.rule("fast loop size", "be 1 for loop_function", self.n)
-        gain, b = self.M_bar[0, 0] / self.M[0, 0], self.M_bar[0, 0] / self.mu
+        gain, b = self.M_bar[0, 0] / self.M[0, 0], self.M_bar[0, 0] / self.gains[0]
         roots = np.roots(np.concatenate(([1.0], self.alpha[::-1])))
 
         def factors(p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -234,7 +239,7 @@ class FastLoop:
         """
         if self.n != 1:
             raise InputError.rule("fast loop size", "be 1 for transfer_function", self.n)
-        b = self.M_bar[0, 0] / self.mu
+        b = self.M_bar[0, 0] / self.gains[0]
         num = np.concatenate(([1.0], self.alpha[::-1])) * (self.M_bar[0, 0] / self.M[0, 0])
         den = np.polymul(np.concatenate(([1.0], np.zeros(self.nu))), [b, 1.0])
         return control.tf(num / b, den / b, inputs="u", outputs="y", name="L_fast")

@@ -298,8 +298,9 @@ class LinearLoop:
     def joint(self, i: int) -> LinearLoop:
         """The decoupled SISO loop of joint ``i`` (0-based): ``M_ii`` against ``M-bar_ii``.
 
-        The observers are kept; each builds its gains for one joint (Chen's ``X = c``, the
-        diagonal entry of the ``n``-joint ``X``).
+        Each observer is the joint's (:meth:`~imdob.observer.base.Observer.for_joint`: the
+        internal-model observer's ``mu_i``; Chen's ``X = c``, the diagonal entry of the
+        ``n``-joint ``X``).
 
         Parameters
         ----------
@@ -317,7 +318,7 @@ class LinearLoop:
             [[self.M_bar[i, i]]],
             self.kp,
             self.kd,
-            self.observers,
+            tuple(obs.for_joint(i) for obs in self.observers),
             configuration=self.configuration,
             label=f"joint {i + 1} (diagonal, SISO)",
         )

@@ -469,6 +469,11 @@ class Observer(ABC):
         """A copy with some parameters changed (validated again)."""
         return dataclasses.replace(self, **changes)  # type: ignore[type-var]
 
+    def for_joint(self, i: int) -> Observer:
+        """The observer of joint ``i``'s decoupled SISO loop (0-based; default: itself, for an
+        observer whose parameters are the same for every joint)."""
+        return self
+
     def default_torque_scale(self, torque_scale: float) -> float:
         """The simulator's ``atol`` factor for states in N m (default: ``torque_scale``)."""
         return torque_scale

@@ -3,12 +3,15 @@
 With ``xi = (zeta - q') / sigma`` the closed loop is a singular perturbation whose fast part
 ``psi = (eta~, xi~)`` obeys ``sigma psi' = A_psi psi + ...`` with
 
-    A_psi = [[ I_n (x) A_nu,        mu (I_n (x) alpha^fl)  ],
-             [ -(M^-1 (x) C_nu),    -mu (M^-1 + M_bar^-1)   ]],
+    A_psi = [[ I_n (x) A_nu,        K (x) alpha^fl         ],
+             [ -(M^-1 (x) C_nu),    -(M^-1 + M_bar^-1) K   ]],
 
-of size ``n (nu + 1)``. :mod:`imdob.robust.analysis` scans it over uncertainty sets and checks
-condition
-(15); :mod:`imdob.loop.fast` compares it with the fast poles of the linear loop.
+of size ``n (nu + 1)``, with ``K = diag(mu_1, ..., mu_n)`` the observer's gains (``K = mu I``
+in the paper). With ``D = (K / mu_0)^(1/2)`` for any ``mu_0 > 0`` it is similar, by
+``T = diag(D^-1 (x) I_nu, D)``, to the matrix of the scalar gain ``mu_0`` for the scaled pair
+``(D^-1 M D^-1, D^-1 M_bar D^-1)`` (docs/theory.md, section 14; :func:`scaled_pairs`).
+:mod:`imdob.robust.analysis` scans it over uncertainty sets and checks condition (15);
+:mod:`imdob.loop.fast` compares it with the fast poles of the linear loop.
 """
 
 from __future__ import annotations
@@ -24,7 +27,9 @@ from imdob.observer.filter import output_row, shift_matrix, validate_alpha
 _SYMMETRY_RTOL = 1e-10
 
 
-def A_psi(M: np.ndarray, M_bar: np.ndarray, alpha: Sequence[float], mu: float) -> np.ndarray:
+def A_psi(
+    M: np.ndarray, M_bar: np.ndarray, alpha: Sequence[float], mu: float | Sequence[float]
+) -> np.ndarray:
     """The fast-subsystem matrix of eq. (14) for one pair or a stack of pairs.
 
     Parameters
@@ -33,8 +38,8 @@ def A_psi(M: np.ndarray, M_bar: np.ndarray, alpha: Sequence[float], mu: float) -
         Actual and model inertia, symmetric positive definite.
     alpha : sequence of float
         ``(alpha_1, ..., alpha_nu)``; ``p_alpha`` must be Hurwitz.
-    mu : float
-        Observer gain, ``Lambda = mu M_bar^-1``; ``> 0``.
+    mu : float or sequence of float
+        Observer gain, ``Lambda = M_bar^-1 K`` with ``K = mu I`` or ``diag(mu)``; ``> 0``.
 
     Returns
     -------
@@ -50,22 +55,62 @@ def A_psi(M: np.ndarray, M_bar: np.ndarray, alpha: Sequence[float], mu: float) -
            [-0.5, -0. , -4.5]])
     """
     a = validate_alpha(alpha)
-    mu = require_positive("mu", mu)
+    K = np.array([require_positive("mu", m) for m in np.atleast_1d(np.asarray(mu, dtype=float))])
     M = validate_inertia("M", M)
     M_bar = validate_inertia("M_bar", M_bar)
     if M.shape != M_bar.shape:
         raise InputError.rule("M_bar", f"have the shape of M {M.shape}", M_bar.shape)
     n, nu = M.shape[-1], a.size
+    if K.size not in (1, n):
+        raise InputError.rule("mu", f"be one number or have one entry per joint ({n})", K.tolist())
+    K = np.broadcast_to(K, (n,))
     batch = M.shape[:-2]
     M_inv, M_bar_inv = _spd_inverse(M), _spd_inverse(M_bar)
     out = np.zeros((*batch, n * (nu + 1), n * (nu + 1)))
     out[..., : n * nu, : n * nu] = np.kron(np.eye(n), shift_matrix(nu))
-    out[..., : n * nu, n * nu :] = mu * np.kron(np.eye(n), a[::-1].reshape(nu, 1))
+    out[..., : n * nu, n * nu :] = np.kron(np.diag(K), a[::-1].reshape(nu, 1))
     out[..., n * nu :, : n * nu] = -(M_inv[..., :, :, None] * output_row(nu)[0]).reshape(
         *batch, n, n * nu
     )
-    out[..., n * nu :, n * nu :] = -mu * (M_inv + M_bar_inv)
+    out[..., n * nu :, n * nu :] = -(M_inv + M_bar_inv) * K
     return out
+
+
+def scaled_pairs(
+    M: np.ndarray, M_bar: np.ndarray, mu: float | Sequence[float]
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """The scalar-gain problem equivalent to per-joint gains: ``(D^-1 M D^-1, D^-1 M_bar D^-1,
+    mu_0)`` with ``mu_0 = max(mu)`` and ``D = (diag(mu) / mu_0)^(1/2)`` (module docstring).
+
+    ``A_psi`` of the result is similar to ``A_psi(M, M_bar, alpha, mu)`` (the same eigenvalues;
+    ``P`` satisfies (15) for one exactly when ``T^T P T`` does for the other), so every
+    scalar-gain check (Hurwitz scans, the ``P_psi`` search and its exact certificates) covers
+    per-joint gains unchanged. Equal gains give the pairs themselves, bit for bit.
+
+    Parameters
+    ----------
+    M, M_bar : ndarray, shape (..., n, n)
+    mu : float or sequence of float
+
+    Returns
+    -------
+    tuple
+        The scaled ``M``, ``M_bar`` and ``mu_0``.
+
+    Examples
+    --------
+    >>> M, Mb = np.diag([2.0, 0.5]), np.eye(2)
+    >>> Ms, Mbs, mu0 = scaled_pairs(M, Mb, [50.0, 12.5])
+    >>> np.diag(Ms).tolist(), np.diag(Mbs).tolist(), mu0
+    ([2.0, 2.0], [1.0, 4.0], 50.0)
+    """
+    K = np.atleast_1d(np.asarray(mu, dtype=float))
+    mu0 = float(K.max())
+    if np.all(mu0 == K):
+        return np.asarray(M, dtype=float), np.asarray(M_bar, dtype=float), mu0
+    d_inv = np.sqrt(mu0 / K)
+    W = np.outer(d_inv, d_inv)
+    return np.asarray(M, dtype=float) * W, np.asarray(M_bar, dtype=float) * W, mu0
 
 
 def validate_inertia(name: str, M: np.ndarray) -> np.ndarray:

@@ -2,9 +2,10 @@
 
 The controller ``tau = tau_r - d-hat`` with (docs/theory.md, sections 4-9)
 
-* the zeta filter ``zeta' = -(1/sigma) Lambda(q) (zeta - q')``, ``Lambda = mu M-bar^-1``, whose
-  ``tau_p-hat = M-bar zeta' + N-bar = (mu/sigma)(q' - zeta) + N-bar`` estimates the plant's
-  torque;
+* the zeta filter ``zeta' = -(1/sigma) Lambda(q) (zeta - q')``, ``Lambda = M-bar^-1 K`` with
+  ``K = diag(mu_1, ..., mu_n)`` (one gain per joint; the paper's ``Lambda = mu M-bar^-1`` when
+  they are equal), whose ``tau_p-hat = M-bar zeta' + N-bar = (K/sigma)(q' - zeta) + N-bar``
+  estimates the plant's torque;
 * per joint the internal-model filter ``Q_chi`` (:class:`~imdob.observer.filter.InternalModel`)
   in the proof's well-conditioned coordinates ``sigma eta' = F eta + G tau`` (``scaled``,
   default) or realization (11) itself (``paper``, entries up to ``sigma^-nu``, for
@@ -13,13 +14,13 @@ The controller ``tau = tau_r - d-hat`` with (docs/theory.md, sections 4-9)
   ``C = 1 / (1 - Q_chi)``: ``N-bar`` cancels.
 
 Linearised at ``q*``: ``a = 1 - Q_chi`` (factored as ``sigma^nu D(s) / p_alpha(sigma s)``, the
-internal-model zeros exact), ``B = I``, ``H = M-bar F(s) s^2`` with ``F = (I + (sigma s / mu)
+internal-model zeros exact), ``B = I``, ``H = M-bar F(s) s^2`` with ``F = (I + sigma s K^-1
 M-bar)^-1``. The closed loop is singularly perturbed in the states ``w = (q' - zeta) / sigma``
 and ``eta`` (:meth:`InternalModelObserver.two_time_scale`; its ``sigma -> 0`` limit is
 ``A_psi``, eq. 14).
 
 Digital (docs/theory.md, section 10): the zeta filter is a matrix low-pass of the measured
-``q'`` (``S = Ts (mu/sigma) M-bar(q_k)^-1``); ``C(s)`` per joint is discretized as one block
+``q'`` (``S = Ts M-bar(q_k)^-1 K / sigma``); ``C(s)`` per joint is discretized as one block
 (:func:`internal_model_controller`: its poles stay at the internal-model frequencies under
 ``zoh``) and updated in the conditioning (Hanus) form with the commanded ``sat(tau)``.
 """
@@ -78,8 +79,9 @@ class InternalModelObserver(Observer):
 
     Parameters
     ----------
-    mu : float
-        Gain of ``Lambda = mu M-bar^-1``, ``> 0``.
+    mu : float or tuple of float
+        Gain of ``Lambda = M-bar^-1 K``: one for every joint (``K = mu I``, the paper's
+        ``Lambda = mu M-bar^-1``) or one per joint (``K = diag(mu)``), each ``> 0``.
     internal_model : InternalModel
         ``Q_chi``: frequency set, ``alpha`` and ``sigma``.
     realization : {"scaled", "paper"}
@@ -95,7 +97,7 @@ class InternalModelObserver(Observer):
     (0.001, 7)
     """
 
-    mu: float
+    mu: float | tuple[float, ...]
     internal_model: InternalModel
     realization: Realization = "scaled"
     alpha_poles: tuple[complex, ...] | None = None
@@ -106,14 +108,14 @@ class InternalModelObserver(Observer):
     style: ClassVar[Mapping[str, Any]] = {"color": "#0072B2"}
     help: ClassVar[str] = "the paper's controller: computed torque and the internal-model observer"
     keys: ClassVar[Mapping[str, str]] = {
-        "mu": "gain of Lambda = mu M-bar^-1, > 0",
+        "mu": "gain of Lambda = M-bar^-1 K, K = diag(mu): one for all joints or one per joint, > 0",
         "sigma": "time-scale parameter, in (0, 1)",
         "alpha_poles": "roots of p_alpha (default: all at -1), Hurwitz, conjugate pairs",
         "frequencies": "internal-model frequencies [rad/s] (default: the disturbance's)",
     }
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "mu", require_positive("observer.internal_model.mu", self.mu))
+        object.__setattr__(self, "mu", validate_gains("observer.internal_model.mu", self.mu))
         REALIZATIONS.check(self.realization)
 
     @classmethod
@@ -147,9 +149,13 @@ class InternalModelObserver(Observer):
             poles = [-1.0 + 0j] * nu
         sigma = context.number(f"{key}.sigma", table.get("sigma", 0.001))
         validate_sigma(sigma, nu, f"{key}.sigma")
-        mu = context.number(f"{key}.mu", table.get("mu", 50.0))
+        mu = table.get("mu", 50.0)
+        if isinstance(mu, list):
+            gains: float | tuple[float, ...] = tuple(context.number_list(f"{key}.mu", mu))
+        else:
+            gains = context.number(f"{key}.mu", mu)
         return cls(
-            require_positive(f"{key}.mu", mu),
+            validate_gains(f"{key}.mu", gains),
             InternalModel.design(frequencies, sigma, alpha_poles=poles),
             alpha_poles=tuple(poles),
         )
@@ -165,7 +171,7 @@ class InternalModelObserver(Observer):
             )
         ]
         return {
-            "mu": self.mu,
+            "mu": list(self.mu) if isinstance(self.mu, tuple) else self.mu,
             "sigma": self.sigma,
             "alpha_poles": poles,
             "frequencies": [float(w) for w in im.disturbance.frequencies],
@@ -191,15 +197,58 @@ class InternalModelObserver(Observer):
             changes["internal_model"] = dataclasses.replace(im, sigma=sigma)
         return super().replace(**changes)  # type: ignore[return-value]
 
+    def for_joint(self, i: int) -> InternalModelObserver:
+        """Joint ``i``'s observer: its own ``mu_i`` (the others' parameters unchanged)."""
+        return self if not isinstance(self.mu, tuple) else self.replace(mu=self.mu[i])
+
     @property
     def sigma(self) -> float:
         """Time-scale parameter ``sigma``."""
         return self.internal_model.sigma
 
+    def joint_gains(self, n: int) -> np.ndarray:
+        """``(mu_1, ..., mu_n)``, the diagonal of ``K``.
+
+        Parameters
+        ----------
+        n : int
+            Number of joints; a per-joint ``mu`` must have ``n`` entries.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+        """
+        if not isinstance(self.mu, tuple):
+            return np.full(n, self.mu)
+        if len(self.mu) != n:
+            raise InputError.rule(
+                "observer.internal_model.mu", f"have one entry per joint ({n})", list(self.mu)
+            )
+        return np.array(self.mu)
+
+    def gains(self, n: int) -> np.ndarray:
+        """``K / sigma`` as a vector: the zeta filter's rates per unit of ``M-bar^-1``
+        (``Lambda / sigma = M-bar^-1 diag(gains)``).
+
+        Parameters
+        ----------
+        n : int
+            Number of joints.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+        """
+        return self.joint_gains(n) / self.sigma
+
     @property
-    def gain(self) -> float:
-        """``mu / sigma``: the zeta filter's rate per unit of ``M-bar^-1``."""
-        return self.mu / self.sigma
+    def uniform_gain(self) -> float | None:
+        """``mu / sigma`` when every joint has the same ``mu`` (the paper's form), else
+        ``None``: the fused fast paths are written for that form."""
+        mu = self.mu if not isinstance(self.mu, tuple) else None
+        if isinstance(self.mu, tuple) and len(set(self.mu)) == 1:
+            mu = self.mu[0]
+        return None if mu is None else mu / self.sigma
 
     @property
     def filter_state_name(self) -> str:
@@ -244,29 +293,30 @@ class InternalModelObserver(Observer):
         Mb = loop.M_bar
         im = self.internal_model
         a = im.one_minus_q(s)[:, None, None]
-        c = self.sigma / self.mu
-        F = np.linalg.inv(eye + c * ss * Mb)
+        cs = (self.sigma / self.joint_gains(n))[:, None] * ss  # sigma s K^-1 (rows)
+        F = np.linalg.inv(eye + cs * Mb)
         terms = {"a": a, "h2": Mb @ F, "B": eye}
         if maps:
             terms |= {
                 "F": F,
                 "Q": im.q(s)[:, None, None] * eye,
                 "one_minus_Q": a * eye,
-                "residual": ss**2 * (a * loop.M - c * ss * (Mb @ Mb @ F)),
+                "residual": ss**2 * (a * loop.M - Mb @ (cs * Mb) @ F),
             }
         return terms
 
     def linear_system(self, loop: LoopData) -> LinearObserver:
         """States ``(zeta, eta)``: ``zeta' = g M-bar^-1 (q' - zeta)``, ``sigma eta' = F eta + G
-        tau``, ``d-hat = g (q' - zeta) - (I ⊗ C) eta``, ``g = mu / sigma``."""
-        n, g, sigma = loop.n, self.gain, self.sigma
+        tau``, ``d-hat = g (q' - zeta) - (I ⊗ C) eta``, ``g = K / sigma``."""
+        n, sigma = loop.n, self.sigma
+        g = self.gains(n)
         F, G, C = self.internal_model.scaled_matrices()
         eye = np.eye(n)
         Fk, Gk, Ck = np.kron(eye, F), np.kron(eye, G), np.kron(eye, C)
         Mb_inv = np.linalg.inv(loop.M_bar)
         k = Fk.shape[0]
-        A = np.block([[-g * Mb_inv, np.zeros((n, k))], [np.zeros((k, n)), Fk / sigma]])
-        B = np.block([[g * Mb_inv, np.zeros((n, n))], [np.zeros((k, n)), Gk / sigma]])
+        A = np.block([[-(Mb_inv * g), np.zeros((n, k))], [np.zeros((k, n)), Fk / sigma]])
+        B = np.block([[Mb_inv * g, np.zeros((n, n))], [np.zeros((k, n)), Gk / sigma]])
         nu = self.internal_model.nu
         names = tuple(f"zeta[{i}]" for i in range(n)) + tuple(
             f"eta[{i}][{j}]" for i in range(n) for j in range(nu)
@@ -274,28 +324,29 @@ class InternalModelObserver(Observer):
         return LinearObserver(
             A=A,
             B=B,
-            C=np.hstack([-g * eye, -Ck]),
-            D=np.hstack([g * eye, np.zeros((n, n))]),
+            C=np.hstack([-np.diag(g), -Ck]),
+            D=np.hstack([np.diag(g), np.zeros((n, n))]),
             state_names=names,
         )
 
     def two_time_scale(self, loop: LoopData) -> TwoTimeScale:
         """``x = (q, q')``, ``z = (w, eta)`` with ``w = (q' - zeta) / sigma`` (docs/theory.md,
-        section 9): ``tau = M-bar (-kp q - kd q') - mu w + (I ⊗ C) eta``, ``q'' = M^-1 tau``,
-        ``sigma w' = M^-1 tau - mu M-bar^-1 w``, ``sigma eta' = (I ⊗ F) eta + (I ⊗ G) tau``."""
+        section 9): ``tau = M-bar (-kp q - kd q') - K w + (I ⊗ C) eta``, ``q'' = M^-1 tau``,
+        ``sigma w' = M^-1 tau - M-bar^-1 K w``, ``sigma eta' = (I ⊗ F) eta + (I ⊗ G) tau``."""
         n = loop.n
         F, G, C = self.internal_model.scaled_matrices()
         eye, zero = np.eye(n), np.zeros((n, n))
         Fk, Gk, Ck = np.kron(eye, F), np.kron(eye, G), np.kron(eye, C)
         M_inv, Mb = np.linalg.inv(loop.M), loop.M_bar
         tau_x = np.hstack([-loop.kp * Mb, -loop.kd * Mb])  # tau = tau_x x + tau_z z
-        tau_z = np.hstack([-self.mu * eye, Ck])
+        mu = self.joint_gains(n)
+        tau_z = np.hstack([-np.diag(mu), Ck])
         a11 = np.vstack([np.hstack([zero, eye]), M_inv @ tau_x])
         a12 = np.vstack([np.zeros((n, tau_z.shape[1])), M_inv @ tau_z])
         a21 = np.vstack([M_inv @ tau_x, Gk @ tau_x])
         a22 = np.vstack(
             [
-                M_inv @ tau_z - np.hstack([self.mu * np.linalg.inv(Mb), np.zeros_like(Ck)]),
+                M_inv @ tau_z - np.hstack([np.linalg.inv(Mb) * mu, np.zeros_like(Ck)]),
                 Gk @ tau_z + np.hstack([np.zeros_like(Gk), Fk]),
             ]
         )
@@ -309,14 +360,14 @@ class InternalModelObserver(Observer):
         g (e2 - s)``, ``x' = (I ⊗ A) x + (I ⊗ B) tau``.
         """
         A_f, B_f, C_f = self.filter_matrices()
-        nu, g = A_f.shape[0], self.gain
+        nu, g = A_f.shape[0], np.diag(self.gains(n))
         eye = np.eye(n)
         Ak, Bk, Ck = np.kron(eye, A_f), np.kron(eye, B_f), np.kron(eye, C_f)
         k = n * (1 + nu)
         N = 2 * n + k
         T = np.zeros((n, N))
-        T[:, n : 2 * n] = g * eye
-        T[:, 2 * n : 3 * n] = -g * eye
+        T[:, n : 2 * n] = g
+        T[:, 2 * n : 3 * n] = -g
         T[:, 3 * n :] = Ck
         A = np.zeros((k, N))
         A[n:, 3 * n :] = Ak
@@ -358,12 +409,12 @@ class InternalModelObserver(Observer):
         self, loop: LoopData, method: DiscretizationMethod, sample_period: float
     ) -> list[DigitalBlock]:
         """The zeta low-pass of ``w_m``, ``r = tau_r - tau_p-hat``, and ``C(s)`` per joint."""
-        n, T, g = loop.n, sample_period, self.gain
+        n, T, g = loop.n, sample_period, self.gains(loop.n)
         eye, Mb = np.eye(n), loop.M_bar
-        r = np.hstack([-loop.kp * Mb, -loop.kd * Mb - g * eye, g * eye])
+        r = np.hstack([-loop.kp * Mb, -loop.kd * Mb - np.diag(g), np.diag(g)])
         Ad, Bd, Cd, Dd = method.lti(*internal_model_controller(self.internal_model), T)
         return [
-            DigitalBlock.lowpass(method, T * g * np.linalg.inv(Mb), "w_m", "zeta"),
+            DigitalBlock.lowpass(method, np.linalg.inv(Mb) * (T * g), "w_m", "zeta"),
             DigitalBlock.static(r, ("q", "w_m", "zeta"), ("r",)),
             DigitalBlock(
                 np.kron(eye, Ad),
@@ -377,7 +428,10 @@ class InternalModelObserver(Observer):
 
     def digital_law(self, context: DigitalContext) -> Law:
         """The difference equations on ``(n,)`` arrays (module docstring)."""
-        n, T, g = context.n, context.sample_period, self.gain
+        n, T = context.n, context.sample_period
+        g = self.gains(n)
+        uniform = self.uniform_gain
+        Tg = T * g if uniform is None else T * uniform
         method, sat = context.method, context.saturate
         ext, dd = internal_model_recursion(self.internal_model, method, T)
         nu = ext.shape[0] - 1
@@ -386,7 +440,7 @@ class InternalModelObserver(Observer):
         def proposed(k: int, q: Vector, w: Vector) -> tuple[np.ndarray, np.ndarray]:
             q, w = np.asarray(q, dtype=float), np.asarray(w, dtype=float)
             M, v = context.outer(k, q, w)
-            psi, phi = spectral_lowpass(method, T * g, M)
+            psi, phi = spectral_lowpass(method, Tg, M)
             xi = w if k == 0 else state["xi"]  # zeta(0) = q'(0): the filter starts at rest
             x = psi @ (xi - w)  # zeta - q'
             state["xi"] = w + phi @ x
@@ -399,6 +453,26 @@ class InternalModelObserver(Observer):
             return tau, u
 
         return proposed
+
+
+def validate_gains(name: str, mu: float | tuple[float, ...]) -> float | tuple[float, ...]:
+    """``mu``: one positive number, or a non-empty tuple of them (one per joint).
+
+    Parameters
+    ----------
+    name : str
+        The key, for the message.
+    mu : float or tuple of float
+
+    Returns
+    -------
+    float or tuple of float
+    """
+    if not isinstance(mu, tuple):
+        return require_positive(name, mu)
+    if not mu:
+        raise InputError.rule(name, "have one entry per joint (or be one number)", [])
+    return tuple(require_positive(f"{name}[{i}]", m) for i, m in enumerate(mu))
 
 
 def internal_model_controller(
@@ -467,21 +541,24 @@ def internal_model_recursion(
 
 
 def spectral_lowpass(
-    method: DiscretizationMethod, gain: float, M: np.ndarray
+    method: DiscretizationMethod, gain: float | np.ndarray, M: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """``(Psi, Phi)`` of the low-pass with ``S = gain M^-1``, ``M`` symmetric positive definite.
+    """``(Psi, Phi)`` of the low-pass with ``S = M^-1 diag(gain)``, ``M`` symmetric positive
+    definite.
 
-    ``S`` is symmetric with the eigenvectors ``V`` of ``M`` and eigenvalues ``gain / lambda_i``,
-    so ``Psi = V psi(S_i) V^T`` and ``Phi = V phi(S_i) V^T`` with each mode's scalar ``psi,
-    phi`` from the method's ``lowpass_2x2`` of diagonal pairs: for ``zoh`` the exponential of
-    an ``n x n`` matrix costs one ``eigh`` instead of 18 products (7 joints: about 15 us
-    instead of 80).
+    For one gain ``S = gain M^-1`` is symmetric with the eigenvectors ``V`` of ``M`` and
+    eigenvalues ``gain / lambda_i``, so ``Psi = V psi(S_i) V^T`` and ``Phi = V phi(S_i) V^T``
+    with each mode's scalar ``psi, phi`` from the method's ``lowpass_2x2`` of diagonal pairs: for
+    ``zoh`` the exponential of an ``n x n`` matrix costs one ``eigh`` instead of 18 products
+    (7 joints: about 15 us instead of 80). Per-joint gains ``g = d^2`` are the same after a
+    similarity: ``S = D^-1 (D M^-1 D) D`` with ``D = diag(d)``, so ``f(S) = D^-1 f(M~^-1) D``
+    with ``M~ = D^-1 M D^-1``.
 
     Parameters
     ----------
     method : DiscretizationMethod
-    gain : float
-        ``Ts mu / sigma`` for the zeta filter.
+    gain : float or ndarray, shape (n,)
+        ``Ts mu / sigma`` for the zeta filter, one or one per joint.
     M : ndarray, shape (n, n)
 
     Returns
@@ -489,6 +566,10 @@ def spectral_lowpass(
     tuple of ndarray
         ``Psi`` and ``Phi``, each ``(n, n)``.
     """
+    if np.ndim(gain):
+        d = np.sqrt(gain)
+        psi_s, phi_s = spectral_lowpass(method, 1.0, M / np.outer(d, d))
+        return psi_s * (d[None, :] / d[:, None]), phi_s * (d[None, :] / d[:, None])
     lam, V = np.linalg.eigh(M)
     s = (gain / lam).tolist()
     s += s[-1:] * (len(s) % 2)  # an even count: the last mode twice

@@ -63,6 +63,7 @@ from imdob.robust.sets import (
     alpha_and_mu,
     build_set,
     configuration_space,
+    gain_scaled,
     geodesic,
     validate_samples,
 )
@@ -274,7 +275,7 @@ def _climb(
         M, M_bar = space.inertias(x)
         if dense.scale != 1.0:
             M = geodesic(M_bar, M, dense.scale)
-        return objective(M, M_bar)
+        return objective(*gain_scaled(scenario, M, M_bar))
 
     order = np.argsort(values)[::-1][:starts]
     points = np.column_stack([dense.where[name] for name in space.names])

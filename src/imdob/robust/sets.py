@@ -30,13 +30,14 @@ inertia ratios (eigenvalues of ``M_bar^-1 M``) become ``r^s``. Unlike the straig
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from imdob._registry import Registry
 from imdob.errors import InputError, require_finite, require_positive
+from imdob.observer.fast_matrix import scaled_pairs
 from imdob.observer.filter import validate_alpha
 from imdob.plant.friction import rigid_arm
 from imdob.plant.two_link import TwoLinkArm
@@ -448,7 +449,24 @@ def build_set(
     72
     """
     kind = SETS.choose(name, "set")
-    return kind.build(scenario, kind.samples if samples is None else samples, **options)
+    built = kind.build(scenario, kind.samples if samples is None else samples, **options)
+    if not isinstance(scenario.mu, tuple):
+        return built
+    M, M_bar = gain_scaled(scenario, built.M, built.M_bar)
+    description = (
+        f"{built.description}; scaled for the per-joint gains mu = {list(scenario.mu)} "
+        f"(D^-1 M D^-1 and D^-1 M-bar D^-1, D = (diag(mu) / {max(scenario.mu):g})^(1/2): "
+        "the same A_psi up to similarity)"
+    )
+    return replace(built, M=M, M_bar=M_bar, description=description)
+
+
+def gain_scaled(scenario: Scenario, M: np.ndarray, M_bar: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The pairs of the scalar-gain problem equivalent to the scenario's per-joint ``mu``
+    (:func:`~imdob.observer.fast_matrix.scaled_pairs`); the pairs themselves for one ``mu``."""
+    if not isinstance(scenario.mu, tuple):
+        return M, M_bar
+    return scaled_pairs(M, M_bar, scenario.mu)[:2]
 
 
 def validate_samples(samples: object, name: str = "samples") -> int:
@@ -496,9 +514,15 @@ def _scaled(nominal: np.ndarray, actual: np.ndarray, scale: float) -> np.ndarray
 def alpha_and_mu(
     scenario: Scenario, alpha: Sequence[float] | None, mu: float | None
 ) -> tuple[tuple[float, ...], float]:
-    """``alpha`` and ``mu`` validated, defaulting to the scenario's."""
+    """``alpha`` and ``mu`` validated, defaulting to the scenario's (for per-joint gains, the
+    ``mu_0 = max(mu)`` of the scaled problem that :func:`build_set` builds)."""
     a = scenario.internal_model.alpha if alpha is None else validate_alpha(alpha)
-    m = scenario.mu if mu is None else require_positive("mu", mu)
+    if mu is None:
+        m = max(scenario.mu) if isinstance(scenario.mu, tuple) else scenario.mu
+    elif isinstance(scenario.mu, tuple):
+        raise InputError.rule("mu", "be left out when observer.internal_model.mu is per joint", mu)
+    else:
+        m = require_positive("mu", mu)
     return tuple(float(x) for x in a), float(m)
 
 

@@ -36,6 +36,7 @@ from imdob.observer.filter import (
     InternalModel,
     validate_sigma,
 )
+from imdob.observer.internal_model import validate_gains
 from imdob.plant.base import Manipulator
 from imdob.plant.friction import ActuatorLag, FrictionArm, JointFriction
 from imdob.plant.mujoco_arm import MujocoArm, mujoco_module
@@ -129,7 +130,7 @@ class Scenario:
     disturbance: tuple[Signal, ...]
     kp: float
     kd: float
-    mu: float
+    mu: float | tuple[float, ...]
     sigma: float
     alpha_poles: tuple[complex, ...]
     frequencies: tuple[float, ...]
@@ -188,7 +189,13 @@ class Scenario:
                 "controller.kp, controller.kd must make Ae = [[0, I], [-kp I, -kd I]] Hurwitz "
                 f"(kp > 0 and kd > 0), got kp = {self.kp!r}, kd = {self.kd!r}"
             )
-        require_positive("observer.internal_model.mu", self.mu)
+        mu = validate_gains("observer.internal_model.mu", self.mu)
+        if isinstance(mu, tuple) and len(mu) != n:
+            raise InputError.rule(
+                "observer.internal_model.mu",
+                f"be one number or have one entry per joint ({n})",
+                list(mu),
+            )
         require_positive("observer.chen.c", self.chen_c)
         require_open_interval("observer.internal_model.sigma", self.sigma, 0.0, 1.0)
         require_positive("simulation.t_final", self.t_final)

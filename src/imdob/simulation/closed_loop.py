@@ -239,6 +239,12 @@ class FusedClosedLoop:
         self.n_states = 4 + self.n_obs
         self._jac0 = self._constant_jacobian()
 
+    @staticmethod
+    def supports(observer: Observer | None) -> bool:
+        """Whether this loop is written for ``observer``: computed torque, Chen's, and the
+        internal-model observer with one ``mu`` for both joints."""
+        return not isinstance(observer, InternalModelObserver) or observer.uniform_gain is not None
+
     # ------------------------------------------------------------------ set-up
     def _setup_proposed(self, c: InternalModelObserver) -> None:
         A, B, C = c.filter_matrices()
@@ -248,7 +254,12 @@ class FusedClosedLoop:
         if not (np.array_equal(A, companion) and np.array_equal(C[0], np.eye(nu)[0])):
             raise InputError("the internal-model filter must be in observable canonical form")
         self.kind, self.n_obs, self.uses_bias = "proposed", 2 + 2 * nu, False
-        self.nu, self.gain = nu, c.mu / c.sigma
+        if c.uniform_gain is None:
+            raise InputError(
+                "the fused 2-link loop needs one mu for both joints (per-joint gains "
+                "run on the generic loop)"
+            )
+        self.nu, self.gain = nu, c.uniform_gain
         self._filter = (float(shift), tuple(a.tolist()), tuple(B[:, 0].tolist()))
         self._A, self._B = A, B[:, 0].copy()
 

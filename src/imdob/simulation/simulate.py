@@ -513,7 +513,8 @@ def simulate(
     disturbance = scenario.disturbance if run_choice.disturbed else None
     plant, model = scenario.arm(run_choice.arm), scenario.arm("nominal")
     fast = FAST_PATHS.get((type(plant), None if observer is None else observer.name))
-    closed_loop = fast if fast is not None and type(model) is type(plant) else GenericClosedLoop
+    usable = fast is not None and fast.supports(observer) and type(model) is type(plant)
+    closed_loop = fast if usable else GenericClosedLoop
     loop, free = (
         closed_loop(
             plant,
