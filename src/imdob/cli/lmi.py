@@ -31,6 +31,7 @@ from imdob.cli.common import (
     to_jsonable,
 )
 from imdob.errors import InputError, require_positive
+from imdob.observer.internal_model import gains_text
 from imdob.robust.certificate import CertificateFormatError, check_arrays, load_arrays
 from imdob.robust.defaults import DEFAULT_TIME_LIMIT, ROBOT_DENSE, STATEMENT
 from imdob.robust.sets import SETS
@@ -418,7 +419,8 @@ def format_result(d: dict[str, Any]) -> str:
     yes = {True: "yes", False: "no"}
     at = _coordinates(d["max_real_eig_at"])
     lines = [
-        f"Condition (15) over the {d['set']} set (alpha = {_short(d['alpha'])}, mu = {d['mu']:g})",
+        f"Condition (15) over the {d['set']} set (alpha = {_short(d['alpha'])}, "
+        f"mu = {gains_text(d['mu'])})",
         f"  pairs        {d['description']}",
         f"  A_psi Hurwitz on {d['hurwitz_samples']} pairs: {yes[d['hurwitz']]}  "
         f"(max Re eig = {d['max_real_eig']:.6g} at {at})",

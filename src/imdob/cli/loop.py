@@ -28,6 +28,7 @@ from imdob.cli.common import (
 )
 from imdob.errors import InputError, require_positive
 from imdob.observer import OBSERVERS
+from imdob.observer.internal_model import gains_text
 from imdob.scenario.expressions import parse_expression, parse_integer
 
 
@@ -172,7 +173,8 @@ def _text(d: dict, files: list[str]) -> str:
     coupled = d["mode"] == "coupled"
     which = "the coupled linear loop at q*" if coupled else "the linear loop"
     lines = [
-        f"{d['label']} (scenario {d['scenario']}, sigma = {d['sigma']:g}, mu = {d['mu']:g})",
+        f"{d['label']} (scenario {d['scenario']}, sigma = {d['sigma']:g}, "
+        f"mu = {gains_text(d['mu'])})",
         f"verdict, from the closed-loop poles of {which}:",
     ]
     for obs, v in d["verdict"].items():

@@ -28,7 +28,7 @@ Digital (docs/theory.md, section 10): the zeta filter is a matrix low-pass of th
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar, Literal
 
@@ -453,6 +453,19 @@ class InternalModelObserver(Observer):
             return tau, u
 
         return proposed
+
+
+def gains_text(mu: float | Sequence[float]) -> str:
+    """``mu`` for a person: ``50`` or ``[50, 12]``.
+
+    Examples
+    --------
+    >>> gains_text(50.0), gains_text((50.0, 12.5))
+    ('50', '[50, 12.5]')
+    """
+    if isinstance(mu, int | float):
+        return f"{mu:g}"
+    return "[" + ", ".join(f"{m:g}" for m in mu) + "]"
 
 
 def validate_gains(name: str, mu: float | tuple[float, ...]) -> float | tuple[float, ...]:

@@ -34,6 +34,7 @@ from imdob.digital.tradeoff import (
 )
 from imdob.loop.linear import LinearLoop
 from imdob.observer import OBSERVERS
+from imdob.observer.internal_model import gains_text
 from imdob.report.document import Code, Image, Paragraph, Table
 from imdob.report.sections.common import SectionOutput
 from imdob.scenario.digital import TOML_EXAMPLE, DigitalSettings
@@ -317,7 +318,8 @@ def _skipped_text(
         f"{NOMINAL_SECONDS_PER_SAMPLE['generic per joint'] * 1e6:.0f} us per joint as measured "
         f"on a 2-core machine) would take about {cost['seconds']:.0f} s, more than the "
         f"section's budget of {STUDY_BUDGET:g} s. Run any point of them with `{command}` and "
-        f"{source} (or `--simulate chen --chen-c C` with C = {scenario.mu:g} / S), adding "
+        f"{source} (or `--simulate chen --chen-c C` with C = mu / S, "
+        f"mu = {gains_text(scenario.mu)}), adding "
         "`--frequency-mismatch M` for a mismatch and `--t-final T` for a shorter horizon; "
         f"the check's sigma is {sigma:g}."
     )
