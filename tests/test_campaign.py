@@ -30,7 +30,6 @@ from imdob.campaign.keys import (
     parameter_keys,
     resolve_key,
     scenario_mapping,
-    scenario_toml,
 )
 from imdob.campaign.report import write_report
 from imdob.campaign.spec import EXAMPLE, RandomAxis, load_campaign
@@ -49,6 +48,7 @@ from imdob.campaign.summary import summarize
 from imdob.cli import main
 from imdob.errors import InputError
 from imdob.scenario.model import load_scenario
+from imdob.scenario.toml_text import scenario_toml
 
 #: A 1 s horizon keeps a case at about 0.03 s.
 SHORT = "[simulation]\nt_final = 1.0\nsamples = 1001\n"

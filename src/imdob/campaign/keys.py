@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import copy
 import difflib
-import json
 import re
 from collections.abc import Mapping
 from typing import Any
@@ -40,7 +39,6 @@ DERIVED: dict[str, str] = {
     "disturbance.frequency_scale": "factor on every disturbance frequency",
 }
 _SEGMENT = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
-_BARE_KEY = re.compile(r"[A-Za-z0-9_-]+$")
 _FIXED = ("name", "description")
 
 
@@ -275,66 +273,3 @@ def cell_text(value: Any) -> str:
     if isinstance(value, complex):
         return f"{value.real!r}{value.imag:+}j" if value.imag else repr(value.real)
     return value if isinstance(value, str) else repr(value)
-
-
-# ---------------------------------------------------------------------------- TOML
-def scenario_toml(mapping: Mapping[str, Any], comment: str = "") -> str:
-    """``mapping`` as TOML text (numbers in full precision), with ``comment`` lines on top.
-
-    Examples
-    --------
-    >>> import tomllib
-    >>> from imdob.scenario.model import load_scenario
-    >>> m = scenario_mapping(load_scenario())
-    >>> tomllib.loads(scenario_toml(m)) == m
-    True
-    """
-    lines = [f"# {line}".rstrip() for line in comment.splitlines()]
-    _table(lines, mapping, [])
-    return "\n".join(lines).lstrip("\n") + "\n"
-
-
-def _table(lines: list[str], table: Mapping[str, Any], path: list[str]) -> None:
-    nested = {k: v for k, v in table.items() if isinstance(v, Mapping) or _table_array(v)}
-    for key, value in table.items():
-        if key not in nested:
-            lines.append(f"{_key(key)} = {_value(value)}")
-    for key, value in nested.items():
-        header = ".".join(_key(k) for k in [*path, key])
-        if isinstance(value, Mapping):
-            lines += ["", f"[{header}]"]
-            _table(lines, value, [*path, key])
-        else:
-            for item in value:
-                lines += ["", f"[[{header}]]"]
-                _table(lines, item, [*path, key])
-
-
-def _table_array(value: Any) -> bool:
-    """An array of tables that hold arrays or tables (written as ``[[key]]`` sections)."""
-    return (
-        isinstance(value, list)
-        and bool(value)
-        and all(isinstance(v, Mapping) for v in value)
-        and any(isinstance(x, list | Mapping) for v in value for x in v.values())
-    )
-
-
-def _key(key: str) -> str:
-    return key if _BARE_KEY.match(key) else json.dumps(key)
-
-
-def _value(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int):
-        return str(value)
-    if isinstance(value, float):
-        return repr(value)  # also inf and nan, which TOML spells the same way
-    if isinstance(value, str):
-        return json.dumps(value, ensure_ascii=False)
-    if isinstance(value, Mapping):
-        return "{ " + ", ".join(f"{_key(k)} = {_value(v)}" for k, v in value.items()) + " }"
-    if value and all(isinstance(v, Mapping) for v in value):  # one inline table a line
-        return "[\n" + "".join(f"    {_value(v)},\n" for v in value) + "]"
-    return "[" + ", ".join(_value(v) for v in value) + "]"

@@ -24,7 +24,7 @@ from imdob._json import to_jsonable
 from imdob._version import __version__
 from imdob.campaign.cases import case_at, case_name
 from imdob.campaign.execute import ExecutionResult
-from imdob.campaign.keys import apply_values, scenario_toml
+from imdob.campaign.keys import apply_values
 from imdob.campaign.runner import STATUSES
 from imdob.campaign.spec import Campaign
 from imdob.campaign.store import MANIFEST, RESULTS, update_manifest
@@ -42,6 +42,7 @@ from imdob.report.document import (
     to_markdown,
 )
 from imdob.scenario.model import move_legacy_keys
+from imdob.scenario.toml_text import scenario_toml
 
 _MEANING = {
     "ok": "every output finished",

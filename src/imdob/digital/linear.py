@@ -309,15 +309,13 @@ class DigitalLoop:
         n, T = self.n, self.sample_period
         A = self.matrix
         m_inv = np.linalg.inv(self.loop.M)
-        eye = np.eye(A.shape[0])
-        out = []
-        for w in np.atleast_1d(np.asarray(omega, dtype=float)):
-            phi1, phi2 = _phi12(1j * w * T)
-            gamma = np.zeros((A.shape[0], n), dtype=complex)
-            gamma[:n], gamma[n : 2 * n] = T * T * phi2 * m_inv, T * phi1 * m_inv
-            x = np.linalg.solve(np.exp(1j * w * T) * eye - A, gamma)
-            out.append(-x[:n])
-        return np.array(out)
+        w = np.atleast_1d(np.asarray(omega, dtype=float))
+        phi = np.array([_phi12(1j * x * T) for x in w]).reshape(-1, 2, 1, 1)
+        gamma = np.zeros((w.size, A.shape[0], n), dtype=complex)
+        gamma[:, :n], gamma[:, n : 2 * n] = T * T * phi[:, 1] * m_inv, T * phi[:, 0] * m_inv
+        z = np.exp(1j * w * T)[:, None, None]
+        x = np.linalg.solve(z * np.eye(A.shape[0]) - A, gamma)  # one batched solve
+        return -x[:, :n]
 
     def notch_depths(self, omega: Sequence[float] | np.ndarray) -> np.ndarray:
         """``||e / tau_d||`` (largest singular value) of :meth:`error_response`.

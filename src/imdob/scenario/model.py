@@ -54,6 +54,7 @@ from imdob.scenario.actual import (
     engine_from_mapping,
     friction_from_mapping,
 )
+from imdob.scenario.design import DesignRequirements, design_from_mapping
 from imdob.scenario.digital import DigitalSettings, digital_from_mapping
 from imdob.scenario.expressions import parse_integer, parse_toml, parse_value
 from imdob.scenario.robot import (
@@ -149,6 +150,8 @@ class Scenario:
     friction: JointFriction | None = None
     actuator: ActuatorLag | None = None
     engine: str = "imdob"
+    #: The ``[design]`` requirements (:mod:`imdob.scenario.design`), when the file has them.
+    design: DesignRequirements | None = None
 
     def __post_init__(self) -> None:
         if (
@@ -213,6 +216,8 @@ class Scenario:
             self._check_joint_limits()
         if self.digital is not None:
             self.digital.validate_for(self.n, self.t_final, len(self.frequencies))
+        if self.design is not None:
+            self.design.digital.validate_for(self.n, self.t_final, len(self.frequencies), "design")
         self._check_actual_physics()
 
     def _check_actual_physics(self) -> None:
@@ -374,7 +379,7 @@ class Scenario:
         data.pop("observer_settings")
         data["robot"] = None if self.robot is None else self.robot.to_dict()
         data["digital"] = None if self.digital is None else self.digital.to_dict()
-        for key in ("friction", "actuator"):  # left out when absent: outputs stay as they were
+        for key in ("friction", "actuator", "design"):  # left out when absent: as they were
             part = getattr(self, key)
             if part is None:
                 del data[key]
@@ -608,6 +613,7 @@ def scenario_from_mapping(data: Mapping[str, Any], base: Path | None = None) -> 
         friction=friction,
         actuator=actuator_from_mapping(actual["actuator"], n) if "actuator" in actual else None,
         engine=actual.get("engine", "imdob"),
+        design=design_from_mapping(data["design"], tuple(OBSERVERS)) if "design" in data else None,
     )
 
 
@@ -707,6 +713,7 @@ _SCHEMA: dict[str, Any] = {
     "initial": {"q": None, "dq": None},
     "simulation": {k: None for k in ("t_final", "samples", "rtol", "atol")},
     "digital": None,  # checked by imdob.scenario.digital.digital_from_mapping
+    "design": None,  # checked by imdob.scenario.design.design_from_mapping
 }
 #: A URDF arm's ``[plant]`` is checked by :func:`~imdob.scenario.robot.robot_plant_from_mapping`.
 _ROBOT_SCHEMA: dict[str, Any] = {**_SCHEMA, "plant": None}
