@@ -10,7 +10,7 @@ The layers, bottom to top (a module may import its own layer's modules and any l
     4  controllers  imdob.controllers
     5  analyses     imdob.loop, imdob.robust, imdob.simulation
     6  digital      imdob.digital
-    7  report       imdob.report
+    7  report       imdob.report, imdob.design
     8  campaigns    imdob.campaign
     9  shell        imdob.cli, imdob.__main__
    10  public API   imdob (``__init__``: names resolved on first use)
@@ -46,6 +46,7 @@ LAYERS: dict[str, int] = {
     "imdob.robust": 5,
     "imdob.simulation": 5,
     "imdob.digital": 6,
+    "imdob.design": 7,
     "imdob.report": 7,
     "imdob.campaign": 8,
     "imdob.cli": 9,

@@ -38,6 +38,7 @@ COMMANDS: tuple[str, ...] = (
     "lmi",
     "simulate",
     "digital",
+    "design",
     "campaign",
 )
 

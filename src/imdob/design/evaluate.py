@@ -154,8 +154,15 @@ def ct_radii(
     d = requirements.digital
     return np.array(
         [
-            DigitalLoop(LinearLoop(M, Mb, kp, kd, ()), d.sample_period, "ct", d.method, d.delay,
-                        d.velocity, d.velocity_cutoff).spectral_radius  # fmt: skip
+            DigitalLoop(
+                LinearLoop(M, Mb, kp, kd, ()),
+                d.sample_period,
+                "ct",
+                d.method,
+                d.delay,
+                d.velocity,
+                d.velocity_cutoff,
+            ).spectral_radius  # fmt: skip
             for M, Mb in zip(samples.M, samples.M_bar, strict=True)
         ]
     )

@@ -30,7 +30,9 @@ from imdob.observer import ChenObserver, InternalModelObserver, Observer
 from imdob.scenario.model import Scenario
 
 #: Ratios of the zeta filter's bandwidth to the internal-model filter's.
-ZETA_RATIOS = (1.0, 4.0, 16.0, 64.0)
+ZETA_RATIOS = (4.0, 16.0, 64.0)
+#: The lowest ``1 / sigma`` searched (``sigma < 1``).
+LOWEST_SIGMA_INVERSE = 1.5
 #: The highest bandwidth searched, times the sample rate [rad/s per Hz]: the internal-model
 #: filter and Chen's observer are unstable well before it at one sample of delay; a low-pass
 #: DOB or ESO beyond it is a one-step estimate.
@@ -94,7 +96,6 @@ def search_lines(scenario: Scenario, name: str, sample_period: float) -> list[Li
     top = TOP / sample_period
     if isinstance(base, InternalModelObserver):
         nu = base.internal_model.nu
-        slowest = max(base.axis_zeros())
         patterns = {"roots of p_alpha at -1": (-1.0 + 0j,) * nu, "Butterworth roots": None}
         lines = []
         for label, roots in patterns.items():
@@ -106,8 +107,9 @@ def search_lines(scenario: Scenario, name: str, sample_period: float) -> list[Li
                     return base.replace(sigma=1.0 / w, alpha_poles=roots, mu=mu)
 
                 lines.append(
-                    Line(name, f"{label}, zeta bandwidth {kappa:g} x", max(1.5, slowest), top,
-                         build)  # fmt: skip
+                    Line(
+                        name, f"{label}, zeta bandwidth {kappa:g} x", max(1.5, slowest), top, build
+                    )  # fmt: skip
                 )
         return lines
     if isinstance(base, ChenObserver):

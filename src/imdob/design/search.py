@@ -3,8 +3,9 @@
 For each observer (:func:`~imdob.design.families.search_lines`), each line is scanned at
 :data:`GRID` bandwidths evenly spaced in ``log w``; around its best feasible point (the least
 predicted error among the points that meet the hard constraints of
-:mod:`~imdob.design.evaluate`) the scan is refined :data:`REFINE` times at the geometric
-midpoints to its neighbours. The constraint that stops a line is the one the first infeasible
+:mod:`~imdob.design.evaluate`; without one, the continuous-stable point of most spectral-radius
+headroom) the scan is refined :data:`REFINE` times at the geometric midpoints to its
+neighbours. The constraint that stops a line is the one the first infeasible
 point above its best breaks (or the line's end). The ``finalists`` feasible candidates of
 least predicted error over all of an observer's lines are run on the nonlinear arm at the
 rate (:func:`~imdob.digital.simulate.simulate_digital`, the requirements' digital settings,
@@ -35,7 +36,7 @@ from imdob.scenario.design import DesignRequirements, design_from_mapping
 from imdob.scenario.model import Scenario, Signal
 
 #: Bandwidths per line.
-GRID = 10
+GRID = 16
 #: Refinement rounds around a line's best point.
 REFINE = 3
 #: Seconds for the condition (15) search on the chosen design.
@@ -131,7 +132,7 @@ def _scan(
 
     points = [judge(w) for w in np.geomspace(line.low, line.high, GRID)]
     for _ in range(REFINE):
-        best = _best(points, margin)
+        best = _best(points, margin) or _closest(points)
         if best is None or time.perf_counter() > deadline:
             break
         ws = sorted(p.bandwidth for p in points)
@@ -151,6 +152,13 @@ def _scan(
     else:
         binding = points[-1].violated(margin) or binding
     return LineScan(line.observer, line.shape, tuple(points), best, binding)
+
+
+def _closest(points: list[Evaluation]) -> Evaluation | None:
+    """Without a feasible point: the continuous-stable point of most headroom (the search
+    refines there, where the constraints are nearest to holding)."""
+    stable = [p for p in points if p.max_real < 0 and np.isfinite(p.headroom)]
+    return max(stable, key=lambda p: p.headroom) if stable else None
 
 
 def _best(points: list[Evaluation], margin: float) -> Evaluation | None:

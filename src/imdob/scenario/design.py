@@ -20,11 +20,18 @@ from imdob.scenario.digital import DigitalSettings, digital_from_mapping
 from imdob.scenario.expressions import parse_integer, parse_value
 
 #: The design's own keys with their defaults, as a scenario file writes them (the keys of
-#: ``[digital]`` are accepted too; ``delay`` defaults to 1 here: a real controller computes).
+#: ``[digital]`` are accepted too; two defaults differ from ``[digital]``'s: ``delay = 1``, a
+#: real controller computes, and ``method = "tustin"``: the zero-order-hold equivalent of the
+#: internal-model controller ``C(s) = 1 / (1 - Q_chi)``, fed the sampled (not held)
+#: ``r = tau_r - tau_p-hat``, tracks the paper arm's reference with an error of order ``Ts``
+#: (1.9e-3 rad at 1 kHz without any disturbance, 4.2e-4 at 4 kHz) that the bilinear
+#: equivalent does not have (3.5e-5 rad at both rates, the continuous loop's);
+#: docs/theory.md, section 15).
 TOML_EXAMPLE = """\
 [design]
-sample_rate = 1000.0          # Hz (and every other key of [digital]: method, delay,
-delay = 1                     # torque_limits, encoder_resolution, angle_noise, ...)
+sample_rate = 1000.0          # Hz (and every other key of [digital]: torque_limits,
+method = "tustin"             # encoder_resolution, angle_noise, ...); tustin, not zoh: the
+delay = 1                     # zoh C(s) fed by a sampled r tracks with an O(Ts) error
 radius_margin = 0.5           # 1 - rho at least this share of computed torque's own 1 - rho
 inertia_scale = 1.0           # cover the actual inertia at geodesic scales 0, s/2 and s
 mismatch_band = 0.02          # cover true frequencies within +-2 % of the model's
@@ -34,8 +41,8 @@ finalists = 3                 # candidates per observer confirmed by sampled-dat
 time_budget = 120.0           # s for the whole search (reported when hit)
 """
 _OWN: dict[str, Any] = tomllib.loads(TOML_EXAMPLE)["design"]
-_OWN.pop("sample_rate")
-_OWN.pop("delay")
+for _key in ("sample_rate", "method", "delay"):
+    _OWN.pop(_key)
 #: Every key the table accepts.
 KEYS = set(_OWN) | set(DIGITAL_DEFAULTS)
 #: The largest ``time_budget`` [s].
@@ -132,7 +139,9 @@ def design_from_mapping(data: Mapping[str, Any], registered: tuple[str, ...]) ->
     if unknown:
         raise unknown_key(f"design.{unknown[0]}", unknown[0], {k: None for k in sorted(KEYS)})
     digital = digital_from_mapping(
-        {"delay": 1} | {k: v for k, v in data.items() if k in DIGITAL_DEFAULTS}, "design"
+        {"delay": 1, "method": "tustin"}
+        | {k: v for k, v in data.items() if k in DIGITAL_DEFAULTS},
+        "design",
     )
     margin = parse_value("design.radius_margin", data.get("radius_margin", _OWN["radius_margin"]))
     if not 0 < margin <= 1:
