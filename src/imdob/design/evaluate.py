@@ -162,7 +162,7 @@ def ct_radii(
                 d.delay,
                 d.velocity,
                 d.velocity_cutoff,
-            ).spectral_radius  # fmt: skip
+            ).spectral_radius
             for M, Mb in zip(samples.M, samples.M_bar, strict=True)
         ]
     )

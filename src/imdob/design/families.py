@@ -106,11 +106,8 @@ def search_lines(scenario: Scenario, name: str, sample_period: float) -> list[Li
                 def build(w: float, roots=roots, mu=mu) -> Observer:
                     return base.replace(sigma=1.0 / w, alpha_poles=roots, mu=mu)
 
-                lines.append(
-                    Line(
-                        name, f"{label}, zeta bandwidth {kappa:g} x", max(1.5, slowest), top, build
-                    )  # fmt: skip
-                )
+                shape = f"{label}, zeta bandwidth {kappa:g} x"
+                lines.append(Line(name, shape, LOWEST_SIGMA_INVERSE, top, build))
         return lines
     if isinstance(base, ChenObserver):
         scale = float(m_bar.max())
