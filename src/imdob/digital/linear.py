@@ -437,9 +437,12 @@ class Boundary:
 
 
 def _zeta_time_constant(observer: Observer, loop: LinearLoop) -> float:
-    """``sigma min eig(M-bar) / mu``: the internal-model observer's zeta filter."""
+    """``sigma min eig(D^-1 M-bar D^-1)``, ``D = K^(1/2)``: the internal-model observer's zeta
+    filter (``M-bar^-1 K`` is similar to ``(D^-1 M-bar D^-1)^-1``; ``sigma min eig(M-bar) / mu``
+    for one ``mu``)."""
     assert isinstance(observer, InternalModelObserver)
-    return observer.sigma * float(np.linalg.eigvalsh(loop.M_bar)[0]) / observer.mu
+    d = np.sqrt(observer.joint_gains(loop.n))
+    return observer.sigma * float(np.linalg.eigvalsh(loop.M_bar / np.outer(d, d))[0])
 
 
 def _chen_time_constant(observer: Observer, loop: LinearLoop) -> float:
@@ -648,8 +651,8 @@ def sigma_floor(loop: LinearLoop, sample_period: float) -> float:
     -------
     float
     """
-    mu = internal_model_observer(loop).mu
-    return 1e-3 * sample_period * mu / float(np.linalg.eigvalsh(loop.M_bar)[-1])
+    d = np.sqrt(internal_model_observer(loop).joint_gains(loop.n))  # per-joint: D^-1 M-bar D^-1
+    return 1e-3 * sample_period / float(np.linalg.eigvalsh(loop.M_bar / np.outer(d, d))[-1])
 
 
 def sigma_boundary(

@@ -66,8 +66,9 @@ class Pairing:
 
 
 #: The observer classes a ``sigma`` sweep varies: the internal-model observer in ``sigma``,
-#: Chen's at the same bandwidth ``c = mu / sigma``. Observers of other classes keep their
-#: scenario parameters (they appear in the mismatch study, not in the sweep).
+#: Chen's at the same bandwidth ``c = mu / sigma`` (the largest ``mu`` for per-joint gains).
+#: Observers of other classes keep their scenario parameters (they appear in the mismatch
+#: study, not in the sweep).
 PAIRINGS: dict[type[Observer], Pairing] = {
     InternalModelObserver: Pairing(lambda sigma, mu: {"sigma": sigma}),
     ChenObserver: Pairing(lambda sigma, mu: {"c": mu / sigma}, "c = mu / sigma"),
@@ -231,7 +232,7 @@ def sigma_sweep(
     """
     loop = LinearLoop.from_scenario(scenario) if loop is None else loop
     im = internal_model_observer(loop)
-    nu, mu = im.internal_model.nu, im.mu
+    nu, mu = im.internal_model.nu, float(im.joint_gains(loop.n).max())
     swept = [o for o in loop.observers if type(o) in PAIRINGS]
     floor = sigma_floor(loop, settings.sample_period)
     exact = settings.exact_sensors
@@ -394,7 +395,9 @@ def mismatch_study(
     """
     loop = LinearLoop.from_scenario(scenario) if loop is None else loop
     loop = with_sigma(loop, sigma)
-    observers = paired(loop.observers, sigma, internal_model_observer(loop).mu)
+    observers = paired(
+        loop.observers, sigma, float(internal_model_observer(loop).joint_gains(loop.n).max())
+    )
     grid = tuple(np.linspace(0.0, 0.05, 11)) if grid is None else tuple(grid)
     omega = tuple(
         w for w in internal_model_observer(loop).internal_model.disturbance.frequencies if w > 0

@@ -124,13 +124,13 @@ def loop_polynomials(
         Dc = np.ones(1)
         for w in im.disturbance.frequencies:
             Dc = np.polymul(Dc, [1.0, 0.0] if w == 0.0 else [1.0, 0.0, (t * w) ** 2])
-        c = obs.sigma / (obs.mu * t)  # F = (I + c p M-bar)^-1
+        X = (obs.sigma / (obs.joint_gains(n) * t))[:, None] * Mb  # F = (I + p X)^-1
         if n == 1:
             adj = np.array([[[0.0]], [[1.0]]])
-            d = np.array([c * Mb[0, 0], 1.0])
+            d = np.array([X[0, 0], 1.0])
         else:
-            adj = np.array([c * (np.trace(Mb) * eye - Mb), eye])  # adj(I + c p Mb)
-            d = np.array([c * c * np.linalg.det(Mb), c * np.trace(Mb), 1.0])
+            adj = np.array([np.trace(X) * eye - X, eye])  # adj(I + p X), 2 x 2
+            d = np.array([np.linalg.det(X), np.trace(X), 1.0])
         P = np.einsum("ij,kjl,lm->kim", Mb, adj, M_inv)
         if outer:  # M-bar (p^2 adj + outer_num d I) M^-1 / (p^2 d)
             p2_adj = np.concatenate([adj, np.zeros((2, n, n))])
