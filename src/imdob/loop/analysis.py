@@ -548,7 +548,7 @@ def loop_analysis(
             found: list[Margins] = []
             if mode == "coupled":
                 for jl in joint_loops:
-                    found += loop_margins(jl, obs, outer=outer)
+                    found += loop_margins(jl, jl.observer(obs.name), outer=outer)
             found += loop_margins(loop, obs, outer=outer)
             margins[f"{obs.name} {key}"] = tuple(found)
     notches = notch_depths(loop, im.disturbance.frequencies)
@@ -564,7 +564,7 @@ def loop_analysis(
             for jl, c in zip(joint_loops, channels, strict=True):
                 predictions[f"{obs.name} joint {c + 1} SISO"] = predict_steady_state(
                     jl,
-                    obs,
+                    jl.observer(obs.name),
                     [scenario.disturbance[c]],
                     [scenario.reference[c]],
                     window=window,
