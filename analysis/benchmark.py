@@ -1117,6 +1117,66 @@ def section_physics(options: Options) -> list[Row]:
     return rows
 
 
+# ------------------------------------------------------------------------- design
+def section_design(options: Options) -> list[Row]:
+    """``imdob design``: one candidate's evaluation against ``loop_analysis`` (what judging a
+    candidate cost before), and the whole search on the paper arm (and the Panda with
+    ``--slow``)."""
+    from imdob.design.evaluate import ct_radii, evaluate
+    from imdob.design.families import search_lines
+    from imdob.design.samples import design_samples
+    from imdob.design.search import design, requirements_of
+    from imdob.loop.analysis import loop_analysis
+
+    rows = []
+    scenario = load_scenario()
+    req = requirements_of(scenario)
+    samples = design_samples(scenario, req)
+    ct = ct_radii(samples, req, scenario.kp, scenario.kd)
+    line = search_lines(scenario, "proposed", req.digital.sample_period)[1]
+    candidate = line.build(20.0)
+    sec, found = median_time(
+        lambda: evaluate(candidate, 20.0, samples, req, scenario.kp, scenario.kd, ct),
+        max(5, options.repeat),
+    )
+    sec_peer, _ = median_time(lambda: loop_analysis(scenario), options.repeat)
+    rows.append(
+        Row(
+            "design",
+            f"one candidate, paper arm, {samples.count} uncertainty samples",
+            sec,
+            f"{1e3 * sec / samples.count:.1f} ms per sample (sampled radius, continuous poles, "
+            f"prediction); loop_analysis of one scenario {sec_peer:.2f} s: {sec_peer / sec:.0f}x "
+            f"(radius {found.radius:.4f})",
+        )
+    )
+    sec, result = median_time(lambda: design(scenario), 1)
+    ratio = result.ratio("proposed")
+    rows.append(
+        Row(
+            "design",
+            "imdob design, paper arm, 1 kHz, tustin, one delay (target < 60 s)",
+            sec,
+            f"proposed {result.observer('proposed').run.text}, tuned Chen "
+            f"{result.observer('chen').run.text}: {ratio:.0f}x",
+            sec < 60,
+        )
+    )
+    if options.slow:
+        panda = load_scenario(Path(__file__).parents[1] / "scenarios/panda_payload_design.toml")
+        sec, result = median_time(lambda: design(panda), 1)
+        rows.append(
+            Row(
+                "design",
+                "imdob design, Panda, payload 0-2 kg, 1 kHz, one delay (target < 600 s)",
+                sec,
+                "; ".join(f"{o.name} {o.run.text if o.run else 'none'}" for o in result.observers),
+                sec < 600,
+            )
+        )
+    return rows
+
+
 SECTIONS: dict[str, Callable[[Options], list[Row]]] = {
     "simulation": section_simulation,
     "accuracy": section_accuracy,
@@ -1129,6 +1189,7 @@ SECTIONS: dict[str, Callable[[Options], list[Row]]] = {
     "digital": section_digital,
     "robot": section_robot,
     "physics": section_physics,
+    "design": section_design,
 }
 
 
