@@ -18,7 +18,12 @@ proposed controller, ``z~ = z + X qd'`` for Chen's, nothing for computed torque 
 * ``e1' = e2``, ``e2' = qd'' - q''``, ``y_c' = A y + R (qd, qd', qd'') + G_acc q'' + G_p p +
   G_m m``;
 
-computed torque alone is ``m = M-bar v + N-bar``, ``tau = m``. The Jacobian follows by the
+computed torque alone is ``m = M-bar v + N-bar``, ``tau = m``. With an actuator lag
+(:class:`~imdob.plant.friction.ActuatorLag`, ``actuator=``) the applied torques ``tau_a`` are
+``n`` more states after ``y_c``: ``tau_a' = (tau - tau_a) / T_a``, the plant driven by
+``tau_a + tau_d`` (the disturbance acts at the joint, not through the actuator), ``tau_a(0)``
+the commanded ``tau(0)`` (the actuator at rest on the first command, so ``T_a -> 0`` is the
+loop without lag). The Jacobian follows by the
 chain rule through ``M``, ``N``, ``M-bar``, ``N-bar`` from the protocol's ``inertia_jacobian``
 and ``bias_jacobian`` (``q = qd - e1``, ``q' = qd' - e2``):
 
@@ -61,6 +66,7 @@ from imdob.errors import InputError
 from imdob.observer import OBSERVERS, Observer
 from imdob.observer.base import ErrorForm
 from imdob.plant.base import Manipulator
+from imdob.plant.friction import ActuatorLag
 from imdob.scenario.model import Signal
 from imdob.simulation.closed_loop import DivergenceError, RunLimits
 
@@ -190,6 +196,9 @@ class GenericClosedLoop:
     limits : RunLimits, optional
         Default ``RunLimits()``. The right-hand side raises :class:`DivergenceError` when a
         joint's tracking error, its rate or its torque leaves them (or is not finite).
+    actuator : ActuatorLag, optional
+        A first-order lag between the commanded and the applied torque (``n`` more states,
+        ``tau_a``, after the observer's); ``None``: ideal torque sources.
 
     Examples
     --------
@@ -214,6 +223,7 @@ class GenericClosedLoop:
         disturbance: Sequence[Signal] | None = None,
         *,
         limits: RunLimits | None = None,
+        actuator: ActuatorLag | None = None,
     ) -> None:
         if observer is not None:
             OBSERVERS.check_instance(observer)
@@ -241,7 +251,12 @@ class GenericClosedLoop:
         self._bounds = np.repeat([lim.angle_error, lim.rate_error, lim.torque], n).tolist()
         self.uses_bias = form.uses_bias
         self.n_obs = form.k
-        self.n_states = 2 * n + form.k
+        self._core = 2 * n + form.k  # (e1, e2, y_c); the lag's states follow
+        if actuator is not None and actuator.n != n:
+            raise InputError.rule("actuator", f"have one entry per joint ({n})", actuator.n)
+        self.actuator = actuator
+        self._lag = None if actuator is None else 1.0 / np.asarray(actuator.time_constant)
+        self.n_states = self._core + (0 if actuator is None else n)
         self._uses_p = form.W is not None
         self._uses_P = bool(np.any(form.P))
         self._jac_lin = self._linear_jacobian()
@@ -258,7 +273,7 @@ class GenericClosedLoop:
     def _linear_jacobian(self) -> np.ndarray:
         """The part of ``df/dy`` that does not depend on the state: ``e1' = e2`` and the
         observer's ``A``."""
-        n, N = self.n, self.n_states
+        n, N = self.n, self._core
         J = np.zeros((N, N))
         J[:n, n : 2 * n] = np.eye(n)
         J[2 * n :] = self.form.A
@@ -275,7 +290,7 @@ class GenericClosedLoop:
         the affine part of ``f``. Entries are exact copies where ``L`` has a single 1 in a row
         (``e1``, ``e2``).
         """
-        n, N, form = self.n, self.n_states, self.form
+        n, N, form = self.n, self._core, self.form
         S = self.drive.matrix  # rows (qd, qd', qd'', tau_d) over the basis
         qd, dqd, ddqd, taud = (S[k * n : (k + 1) * n] for k in range(4))
         e1, e2, none = np.eye(n, N), np.eye(n, N, n), np.zeros_like(qd)
@@ -351,7 +366,7 @@ class GenericClosedLoop:
                 span = slice(2 * n + start, 2 * n + stop)
                 terms.append((name, span, None if identity and name != "m" else block))
                 if name == "m":
-                    width = self.n_states if self._uses_P else 2 * n
+                    width = self._core if self._uses_P else 2 * n
                     self._A0 = form.A[start:stop, :width] - block @ form.T[:, :width]
         return terms
 
@@ -360,13 +375,17 @@ class GenericClosedLoop:
         """``y(0)`` for the arm at ``(q0, q0')`` and the observer's own initial state."""
         q0, dq0 = np.asarray(q0, dtype=float), np.asarray(dq0, dtype=float)
         xc = self.form.I_q @ q0 + self.form.I_dq @ dq0
-        return self.to_error_coordinates(0.0, q0, dq0, xc)
+        y0 = self.to_error_coordinates(0.0, q0, dq0, xc)
+        if self._lag is None:
+            return y0
+        return np.concatenate([y0, self._evaluate(0.0, y0)[0][self._rows.tau]])
 
     def to_error_coordinates(
         self, t: float, q: np.ndarray, dq: np.ndarray, xc: np.ndarray
     ) -> np.ndarray:
-        """``y`` from the physical variables ``(q, q', x_c)`` at time ``t`` (one sample):
-        ``y_c = E x_c + F_r qd + F_dr qd'``."""
+        """``(e1, e2, y_c)`` from the physical variables ``(q, q', x_c)`` at time ``t`` (one
+        sample): ``y_c = E x_c + F_r qd + F_dr qd'`` (the lag's states, if any, follow them in
+        ``y``)."""
         n, form = self.n, self.form
         drive = self.drive.evaluate(t)
         r, dr = drive[:n], drive[n : 2 * n]
@@ -376,12 +395,14 @@ class GenericClosedLoop:
     def from_error_coordinates(self, t: np.ndarray, Y: np.ndarray) -> dict[str, np.ndarray]:
         """The physical variables on a grid: ``Y`` is ``(n_states, K)``; arrays are ``(n, K)``.
 
-        Returns ``q``, ``dq``, ``qd``, ``e`` (``= qd - q``), ``tau``, ``tau_d`` and the
-        observer's named state blocks (:attr:`ErrorForm.blocks`: ``(n, K)`` or ``(n, width,
+        Returns ``q``, ``dq``, ``qd``, ``e`` (``= qd - q``), ``tau`` (commanded), ``tau_d``,
+        ``tau_a`` (the applied torque, with an actuator lag only) and the observer's named
+        state blocks (:attr:`ErrorForm.blocks`: ``(n, K)`` or ``(n, width,
         K)``, e.g. ``zeta`` and ``eta``, or Chen's ``z``), ``x_c = E^-1 (y_c - F_r qd - F_dr
         qd')``. The torque is :meth:`_model_torques` plus ``T Y``, as in :meth:`rhs`.
         """
         n, rows, form = self.n, self._rows, self.form
+        Y, applied = Y[: self._core], Y[self._core :]
         basis = self.drive.basis(t)
         drive = self.drive.matrix @ basis
         r, dr = drive[:n], drive[n : 2 * n]
@@ -389,6 +410,8 @@ class GenericClosedLoop:
         q, dq, u = lin[rows.q], lin[rows.dq], lin[rows.u]
         tau = lin[rows.tau] + self._model_torques(q, dq, u)
         out = {"q": q, "dq": dq, "qd": r, "e": Y[:n], "tau": tau, "tau_d": drive[3 * n :]}
+        if self._lag is not None:
+            out["tau_a"] = applied.copy()
         if form.k:
             xc = self._E_inv @ (Y[2 * n :] - form.F_r @ r - form.F_dr @ dr)
             start = 0
@@ -405,11 +428,12 @@ class GenericClosedLoop:
         ``e1``, ``e2`` and the observer's states of scale 0 (angles, rates) get 1; the others
         ``torque_scale`` times their :attr:`ErrorForm.state_scale` (the internal-model
         filter's realization factor, so that either realization is integrated to one
-        accuracy in ``eta`` units).
+        accuracy in ``eta`` units); the applied torques of a lag ``torque_scale``.
         """
-        scale = np.ones(self.n_states)
+        scale = np.full(self.n_states, float(torque_scale))
         s = self.form.state_scale
-        scale[2 * self.n :] = np.where(s == 0, 1.0, torque_scale * s)
+        scale[: 2 * self.n] = 1.0
+        scale[2 * self.n : self._core] = np.where(s == 0, 1.0, torque_scale * s)
         return scale
 
     # ------------------------------------------------------------------ evaluation
@@ -429,7 +453,7 @@ class GenericClosedLoop:
         """What :meth:`rhs` and :meth:`jacobian` share, the run limits checked: ``L (y,
         basis(t))`` with ``m = M-bar u [+ N-bar]`` added to its torque blocks, ``q``, ``q'``
         (views of it), ``M-bar`` and ``m``."""
-        n, N, rows = self.n, self.n_states, self._rows
+        n, N, rows = self.n, self._core, self._rows
         z = np.empty(self._affine.shape[1])
         z[:N] = y
         self.drive.basis(t, out=z[N:])
@@ -449,13 +473,30 @@ class GenericClosedLoop:
 
     def rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         """``y' = f(t, y)``; raises :class:`DivergenceError` outside the :class:`RunLimits`."""
+        if self._lag is None:
+            return self._core_rhs(t, y, None)[0]
+        applied = y[self._core :]
+        out, tau = self._core_rhs(t, y[: self._core], applied)
+        return np.concatenate([out, self._lag * (tau - applied)])
+
+    def _plant_torque(self, lin: np.ndarray, applied: np.ndarray | None) -> np.ndarray:
+        """The torque on the plant: ``tau + tau_d``, or ``tau_a + tau_d`` behind a lag."""
+        rows = self._rows
+        if applied is None:
+            return lin[rows.plant_tau]
+        return lin[rows.plant_tau] - lin[rows.tau] + applied
+
+    def _core_rhs(
+        self, t: float, y: np.ndarray, applied: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``((e1, e2, y_c)', tau)`` at the core state ``y`` and the applied torque."""
         n, rows = self.n, self._rows
         lin, q, dq, Mb, m = self._evaluate(t, y)
-        acc = self.plant.acceleration(q, dq, lin[rows.plant_tau])
+        acc = self.plant.acceleration(q, dq, self._plant_torque(lin, applied))
         out = lin[rows.f]  # the affine part of f, a fresh array
         if not self._parts:
             out[n : 2 * n] -= acc
-            return out
+            return out, lin[rows.tau]
         values = {"acc": acc, "m": m}
         if self._uses_p:
             # p = M-bar^-1 W y by Cholesky (M-bar is SPD)
@@ -463,12 +504,13 @@ class GenericClosedLoop:
             if info != 0:
                 raise DivergenceError(t, "M-bar(q) is not positive definite")
         out += self._G.dot(np.concatenate([values[k] for k in self._parts]))
-        return out
+        return out, lin[rows.tau]
 
     def jacobian(self, t: float, y: np.ndarray) -> np.ndarray:
         """Analytic ``df/dy`` (chain rule through ``M``, ``N``, ``M-bar``, ``N-bar``)."""
-        n, rows, form = self.n, self._rows, self.form
-        lin, q, dq, Mb, _ = self._evaluate(t, y)
+        n, rows, form, N0 = self.n, self._rows, self.form, self._core
+        applied = None if self._lag is None else y[N0:]
+        lin, q, dq, Mb, _ = self._evaluate(t, y[:N0])
         u = lin[rows.u]
         # dm/dy; without P only its (e1, e2) columns are nonzero
         d_outer = self.kp * Mb - self.model.inertia_jacobian(q, u)
@@ -486,11 +528,20 @@ class GenericClosedLoop:
             dm[:, n : 2 * n] -= dn_ddq
         R = form.T.copy()  # d tau/dy
         R[:, : dm.shape[1]] += dm
-        da_dq, da_ddq, M_inv = acceleration_jacobian(self.plant, q, dq, lin[rows.plant_tau], t)
-        d_acc = M_inv.dot(R)  # d q''/dy with q = qd - e1, q' = qd' - e2
+        plant_tau = self._plant_torque(lin, applied)
+        da_dq, da_ddq, M_inv = acceleration_jacobian(self.plant, q, dq, plant_tau, t)
+        if applied is None:
+            d_acc = M_inv.dot(R)  # d q''/dy with q = qd - e1, q' = qd' - e2
+            J = self._jac_lin.copy()
+        else:  # the plant sees tau_a, not tau; tau_a' = (tau - tau_a) / T_a
+            d_acc = np.zeros((n, self.n_states))
+            d_acc[:, N0:] = M_inv
+            J = np.zeros((self.n_states, self.n_states))
+            J[:N0, :N0] = self._jac_lin
+            J[N0:, :N0] = self._lag[:, None] * R
+            J[N0:, N0:] = np.diag(-self._lag)
         d_acc[:, :n] -= da_dq
         d_acc[:, n : 2 * n] -= da_ddq
-        J = self._jac_lin.copy()
         J[n : 2 * n] -= d_acc
         values = {"acc": d_acc}
         if self._uses_p:

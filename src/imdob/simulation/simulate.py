@@ -6,7 +6,8 @@ a closed loop -- a fast path where one is registered for the plant's type and th
 (:data:`~imdob.simulation.closed_loop.FAST_PATHS`: the fused 2-link loop of the paper's arm
 for computed torque, the proposed observer and Chen's),
 :class:`~imdob.simulation.generic_loop.GenericClosedLoop` for every other pair (a URDF arm on
-Pinocchio, an observer without a fast path), with the same states, tolerance rules and limits
+Pinocchio, an observer without a fast path, an actual arm behind an actuator lag), with the
+same states, tolerance rules and limits
 -- integrates it with a stiff solver and the analytic Jacobian,
 samples it on the scenario's uniform grid and returns a :class:`SimulationResult`. A run that
 does not work is a result too: its ``status`` says how it ended (SciPy's ``OdeResult``
@@ -78,6 +79,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import functools
 import io
 import math
 import time
@@ -512,8 +514,11 @@ def simulate(
 
     disturbance = scenario.disturbance if run_choice.disturbed else None
     plant, model = scenario.arm(run_choice.arm), scenario.arm("nominal")
+    lag = scenario.actuator if run_choice.arm == "actual" else None
     fast = FAST_PATHS.get((type(plant), None if observer is None else observer.name))
     closed_loop = fast if fast is not None and type(model) is type(plant) else GenericClosedLoop
+    if lag is not None:  # the fast paths have no actuator states
+        closed_loop = functools.partial(GenericClosedLoop, actuator=lag)
     loop, free = (
         closed_loop(
             plant,
