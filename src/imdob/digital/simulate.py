@@ -40,6 +40,21 @@ differ in the arithmetic per sample:
   30 us a call). Each agrees with the generic path to round-off (tested: 5e-15 rad); a
   controller without one runs the generic path on this arm too.
 
+The actual arm of the scenario (:meth:`~imdob.scenario.model.Scenario.arm`) carries its joint
+friction (``[plant.actual.friction]``, on the generic path). An actuator lag
+(``[plant.actual.actuator]``, :class:`~imdob.plant.friction.ActuatorLag`) is solved exactly
+between samples: under the held command ``u_k`` the applied torque is ``u_k + (a_k - u_k)
+exp(-(t - t_k) / T_a)``, evaluated at every Runge-Kutta stage, and ``a_k+1`` is its value at
+``t_k+1`` (the zero-order-hold form :meth:`~imdob.plant.friction.ActuatorLag.discrete`); ``a_0``
+is the first command (generic path). The default ``substeps`` also keeps the steps at most the
+shortest ``T_a``: a stage sees the torque at its time, so a jump ``a_k -> u_k`` much faster than
+a step would be sampled, not integrated (at ``h <= T_a`` RK4 integrates ``exp(-s / T_a)`` to
+``(h / T_a)^4 / 2880 < 4e-4`` of the transient). With ``[plant.actual] engine = "mujoco"`` the arm is
+stepped by MuJoCo (:class:`~imdob.plant.mujoco_arm.MujocoArm`, integrator ``implicitfast``)
+in ``substeps`` steps per sample, at least :data:`~imdob.plant.mujoco_arm.MIN_SUBSTEPS` (a time
+step of at most a tenth of the sample period), each under the torque (held command, lag,
+disturbance) at its start; :attr:`DigitalRun.engine` states the engine, integrator and step.
+
 A run whose errors or commanded torque leave their bounds
 (:class:`~imdob.simulation.closed_loop.RunLimits`; the torque bound is 100 times the largest
 torque the task needs, :func:`task_torque`) is stopped and returned as ``diverged`` with the
@@ -76,6 +91,8 @@ from imdob.observer.base import DigitalContext, Law, Vector
 from imdob.observer.internal_model import internal_model_recursion
 from imdob.observer.saturation import solve_saturated
 from imdob.plant.base import Manipulator
+from imdob.plant.friction import ActuatorLag
+from imdob.plant.mujoco_arm import MIN_SUBSTEPS, MujocoArm
 from imdob.plant.two_link import TwoLinkArm
 from imdob.scenario.digital import DigitalSettings
 from imdob.scenario.model import MAX_SAMPLES, Scenario, Signal, Sinusoid, signals_at
@@ -138,6 +155,9 @@ class DigitalRun(RunStatus):
     path : {"generic", "two-link floats", "generic law, two-link float plant"}
         Which arithmetic ran (module docstring): an observer without a float law on the
         2-link arm still has the arm stepped on floats.
+    engine : str or None
+        What stepped the arm when it was not imdob's RK4: MuJoCo's version, integrator and time
+        step (:attr:`~imdob.plant.mujoco_arm.MujocoArm.description`).
     """
 
     controller: str
@@ -158,6 +178,7 @@ class DigitalRun(RunStatus):
     wall_seconds: float
     joint_names: tuple[str, ...] = ()
     path: str = "generic"
+    engine: str | None = None
 
     def metrics(self) -> TrackingMetrics:
         """The tracking metrics of a finished run on its sample grid
@@ -192,6 +213,7 @@ class DigitalRun(RunStatus):
             "metrics": None if m is None else m.to_dict(),
             "substeps": self.substeps,
             "path": self.path,
+            **({} if self.engine is None else {"engine": self.engine}),
             "wall_seconds": self.wall_seconds,
         }
 
@@ -335,7 +357,9 @@ def simulate_digital(
         Override the horizon [s].
     substeps : int, optional
         Runge-Kutta steps per sample (default: the fewest that give steps of at most
-        :data:`MAX_STEP` and 8 per period of the fastest frequency, :func:`check_sampled_data`).
+        :data:`MAX_STEP` and 8 per period of the fastest frequency, :func:`check_sampled_data`,
+        and steps of at most the actuator lag's shortest time constant; MuJoCo's steps: at
+        least :data:`~imdob.plant.mujoco_arm.MIN_SUBSTEPS`).
     limits : RunLimits, optional
         Divergence bounds. Default: :class:`RunLimits`' angle and rate bounds, and
         :data:`DIVERGENCE_FACTOR` times :func:`task_torque` on the commanded torque (a sampled
@@ -373,13 +397,29 @@ def simulate_digital(
         changes["chen_c"] = chen_c
     scenario = scenario.replace(**changes) if changes else scenario
     horizon = scenario.t_final if t_final is None else float(t_final)
+    lag = scenario.actuator
+    if substeps is None and lag is not None:  # steps of at most the shortest T_a
+        substeps = max(
+            check_sampled_data(scenario, settings, horizon),
+            math.ceil(settings.sample_period / min(lag.time_constant) * (1 - 1e-12)),
+        )
     substeps = check_sampled_data(scenario, settings, horizon, substeps)
     T = settings.sample_period
+    mujoco = None
+    if scenario.engine == "mujoco":
+        substeps = max(substeps, MIN_SUBSTEPS)
+        mujoco = scenario.mujoco_arm(T / substeps)
     count = _sample_count(horizon, T)
     observer = resolve_observer(scenario, controller)
     name = controller_name(controller)
     plant, model = scenario.arm("actual"), scenario.arm("nominal")
-    two_link = not generic and isinstance(plant, TwoLinkArm) and isinstance(model, TwoLinkArm)
+    two_link = (
+        not generic
+        and lag is None
+        and mujoco is None
+        and isinstance(plant, TwoLinkArm)
+        and isinstance(model, TwoLinkArm)
+    )
     fast = FAST_LAWS.get((TwoLinkArm, name)) if two_link else None
     if limits is None:
         limits = RunLimits(torque=DIVERGENCE_FACTOR * task_torque(scenario))
@@ -397,7 +437,11 @@ def simulate_digital(
         step = _two_link_step(plant, disturbance, T, substeps)  # type: ignore[arg-type]
         within = _two_link_within(references, limits)
     else:
-        step = _rk4_step(plant, disturbance, T, substeps)
+        applied = _applied_torque(lag, T, substeps, scenario.n)
+        if mujoco is None:
+            step = _rk4_step(plant, disturbance, T, substeps, applied)
+        else:
+            step = _mujoco_step(mujoco, disturbance, T, substeps, applied)
         within = _within(references, limits)
     data, status, message, failure = _run(
         scenario, settings, law, step, within, references, count, limits
@@ -424,6 +468,7 @@ def simulate_digital(
         wall_seconds=time.perf_counter() - start,
         joint_names=tuple(plant.joint_names),
         path=_PATHS[(fast is not None, two_link)],
+        engine=None if mujoco is None else mujoco.description,
     )
 
 
@@ -532,29 +577,73 @@ def _violation(
     return "within bounds"
 
 
-def _rk4_step(arm: Manipulator, disturbance: np.ndarray, T: float, substeps: int) -> Step:
-    """Classical RK4 on ``(q, q')`` of any arm (its forward dynamics), the torque held."""
+#: ``applied(u_k) -> (2 substeps + 1, n)``: the actuator's torque at the half steps of one
+#: sample under the held command ``u_k`` (called once per sample, in order).
+Applied = Callable[[np.ndarray], np.ndarray]
+
+
+def _applied_torque(lag: ActuatorLag | None, T: float, substeps: int, n: int) -> Applied:
+    """The applied torque over a sample: the command itself, or behind the lag ``u_k + (a_k -
+    u_k) exp(-s / T_a)`` at ``s = i T / (2 substeps)``, ``a_0 = u_0``, ``a_k+1`` its last row."""
+    points = 2 * substeps + 1
+    if lag is None:
+        return lambda u: np.broadcast_to(u, (points, n))
+    s = np.arange(points) * (T / (2 * substeps))
+    decay = np.exp(-np.outer(s, 1.0 / np.asarray(lag.time_constant)))  # (points, n)
+    state: list[np.ndarray] = []  # a_k, once the first command is known
+
+    def applied(u: np.ndarray) -> np.ndarray:
+        start = state.pop() if state else u
+        rows = u + (start - u) * decay
+        state.append(rows[-1])
+        return rows
+
+    return applied
+
+
+def _rk4_step(
+    arm: Manipulator, disturbance: np.ndarray, T: float, substeps: int, applied: Applied
+) -> Step:
+    """Classical RK4 on ``(q, q')`` of any arm (its forward dynamics) under the applied torque
+    (:func:`_applied_torque`) plus the disturbance at each stage."""
     h = T / substeps
     half, sixth = h / 2, h / 6
     dist = np.ascontiguousarray(disturbance.T)  # (fine, n)
     acc = arm.acceleration
 
     def step(k: int, q: Vector, w: Vector, u: Vector) -> tuple[np.ndarray, np.ndarray]:
-        q, w, u = (np.asarray(x, dtype=float) for x in (q, w, u))
-        j = 2 * substeps * k
+        q, w = (np.asarray(x, dtype=float) for x in (q, w))
+        torque = applied(np.asarray(u, dtype=float))
+        j, i = 2 * substeps * k, 0
         for _ in range(substeps):
-            a = acc(q, w, u + dist[j])
-            f = u + dist[j + 1]
+            a = acc(q, w, torque[i] + dist[j])
+            f = torque[i + 1] + dist[j + 1]
             v = w + half * a
             b = acc(q + half * w, v, f)
             p = w + half * b
             c = acc(q + half * v, p, f)
             r = w + h * c
-            g = acc(q + h * p, r, u + dist[j + 2])
+            g = acc(q + h * p, r, torque[i + 2] + dist[j + 2])
             q = q + sixth * (w + 2 * v + 2 * p + r)
             w = w + sixth * (a + 2 * b + 2 * c + g)
             j += 2
+            i += 2
         return q, w
+
+    return step
+
+
+def _mujoco_step(
+    arm: MujocoArm, disturbance: np.ndarray, T: float, substeps: int, applied: Applied
+) -> Step:
+    """``substeps`` MuJoCo steps per sample, each under the applied torque plus the
+    disturbance at its start (:meth:`~imdob.plant.mujoco_arm.MujocoArm.step`)."""
+    dist = np.ascontiguousarray(disturbance.T)  # (fine, n)
+    width = 2 * substeps
+
+    def step(k: int, q: Vector, w: Vector, u: Vector) -> tuple[np.ndarray, np.ndarray]:
+        torque = applied(np.asarray(u, dtype=float))[:-1:2] + dist[width * k : width * (k + 1) : 2]
+        return arm.step(np.asarray(q, dtype=float), np.asarray(w, dtype=float), torque, T)
 
     return step
 
