@@ -217,6 +217,8 @@ def _text(d: dict[str, Any]) -> str:
             "",
             f"sampled-data run ({r['controller']}, {r['samples']} samples): {r['message']}",
         ]
+        if "engine" in r:
+            lines.append(f"  actual arm stepped by {r['engine']} ({r['substeps']} per sample)")
         if r["metrics"] is not None:
             m = r["metrics"]
             lines.append(

@@ -13,7 +13,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import NullFormatter
 
-from imdob._style import LEGEND
+from imdob._style import LEGEND, positive
 from imdob.errors import InputError
 from imdob.observer import OBSERVERS
 
@@ -21,6 +21,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
 
     from imdob.digital.analysis import LimitCurves
+    from imdob.digital.physics import FrictionStudy
     from imdob.digital.simulate import DigitalRun
     from imdob.digital.tradeoff import MismatchStudy, SigmaSweep
 
@@ -315,4 +316,42 @@ def plot_run(run: DigitalRun, kind: str = "error", *, ax: Axes | None = None) ->
         panel.set_xlabel("Time [s]")
     fig.supylabel(label, fontsize=10)
     fig.suptitle(title, fontsize=10)
+    return fig
+
+
+def plot_friction_error(study: FrictionStudy, ax: Axes | None = None) -> Figure:
+    """What friction adds to the tracking error, per controller: ``max_i |e_i - e0_i|`` over
+    the joints against time (log scale), ``e`` with friction, ``e0`` without
+    (:class:`~imdob.digital.physics.FrictionShare`). A controller whose runs did not both
+    finish is left out (named in the title).
+
+    Parameters
+    ----------
+    study : FrictionStudy
+    ax : matplotlib.axes.Axes, optional
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fig, ax = _axes(ax, (7.0, 3.6))
+    missing = []
+    for s in study.shares:
+        other = s.frictionless
+        if other is None or not (s.run.success and other.success):
+            missing.append(s.controller)
+            continue
+        style = {"color": "0.2"} if s.controller == "ct" else dict(OBSERVERS[s.controller].style)
+        gap = np.max(np.abs(s.run.e - other.e), axis=0)
+        ax.plot(s.run.t, positive(gap), lw=1.0, label=s.controller, **style)
+    ax.set_yscale("log")
+    ax.set_xlabel("Time [s]")
+    ax.set_ylabel("max over joints |e - e0| [rad]")
+    title = f"friction's part of the tracking error, {study.settings.sample_rate:g} Hz"
+    if missing:
+        title += f" (not finished: {', '.join(missing)})"
+    ax.set_title(title, fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    if len(missing) < len(study.shares):
+        ax.legend(loc="best", **LEGEND)
     return fig
