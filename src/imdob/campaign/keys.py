@@ -10,13 +10,21 @@ there is a nominal and an actual one).
 TOML mapping :func:`~imdob.scenario.model.scenario_from_mapping` reads, with
 ``controller.frequencies`` and ``controller.alpha_poles`` explicit: the internal model of every
 case is the base scenario's unless an axis changes it, so an axis on a disturbance frequency is a
-frequency *mismatch*. Two derived keys have no field of their own (:data:`DERIVED`):
+frequency *mismatch*; the actual arm's ``friction``, ``actuator`` and ``engine`` are written when
+the scenario has them. Derived keys have no field of their own (:data:`DERIVED`):
 
 ``plant.actual.payload``
     A point mass [kg] at the tip of link 2 of the actual arm: ``m2``, ``lc2`` and ``I2``
     (about the new centre of mass, parallel-axis theorem) change, the model does not.
 ``disturbance.frequency_scale``
     A factor on every disturbance frequency (``1`` = the scenario's).
+``plant.actual.friction_viscous``, ``plant.actual.friction_coulomb``
+    Viscous ``b`` [N m s/rad] or Coulomb ``f_c`` [N m] friction, the same on every joint of the
+    actual arm (``[plant.actual.friction]``; its other keys as in the scenario, or their
+    defaults). Base value: the scenario's on the first joint (0 without friction).
+``plant.actual.actuator_lag``
+    A first-order torque lag ``T_a`` [s], the same on every joint (``[plant.actual.actuator]``);
+    ``0``: none. Base value: the scenario's on the first joint (0 without a lag).
 
 :func:`scenario_toml` writes a mapping as TOML text that ``imdob simulate --scenario`` reads back
 to the same scenario.
@@ -38,7 +46,16 @@ from imdob.scenario.model import Scenario, Signal, scenario_from_mapping
 DERIVED: dict[str, str] = {
     "plant.actual.payload": "point mass [kg] at the tip of link 2 of the actual arm",
     "disturbance.frequency_scale": "factor on every disturbance frequency",
+    "plant.actual.friction_viscous": "viscous friction [N m s/rad] on every joint (actual arm)",
+    "plant.actual.friction_coulomb": "Coulomb friction [N m] on every joint (actual arm)",
+    "plant.actual.actuator_lag": "first-order torque lag [s] on every joint, 0 none",
 }
+#: Derived friction keys -> the key of ``[plant.actual.friction]`` they set on every joint.
+_FRICTION = {
+    "plant.actual.friction_viscous": "viscous",
+    "plant.actual.friction_coulomb": "coulomb",
+}
+_LAG = "plant.actual.actuator_lag"
 _SEGMENT = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
 _BARE_KEY = re.compile(r"[A-Za-z0-9_-]+$")
 _FIXED = ("name", "description")
@@ -63,7 +80,7 @@ def scenario_mapping(scenario: Scenario) -> dict[str, Any]:
             "gravity": scenario.gravity,
             "inertia_model": scenario.inertia_model,
             "nominal": scenario.nominal.to_dict(),
-            "actual": scenario.actual.to_dict(),
+            "actual": {**scenario.actual.to_dict(), **_physics(scenario)},
         },
         "reference": [_signal(s) for s in scenario.reference],
         "disturbance": [_signal(s) for s in scenario.disturbance],
@@ -89,6 +106,19 @@ def scenario_mapping(scenario: Scenario) -> dict[str, Any]:
             "atol": scenario.atol,
         },
     }
+
+
+def _physics(scenario: Scenario) -> dict[str, Any]:
+    """``friction``, ``actuator`` and ``engine`` of ``[plant.actual]``, those the scenario has."""
+    out: dict[str, Any] = {}
+    if scenario.friction is not None:
+        table = scenario.friction.to_dict()
+        out["friction"] = {k: v for k, v in table.items() if v is not None}
+    if scenario.actuator is not None:
+        out["actuator"] = scenario.actuator.to_dict()
+    if scenario.engine != "imdob":
+        out["engine"] = scenario.engine
+    return out
 
 
 def _signal(signal: Signal) -> dict[str, Any]:
@@ -203,7 +233,13 @@ def split_path(key: str) -> list[str | int]:
 
 
 def base_value(mapping: Mapping[str, Any], key: str) -> Any:
-    """The value of ``key`` in ``mapping`` (derived keys: ``0`` payload, ``1`` scale)."""
+    """The value of ``key`` in ``mapping`` (derived keys: ``0`` payload, ``1`` scale, the first
+    joint's friction or lag, ``0`` without)."""
+    actual = mapping["plant"]["actual"]
+    if key in _FRICTION:
+        return actual["friction"][_FRICTION[key]][0] if "friction" in actual else 0.0
+    if key == _LAG:
+        return actual["actuator"]["time_constant"][0] if "actuator" in actual else 0.0
     if key in DERIVED:
         return 0.0 if key == "plant.actual.payload" else 1.0
     node: Any = mapping
@@ -236,7 +272,25 @@ def apply_values(mapping: Mapping[str, Any], values: Mapping[str, Any]) -> dict[
         for signal in out["disturbance"]:
             for s in signal["sinusoids"]:
                 s["frequency"] = s["frequency"] * scale
+    _set_physics(out, values)
     return out
+
+
+def _set_physics(mapping: dict[str, Any], values: Mapping[str, Any]) -> None:
+    """The derived friction and lag keys of ``values``, each the same on every joint."""
+    actual, n = mapping["plant"]["actual"], len(mapping["initial"]["q"])
+    for key, name in _FRICTION.items():
+        if key in values:
+            table = actual.setdefault("friction", {"viscous": [0.0] * n, "coulomb": [0.0] * n})
+            table[name] = [values[key]] * n
+    if _LAG in values:
+        lag = values[_LAG]
+        if not lag >= 0:
+            raise InputError.rule(_LAG, "be >= 0 (0: no lag)", lag)
+        if lag == 0:
+            actual.pop("actuator", None)
+        else:
+            actual["actuator"] = {"time_constant": [lag] * n}
 
 
 def _stored(key: str, value: Any, current: Any) -> Any:

@@ -15,6 +15,7 @@ from imdob.report.sections.digital import digital_section
 from imdob.report.sections.frequency import frequency_section
 from imdob.report.sections.internal_model import internal_model_section
 from imdob.report.sections.observers import observers_section
+from imdob.report.sections.physics import with_engine_runs
 from imdob.report.sections.robustness import robustness_section
 from imdob.report.sections.scenario import scenario_section
 from imdob.report.sections.time_domain import time_section
@@ -25,7 +26,7 @@ SECTIONS: tuple[tuple[str, str, SectionBuilder], ...] = (
     ("internal_model", "2. Internal model", internal_model_section),
     ("frequency_domain", "3. Frequency domain", frequency_section),
     ("robustness", "4. Robustness", robustness_section),
-    ("time_domain", "5. Time domain", time_section),
+    ("time_domain", "5. Time domain", with_engine_runs(time_section)),
     ("digital", "6. Digital implementation", digital_section),
     ("observers", "7. Observers compared", observers_section),
     ("choices", "8. Choices and ambiguities", choices_section),
