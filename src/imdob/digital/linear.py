@@ -36,6 +36,7 @@ from typing import Any
 
 import control
 import numpy as np
+from scipy.linalg import expm
 from scipy.optimize import brentq
 
 from imdob.digital.controller import CT, Controller, check_controller, controller_name
@@ -102,6 +103,38 @@ def _interconnect(
         ix, iv, iy = ix + k, iv + m, iy + p
     Y = np.linalg.solve(np.eye(ny) - Dv @ P, Cx)
     return Ax + Bv @ P @ Y, Y, names
+
+
+def _plant_block(loop: LinearLoop, T: float) -> DigitalBlock:
+    """The plant ``M q'' = u`` under the held ``u`` over ``T`` (exact), states ``(q, q')``; behind
+    the loop's actuator lag (:attr:`~imdob.loop.linear.LinearLoop.lag`) ``M q'' = a``, ``a' =
+    (u - a) / T_a``, states ``(q, q', a)``, by the matrix exponential of the augmented system."""
+    n = loop.n
+    eye, zero = np.eye(n), np.zeros((n, n))
+    m_inv = np.linalg.inv(loop.M)
+    if loop.lag is None:
+        return DigitalBlock(
+            np.block([[eye, T * eye], [zero, eye]]),
+            np.vstack([T * T / 2 * m_inv, T * m_inv]),
+            np.eye(2 * n),
+            np.zeros((2 * n, n)),
+            ("u",),
+            ("q", "w"),
+        )
+    rate = np.diag(1.0 / np.asarray(loop.lag))
+    augmented = np.zeros((4 * n, 4 * n))  # [[A_c, B_c], [0, 0]] on (q, q', a, u)
+    augmented[:n, n : 2 * n] = eye
+    augmented[n : 2 * n, 2 * n : 3 * n] = m_inv
+    augmented[2 * n : 3 * n, 2 * n :] = np.hstack([-rate, rate])
+    step = expm(augmented * T)
+    return DigitalBlock(
+        step[: 3 * n, : 3 * n],
+        step[: 3 * n, 3 * n :],
+        np.eye(2 * n, 3 * n),
+        np.zeros((2 * n, n)),
+        ("u",),
+        ("q", "w"),
+    )
 
 
 @dataclass(frozen=True, eq=False)
@@ -218,17 +251,8 @@ class DigitalLoop:
         loop, n, T = self.loop, self.loop.n, self.sample_period
         method = DISCRETIZATIONS[self.method]
         eye, zero = np.eye(n), np.zeros((n, n))
-        m_inv, Mb = np.linalg.inv(loop.M), loop.M_bar
-        blocks = [
-            DigitalBlock(
-                np.block([[eye, T * eye], [zero, eye]]),
-                np.vstack([T * T / 2 * m_inv, T * m_inv]),
-                np.eye(2 * n),
-                np.zeros((2 * n, n)),
-                ("u",),
-                ("q", "w"),
-            )
-        ]
+        Mb = loop.M_bar
+        blocks = [_plant_block(loop, T)]
         if self.delay:
             blocks.append(DigitalBlock(zero, eye, eye, zero, ("tau",), ("u",)))
         else:

@@ -176,6 +176,13 @@ class LinearLoop:
         ``q*`` when the loop comes from an arm (labels only).
     label : str
         Short description used in plots and reports.
+    lag : tuple of float, optional
+        The actual arm's first-order torque lag ``T_a`` per joint [s]
+        (:class:`~imdob.plant.friction.ActuatorLag`): the plant is ``M s^2 q = tau /
+        (T_a s + 1) + tau_d``. The closed-loop state matrices and poles
+        (:mod:`imdob.loop.poles`) and the sampled loop (:class:`~imdob.digital.linear.
+        DigitalLoop`) include it; the frequency responses (:meth:`response`) and margins do
+        not. ``None``: ideal torque sources.
 
     Examples
     --------
@@ -196,10 +203,16 @@ class LinearLoop:
     observers: tuple[Observer, ...]
     configuration: tuple[float, ...] | None = None
     label: str = "loop"
+    lag: tuple[float, ...] | None = None
 
     def __post_init__(self) -> None:
         M = _matrix("M", self.M)
         object.__setattr__(self, "M", M)
+        if self.lag is not None:
+            lag = tuple(require_positive(f"lag[{i}]", v) for i, v in enumerate(self.lag))
+            if len(lag) != M.shape[0]:
+                raise InputError.rule("lag", f"have one entry per joint ({M.shape[0]})", lag)
+            object.__setattr__(self, "lag", lag)
         object.__setattr__(self, "M_bar", _matrix("M_bar", self.M_bar, M.shape[0]))
         for name in ("kp", "kd"):
             object.__setattr__(self, name, require_positive(name, getattr(self, name)))
@@ -293,6 +306,7 @@ class LinearLoop:
             scenario.observers,
             configuration=q,
             label="coupled arm at q* = (" + ", ".join(f"{v:.4g}" for v in q) + ") rad",
+            lag=None if scenario.actuator is None else scenario.actuator.time_constant,
         )
 
     def joint(self, i: int) -> LinearLoop:
@@ -320,6 +334,7 @@ class LinearLoop:
             self.observers,
             configuration=self.configuration,
             label=f"joint {i + 1} (diagonal, SISO)",
+            lag=None if self.lag is None else self.lag[i : i + 1],
         )
 
     # ----------------------------------------------------------------- observers
@@ -525,6 +540,8 @@ class LinearLoop:
             elif isinstance(obs, ChenObserver):
                 out["chen_X"] = obs.gain(self.n).tolist()
         out["observers"] = {obs.name: obs.to_dict() for obs in self.observers}
+        if self.lag is not None:  # left out without: outputs stay as they were
+            out["lag"] = list(self.lag)
         return out
 
 

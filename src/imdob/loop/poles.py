@@ -98,7 +98,7 @@ def closed_loop_matrix(
     ndarray, shape (k, k)
     """
     obs = loop.observer(observer)
-    tts = obs.two_time_scale(loop)
+    tts = None if loop.lag is not None else obs.two_time_scale(loop)
     if tts is None:
         return time_scale * _physical_matrix(loop, obs.linear_system(loop), outer)
     k = time_scale / tts.epsilon
@@ -108,7 +108,10 @@ def closed_loop_matrix(
 
 
 def _physical_matrix(loop: LinearLoop, system: LinearObserver, outer: bool) -> np.ndarray:
-    """The loop with the observer ``system`` in physical time (module docstring)."""
+    """The loop with the observer ``system`` in physical time (module docstring); behind an
+    actuator lag (:attr:`LinearLoop.lag`) see :func:`_lagged_matrix`."""
+    if loop.lag is not None:
+        return _lagged_matrix(loop, system, outer)
     n, k = loop.n, system.A.shape[0]
     M_inv, Mb = np.linalg.inv(loop.M), loop.M_bar
     A, C = system.A, system.C
@@ -119,6 +122,34 @@ def _physical_matrix(loop: LinearLoop, system: LinearObserver, outer: bool) -> n
     rows = np.hstack([np.zeros((k, n)), B_v, A]) + B_t @ tau
     top = np.hstack([np.zeros((n, n)), np.eye(n), np.zeros((n, k))])
     return np.vstack([top, M_inv @ tau, rows])
+
+
+def _lagged_matrix(loop: LinearLoop, system: LinearObserver, outer: bool) -> np.ndarray:
+    """The loop behind the lag ``a' = (tau - a) / T_a``, ``M q'' = a``: ``n`` more states ``a``
+    (the applied torque; the observer reads the commanded ``tau``).
+
+    Whole loop, states ``(q, q', x, a)``. ``tau_r`` frozen (``tau = -d-hat``): in ``x~ = x - V
+    q'`` (:func:`rest_state`) the rate drops out as without lag, ``tau = -C x~``, ``x~' = (A -
+    B_t C) x~ - V M^-1 a``, ``a' = (-C x~ - a) / T_a``, states ``(x~, a)``.
+    """
+    n, k = loop.n, system.A.shape[0]
+    M_inv, Mb = np.linalg.inv(loop.M), loop.M_bar
+    rate = np.diag(1.0 / np.asarray(loop.lag))
+    A, C = system.A, system.C
+    B_v, B_t, D_v = system.B[:, :n], system.B[:, n:], system.D[:, :n]
+    if not outer:
+        V = rest_state(system)
+        return np.block([[A - B_t @ C, -V @ M_inv], [-rate @ C, -rate]])
+    zero, none = np.zeros((n, n)), np.zeros((n, k))
+    tau = np.hstack([-loop.kp * Mb, -loop.kd * Mb - D_v, -C, zero])  # on (q, q', x, a)
+    return np.vstack(
+        [
+            np.hstack([zero, np.eye(n), none, zero]),
+            np.hstack([zero, zero, none, M_inv]),
+            np.hstack([np.zeros((k, n)), B_v, A, np.zeros((k, n))]) + B_t @ tau,
+            rate @ tau - np.hstack([zero, zero, none, rate]),
+        ]
+    )
 
 
 def rest_state(system: LinearObserver) -> np.ndarray:
@@ -231,7 +262,7 @@ def closed_loop_poles(
     ('two-time-scale decoupling', -5.0)
     """
     obs = loop.observer(observer)
-    tts = obs.two_time_scale(loop)
+    tts = None if loop.lag is not None else obs.two_time_scale(loop)
     if tts is None:
         matrix = _physical_matrix(loop, obs.linear_system(loop), outer)
         return ClosedLoopPoles(np.linalg.eigvals(matrix), EIGENVALUES)
