@@ -24,18 +24,19 @@ def _sorted(p):
     return p[np.lexsort((p.imag, p.real))]
 
 
-def _python_control_poles(loop: LinearLoop, name: str) -> np.ndarray:
-    """Plant ``1/s^2 M^-1``, ``control.tf(1, [T_a, 1])`` per joint, the observer's state-space
-    form and ``tau = M-bar (-kp q - kd q') - d-hat``, joined by ``control.interconnect``."""
+def _python_control_loop(loop: LinearLoop, name: str) -> control.StateSpace:
+    """Plant ``M q'' = a + tau_d``, ``control.tf(1, [T_a, 1])`` per joint from ``tau`` to ``a``,
+    the observer's state-space form and ``tau = M-bar (-kp q - kd q') - d-hat``, joined by
+    ``control.interconnect``: input ``tau_d``, output ``e = -q``."""
     n = loop.n
     M_inv = np.linalg.inv(loop.M)
     zero, eye = np.zeros((n, n)), np.eye(n)
     plant = control.ss(
         np.block([[zero, eye], [zero, zero]]),
-        np.vstack([zero, M_inv]),
+        np.vstack([np.zeros((n, 2 * n)), np.hstack([M_inv, M_inv])]),
         np.eye(2 * n),
-        np.zeros((2 * n, n)),
-        inputs=[f"a{i}" for i in range(n)],
+        np.zeros((2 * n, 2 * n)),
+        inputs=[f"a{i}" for i in range(n)] + [f"d_in{i}" for i in range(n)],
         outputs=[f"q{i}" for i in range(n)] + [f"w{i}" for i in range(n)],
         name="plant",
     )
@@ -63,10 +64,15 @@ def _python_control_poles(loop: LinearLoop, name: str) -> np.ndarray:
         outputs=[f"tau{i}" for i in range(n)],
         name="law",
     )
-    closed = control.interconnect(
-        [plant, *lags, observer, law], inputs=[], outputs=[f"q{i}" for i in range(n)]
+    negate = control.ss(
+        np.zeros((0, 0)), np.zeros((0, n)), np.zeros((n, 0)), -eye,
+        inputs=[f"q{i}" for i in range(n)], outputs=[f"e{i}" for i in range(n)], name="negate",
     )
-    return np.linalg.eigvals(closed.A)
+    return control.interconnect(
+        [plant, *lags, observer, law, negate],
+        inputs=[f"d_in{i}" for i in range(n)],
+        outputs=[f"e{i}" for i in range(n)],
+    )
 
 
 @pytest.mark.parametrize("name", ["proposed", "chen"])
@@ -76,7 +82,7 @@ def test_lagged_poles_match_a_python_control_interconnection(name):
     loop = LinearLoop.from_scenario(PAPER.replace(actuator=ActuatorLag(LAG)))
     assert loop.lag == LAG and loop.to_dict()["lag"] == list(LAG)
     ours = closed_loop_poles(loop, name)
-    reference = _python_control_poles(loop, name)
+    reference = np.linalg.eigvals(_python_control_loop(loop, name).A)
     assert ours.poles.size == reference.size == 4 + 2 + loop.observer(name).linear_system(
         loop
     ).A.shape[0]
@@ -112,3 +118,25 @@ def test_a_slow_actuator_destabilizes_the_proposed_loop_and_both_verdicts_see_it
         lagged = LinearLoop.from_scenario(PAPER.replace(actuator=ActuatorLag((T, T))))
         verdicts.append((closed_loop_poles(lagged).stable, DigitalLoop(lagged, 5e-4).stable))
     assert verdicts == [(True, True), (False, False)]
+
+
+@pytest.mark.parametrize("name", ["proposed", "chen"])
+def test_lagged_error_response_matches_the_interconnection(name):
+    """``e / tau_d`` of :meth:`LinearLoop.response` (factored form, ``M_s = diag(T_a s + 1)
+    M``) against the python-control loop's frequency response at 7 frequencies; both are
+    solves of well-conditioned 2 x 2 systems at these points: 1e-9 relative."""
+    loop = LinearLoop.from_scenario(PAPER.replace(actuator=ActuatorLag(LAG)))
+    omega = np.array([0.5, 2.5, 7.0, 30.0, 100.0, 400.0, 2000.0])
+    ours = loop.response(1j * omega, name)["e/tau_d"]
+    reference = np.moveaxis(_python_control_loop(loop, name)(1j * omega), -1, 0)
+    assert np.allclose(ours, reference, rtol=1e-9, atol=1e-9 * np.max(np.abs(reference)))
+
+
+def test_loop_analysis_verdicts_see_the_lag_and_nyquist_agrees():
+    """``imdob loop``'s analysis behind a 50 ms lag: the poles say unstable for the proposed
+    controller (test above) and the Nyquist count of ``L_full`` on the lagged maps agrees."""
+    from imdob.loop.analysis import loop_analysis
+
+    analysis = loop_analysis(PAPER.replace(actuator=ActuatorLag((0.05, 0.05))))
+    assert analysis.stable["proposed"] is False and analysis.stable["chen"] is True
+    assert analysis.nyquist_agrees("proposed") and analysis.nyquist_agrees("chen")

@@ -179,10 +179,10 @@ class LinearLoop:
     lag : tuple of float, optional
         The actual arm's first-order torque lag ``T_a`` per joint [s]
         (:class:`~imdob.plant.friction.ActuatorLag`): the plant is ``M s^2 q = tau /
-        (T_a s + 1) + tau_d``. The closed-loop state matrices and poles
-        (:mod:`imdob.loop.poles`) and the sampled loop (:class:`~imdob.digital.linear.
-        DigitalLoop`) include it; the frequency responses (:meth:`response`) and margins do
-        not. ``None``: ideal torque sources.
+        (T_a s + 1) + tau_d``: every map has ``M`` replaced by ``M_s = diag(T_a s + 1) M``
+        (and ``tau_d`` enters through ``diag(T_a s + 1)``), the closed-loop state matrices and
+        poles (:mod:`imdob.loop.poles`) have ``n`` more states, and so has the sampled loop
+        (:class:`~imdob.digital.linear.DigitalLoop`). ``None``: ideal torque sources.
 
     Examples
     --------
@@ -427,7 +427,14 @@ class LinearLoop:
             ss = s[:, None, None]
             with np.errstate(divide="ignore", invalid="ignore"):
                 h = h + terms["B"] @ self.M_bar * ((self.kd * ss + self.kp) / ss**2)
-        return h @ np.linalg.inv(self.M)
+        if self.lag is None:
+            return h @ np.linalg.inv(self.M)
+        return h @ np.linalg.inv(self._lagged(s) @ self.M)
+
+    def _lagged(self, s: np.ndarray) -> np.ndarray:
+        """``diag(T_a s + 1)`` at the points ``s``, ``(N, n, n)`` (:attr:`lag`)."""
+        lag = np.asarray(self.lag)
+        return np.einsum("k,ij->kij", s, np.diag(lag)) + np.eye(self.n)
 
     def computed_torque_error(self, s: np.ndarray | complex) -> np.ndarray:
         """``e / tau_d`` of computed torque alone (no observer): ``-(M s^2 + M-bar (kd s +
@@ -442,8 +449,13 @@ class LinearLoop:
         -------
         ndarray, shape (N, n, n)
         """
-        s = np.atleast_1d(np.asarray(s, dtype=complex)).ravel()[:, None, None]
-        return -np.linalg.inv(self.M * s**2 + self.M_bar * (self.kd * s + self.kp))
+        points = np.atleast_1d(np.asarray(s, dtype=complex)).ravel()
+        s = points[:, None, None]
+        if self.lag is None:
+            return -np.linalg.inv(self.M * s**2 + self.M_bar * (self.kd * s + self.kp))
+        lagged = self._lagged(points)
+        den = lagged @ self.M * s**2 + self.M_bar * (self.kd * s + self.kp)
+        return -np.linalg.inv(den) @ lagged
 
     def response(self, s: np.ndarray | complex, observer: str | Observer = "proposed") -> dict:
         """Every map of :data:`MAPS` at the complex points ``s``, in factored form.
@@ -468,6 +480,11 @@ class LinearLoop:
         eye = np.broadcast_to(np.eye(n), (s.size, n, n))
         ss = s[:, None, None]
         M, Mb, a = self.M, self.M_bar, t["a"]
+        residual, into = t["residual"], eye  # tau_d enters Den q through `into`
+        if self.lag is not None:  # M -> M_s = diag(T_a s + 1) M, tau_d through diag(T_a s + 1)
+            into = self._lagged(s)
+            residual = residual + a * ss**2 * ((into - eye) @ M)
+            M = into @ M
         outer = (self.kd * ss + self.kp) * eye  # kd s + kp
         den = a * M * ss**2 + t["B"] @ Mb @ outer + t["h2"] * ss**2
         den_inv = np.linalg.inv(den)
@@ -486,9 +503,9 @@ class LinearLoop:
             "L_full": L_full,
             "S": a * M @ np.linalg.inv(a * M + t["h2"]),
             "S_full": s_full,
-            "e/tau_d": -a * den_inv,
-            "tau/tau_d": s_full - eye,
-            "e/qd": den_inv @ t["residual"],
+            "e/tau_d": -a * den_inv if self.lag is None else -a * den_inv @ into,
+            "tau/tau_d": s_full - eye if self.lag is None else (s_full - eye) @ into,
+            "e/qd": den_inv @ residual,
         }
 
     def with_inertia(self, M: np.ndarray, label: str) -> LinearLoop:
