@@ -1114,6 +1114,33 @@ def section_physics(options: Options) -> list[Row]:
                 sec < 2.0,
             )
         )
+    # the whole sampled-data simulation (sensors, the digital law, divergence checks): the
+    # template's computed torque on MuJoCo against imdob's own RK4 plant step (1 step/sample)
+    from imdob.digital.simulate import simulate_digital
+    from imdob.scenario.digital import DigitalSettings
+
+    settings = DigitalSettings(sample_period=T)
+    timed = {}
+    for engine in ("imdob", "mujoco"):
+        case = scenario.replace(engine=engine)
+        timed[engine] = median_time(lambda c=case: simulate_digital(c, settings, "ct"), options.repeat)
+    ours, peer = timed["mujoco"][0], timed["imdob"][0]
+    rows.append(
+        Row(
+            "physics",
+            "Panda 10 s at 1 kHz, simulate_digital ct, imdob's RK4 plant (1 step/sample)",
+            peer,
+            "",
+        )
+    )
+    rows.append(
+        Row(
+            "physics",
+            "Panda 10 s at 1 kHz, simulate_digital ct, MuJoCo implicitfast (10 steps/sample)",
+            ours,
+            f"{ours / peer:.2f}x imdob's sampled-data run",
+        )
+    )
     return rows
 
 

@@ -54,9 +54,10 @@ def test_a_scenario_with_friction_keeps_it_in_its_mapping_and_sweeps_from_it():
     assert friction["viscous"] == [1.0, 1.0] and friction["coulomb"] == [0.5, 0.2]
     assert friction["smoothing_velocity"] == 0.01
     # the lag's 0 removes it; a negative lag is one line
-    assert "actuator" not in apply_values(mapping, {"plant.actual.actuator_lag": 0.0})["plant"][
-        "actual"
-    ]
+    assert (
+        "actuator"
+        not in apply_values(mapping, {"plant.actual.actuator_lag": 0.0})["plant"]["actual"]
+    )
     with pytest.raises(InputError, match=r"plant.actual.actuator_lag must be >= 0"):
         apply_values(mapping, {"plant.actual.actuator_lag": -1.0})
     assert "friction" not in scenario_mapping(load_scenario())["plant"]["actual"]

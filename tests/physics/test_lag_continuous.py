@@ -80,10 +80,7 @@ def test_lagged_jacobian_is_the_derivative_of_the_rhs(name):
     J = loop.jacobian(0.3, y)
     h = 1e-6
     numeric = np.column_stack(
-        [
-            (loop.rhs(0.3, y + h * e) - loop.rhs(0.3, y - h * e)) / (2 * h)
-            for e in np.eye(y.size)
-        ]
+        [(loop.rhs(0.3, y + h * e) - loop.rhs(0.3, y - h * e)) / (2 * h) for e in np.eye(y.size)]
     )
     assert np.allclose(J, numeric, rtol=1e-5, atol=1e-5 * np.max(np.abs(J)))
 

@@ -31,8 +31,9 @@ def test_lagged_samples_match_a_dop853_integration_of_arm_and_lag():
     ~ 1e-10 rad here; 1e-9 rad allows for the stiffer friction near rest."""
     scenario = PAPER.replace(actuator=LAG, friction=FRICTION)
     T = 1e-3
-    run = simulate_digital(scenario, DigitalSettings(sample_period=T), "chen", t_final=0.5,
-                           substeps=4)
+    run = simulate_digital(
+        scenario, DigitalSettings(sample_period=T), "chen", t_final=0.5, substeps=4
+    )
     assert run.status == 0
     arm = scenario.arm("actual").rigid
     b, fc = np.asarray(FRICTION.viscous), np.asarray(FRICTION.coulomb)
@@ -49,14 +50,20 @@ def test_lagged_samples_match_a_dop853_integration_of_arm_and_lag():
     worst = 0.0
     for k in range(run.t.size - 1):
         x0 = np.concatenate([run.q[:, k], run.dq[:, k], applied])
-        sol = solve_ivp(f, (k * T, (k + 1) * T), x0, "DOP853", args=(run.u[:, k],),
-                        rtol=1e-12, atol=1e-14)
+        sol = solve_ivp(
+            f, (k * T, (k + 1) * T), x0, "DOP853", args=(run.u[:, k],), rtol=1e-12, atol=1e-14
+        )
         worst = max(worst, np.max(np.abs(sol.y[:2, -1] - run.q[:, k + 1])))
         applied = sol.y[4:, -1]
     assert worst < 1e-9
     # the lag is seen: without it Chen's observer (c as in the paper) diverges at 1 kHz
-    plain = simulate_digital(PAPER.replace(friction=FRICTION), DigitalSettings(sample_period=T),
-                             "chen", t_final=0.5, substeps=4)
+    plain = simulate_digital(
+        PAPER.replace(friction=FRICTION),
+        DigitalSettings(sample_period=T),
+        "chen",
+        t_final=0.5,
+        substeps=4,
+    )
     assert plain.outcome == "diverged" and plain.t_failure < 0.05
 
 
@@ -68,10 +75,12 @@ def test_the_lag_effect_vanishes_linearly_with_its_time_constant():
     settings = DigitalSettings(sample_period=1e-3)
     differences = []
     for tau in (1e-4, 5e-5):
-        lagged = simulate_digital(PAPER.replace(actuator=ActuatorLag((tau, tau))), settings,
-                                  "ct", t_final=0.5)
-        plain = simulate_digital(PAPER, settings, "ct", t_final=0.5, substeps=lagged.substeps,
-                                 generic=True)
+        lagged = simulate_digital(
+            PAPER.replace(actuator=ActuatorLag((tau, tau))), settings, "ct", t_final=0.5
+        )
+        plain = simulate_digital(
+            PAPER, settings, "ct", t_final=0.5, substeps=lagged.substeps, generic=True
+        )
         assert lagged.substeps == round(1e-3 / tau)
         differences.append(np.max(np.abs(lagged.q - plain.q)))
     assert 1.8 < differences[0] / differences[1] < 2.2

@@ -59,14 +59,20 @@ def _python_control_loop(loop: LinearLoop, name: str) -> control.StateSpace:
         np.zeros((0, 3 * n)),
         np.zeros((n, 0)),
         np.hstack([-loop.kp * loop.M_bar, -loop.kd * loop.M_bar, -eye]),
-        inputs=[f"q{i}" for i in range(n)] + [f"w{i}" for i in range(n)]
+        inputs=[f"q{i}" for i in range(n)]
+        + [f"w{i}" for i in range(n)]
         + [f"d{i}" for i in range(n)],
         outputs=[f"tau{i}" for i in range(n)],
         name="law",
     )
     negate = control.ss(
-        np.zeros((0, 0)), np.zeros((0, n)), np.zeros((n, 0)), -eye,
-        inputs=[f"q{i}" for i in range(n)], outputs=[f"e{i}" for i in range(n)], name="negate",
+        np.zeros((0, 0)),
+        np.zeros((0, n)),
+        np.zeros((n, 0)),
+        -eye,
+        inputs=[f"q{i}" for i in range(n)],
+        outputs=[f"e{i}" for i in range(n)],
+        name="negate",
     )
     return control.interconnect(
         [plant, *lags, observer, law, negate],
@@ -83,9 +89,11 @@ def test_lagged_poles_match_a_python_control_interconnection(name):
     assert loop.lag == LAG and loop.to_dict()["lag"] == list(LAG)
     ours = closed_loop_poles(loop, name)
     reference = np.linalg.eigvals(_python_control_loop(loop, name).A)
-    assert ours.poles.size == reference.size == 4 + 2 + loop.observer(name).linear_system(
-        loop
-    ).A.shape[0]
+    assert (
+        ours.poles.size
+        == reference.size
+        == 4 + 2 + loop.observer(name).linear_system(loop).A.shape[0]
+    )
     scale = np.max(np.abs(reference))
     assert np.allclose(_sorted(ours.poles), _sorted(reference), rtol=0, atol=1e-9 * scale)
 

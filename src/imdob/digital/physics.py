@@ -181,7 +181,9 @@ def friction_study(
     shares = []
     for name in controllers:
         run = simulate_digital(scenario, settings, name, t_final=t_final)
-        other = None if smooth is None else simulate_digital(smooth, settings, name, t_final=t_final)
+        other = (
+            None if smooth is None else simulate_digital(smooth, settings, name, t_final=t_final)
+        )
         shares.append(FrictionShare(run, other))
     first = shares[0].run
     engine = first.engine or f"imdob RK4, {first.substeps} steps per sample"

@@ -49,11 +49,13 @@ exp(-(t - t_k) / T_a)``, evaluated at every Runge-Kutta stage, and ``a_k+1`` is 
 is the first command (generic path). The default ``substeps`` also keeps the steps at most the
 shortest ``T_a``: a stage sees the torque at its time, so a jump ``a_k -> u_k`` much faster than
 a step would be sampled, not integrated (at ``h <= T_a`` RK4 integrates ``exp(-s / T_a)`` to
-``(h / T_a)^4 / 2880 < 4e-4`` of the transient). With ``[plant.actual] engine = "mujoco"`` the arm is
-stepped by MuJoCo (:class:`~imdob.plant.mujoco_arm.MujocoArm`, integrator ``implicitfast``)
-in ``substeps`` steps per sample, at least :data:`~imdob.plant.mujoco_arm.MIN_SUBSTEPS` (a time
-step of at most a tenth of the sample period), each under the torque (held command, lag,
-disturbance) at its start; :attr:`DigitalRun.engine` states the engine, integrator and step.
+``(h / T_a)^4 / 2880 < 4e-4`` of the transient).
+
+With ``[plant.actual] engine = "mujoco"`` the arm is stepped by MuJoCo
+(:class:`~imdob.plant.mujoco_arm.MujocoArm`, integrator ``implicitfast``) in ``substeps`` steps
+per sample, at least :data:`~imdob.plant.mujoco_arm.MIN_SUBSTEPS` (a time step of at most a
+tenth of the sample period), each under the torque (held command, lag, disturbance) at its
+start; :attr:`DigitalRun.engine` states the engine, integrator and step.
 
 A run whose errors or commanded torque leave their bounds
 (:class:`~imdob.simulation.closed_loop.RunLimits`; the torque bound is 100 times the largest

@@ -26,9 +26,7 @@ CAPTION = "Friction's part of the tracking error: max over joints |e - e0| (samp
 def has_physics(scenario: Scenario) -> bool:
     """Whether the actual arm has friction, a lag or another engine than imdob's."""
     return (
-        scenario.friction is not None
-        or scenario.actuator is not None
-        or scenario.engine != "imdob"
+        scenario.friction is not None or scenario.actuator is not None or scenario.engine != "imdob"
     )
 
 
