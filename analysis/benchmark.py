@@ -1123,7 +1123,9 @@ def section_physics(options: Options) -> list[Row]:
     timed = {}
     for engine in ("imdob", "mujoco"):
         case = scenario.replace(engine=engine)
-        timed[engine] = median_time(lambda c=case: simulate_digital(c, settings, "ct"), options.repeat)
+        timed[engine] = median_time(
+            lambda c=case: simulate_digital(c, settings, "ct"), options.repeat
+        )
     ours, peer = timed["mujoco"][0], timed["imdob"][0]
     rows.append(
         Row(
