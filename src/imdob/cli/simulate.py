@@ -120,7 +120,14 @@ def run(args: argparse.Namespace) -> CommandOutput:
         )
         files = (path,)
         data["trajectory"] = path
-    return CommandOutput(data=data, text=_text(data), files=files)
+    text = _text(data)
+    if scenario.engine != "imdob":
+        text += (
+            f'\nnote: engine = "{scenario.engine}" steps the actual arm in the sampled-data runs '
+            "(imdob digital --simulate, report sections 5 and 6); this continuous run integrates "
+            "imdob's own dynamics"
+        )
+    return CommandOutput(data=data, text=text, files=files)
 
 
 def _text(data: dict[str, Any]) -> str:
