@@ -249,6 +249,7 @@ def _verification(scenario: Scenario, settings: DigitalSettings, sigma: float) -
             "samples": int(run.t.size),
             "wall_seconds": run.wall_seconds,
             "path": run.path,
+            **({} if run.engine is None else {"engine": run.engine}),
         }
     return out
 
@@ -272,8 +273,10 @@ def _verification_text(
         else f" (over {horizon:.3g} s, {VERIFY_SAMPLES} samples of the stable run, instead of "
         f"the scenario's {t_final:g} s)"
     )
+    engine = runs["0.8"].get("engine")
+    stepped = "" if engine is None else f" (the arm stepped by {engine}, not RK4)"
     return (
-        f"Check on the nonlinear arm, {chosen}: predicted limit "
+        f"Check on the nonlinear arm{stepped}, {chosen}: predicted limit "
         f"{check['sample_period_limit']:.4g} s; at 0.8 x the run {runs['0.8']['summary']}, "
         f"at 1.25 x it {runs['1.25']['message']}{span}."
     )
