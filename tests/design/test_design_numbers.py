@@ -103,3 +103,25 @@ def test_paper_design_beats_the_tuned_chen_by_25x_confirmed_by_imdob_digital(
         assert (paper_design / name).stat().st_size > 0
     chosen = data["observers"]["proposed"]["chosen"]["parameters"]
     assert load_scenario(designed).observer("proposed").to_table() == chosen
+
+
+def test_a_restricted_search_from_the_api_and_its_figure() -> None:
+    """One observer, one configuration, one finalist: the API path end to end, and a
+    readable figure (tick labels apart, no empty panel, one legend)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from figure_checks import assert_readable
+
+    from imdob.design.search import design
+    from imdob.scenario.design import design_from_mapping as requirements
+
+    req = requirements({"observers": ["chen"], "configurations": 1, "finalists": 1}, NAMES)
+    result = design(load_scenario().replace(design=req))
+    chen = result.observer("chen")
+    assert chen.chosen is not None and chen.run.accepted
+    assert chen.chosen.violated(req.radius_margin) is None
+    # every feasible point scanned on the line is no better than the chosen one's prediction
+    feasible = [p for p in chen.scans[0].points if p.violated(req.radius_margin) is None]
+    assert chen.chosen.predicted_error == min(p.predicted_error for p in feasible)
+    assert_readable(result.plot())
