@@ -257,7 +257,7 @@ def test_unknown_robot_keys_get_the_closest_one(capsys, tmp_path, text):
 
 # ------------------------------------------------------------------ campaigns
 def test_rerun_commands_are_quoted(tmp_path):
-    from test_campaign import SMALL, run_in_process, write_campaign
+    from campaign_files import SMALL, run_in_process, write_campaign
 
     from imdob.campaign import runner
     from imdob.campaign.spec import load_campaign
@@ -277,7 +277,7 @@ def test_rerun_commands_are_quoted(tmp_path):
 
 def test_a_second_campaign_in_the_same_folder_is_refused(capsys, tmp_path):
     pytest.importorskip("distributed")
-    from test_campaign import SMALL, write_campaign
+    from campaign_files import SMALL, write_campaign
 
     from imdob.campaign.store import locked_folder
 
@@ -293,7 +293,7 @@ def test_a_second_campaign_in_the_same_folder_is_refused(capsys, tmp_path):
 @pytest.mark.parametrize("address", ["localhost", "tcp://localhost", "tcp://127.0.0.1:"])
 def test_a_scheduler_address_without_a_port_is_one_line(tmp_path, address):
     pytest.importorskip("distributed")
-    from test_campaign import SMALL, write_campaign
+    from campaign_files import SMALL, write_campaign
 
     path = write_campaign(tmp_path, SMALL)
     done = subprocess.run(

@@ -62,7 +62,7 @@ def test_section_for_a_urdf_arm_runs_the_check_and_says_what_it_skipped(tmp_path
     pytest.importorskip("pinocchio")
     from imdob.scenario.robot import robot_template_text
 
-    urdf = Path(__file__).parent / "data" / "three_link_planar.urdf"
+    urdf = Path(__file__).parents[1] / "data" / "three_link_planar.urdf"
     text = robot_template_text(str(urdf)).replace("t_final = 10.0", "t_final = 1.0")
     path = tmp_path / "three.toml"
     path.write_text(

@@ -18,7 +18,7 @@ pytest.importorskip("pinocchio")
 from imdob.plant.robots import ROBOTS, load_arm
 from imdob.plant.urdf import ArmChanges, Payload, UrdfArm
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).parents[1] / "data"
 PAPER = load_scenario()
 PLANAR_GRAVITY = (0.0, -PAPER.gravity, 0.0)
 RNG = np.random.default_rng(20261215)

@@ -324,7 +324,7 @@ def test_report_out_as_a_symbolic_link_is_refused_before_any_work(
 
 # ------------------------------------------------------------------ campaign --out
 def test_campaign_files_that_appear_during_the_run_are_kept(monkeypatch, tmp_path):
-    from test_campaign import SMALL, write_campaign
+    from campaign_files import SMALL, write_campaign
 
     import imdob.campaign.report as campaign_report
     from imdob.campaign import runner

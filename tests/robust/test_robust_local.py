@@ -15,7 +15,7 @@ from imdob.robust.analysis import hurwitz_scan, local_worst_search, robust_analy
 from imdob.robust.sets import configuration_set, configuration_space
 from imdob.scenario.model import load_scenario, robot_scenario
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).parents[1] / "data"
 
 
 def _a_psi(M, M_bar, alpha, mu):

@@ -18,7 +18,7 @@ from imdob.campaign.spec import MAX_AXIS_VALUES, MAX_CASES
 from imdob.cli import main
 from imdob.plant.urdf import MAX_JOINTS, MAX_URDF_BYTES
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).parents[1] / "data"
 
 
 def run(capsys, *args):

@@ -16,7 +16,7 @@ import urllib.request
 from pathlib import Path
 
 import pytest
-from test_campaign import SHORT, SMALL, without_timings, write_campaign
+from campaign_files import SHORT, SMALL, without_timings, write_campaign
 
 from imdob.campaign import execute, runner
 from imdob.campaign.spec import load_campaign

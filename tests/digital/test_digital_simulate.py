@@ -271,7 +271,7 @@ def three_link():
     pytest.importorskip("pinocchio")
     from imdob.scenario.model import robot_scenario
 
-    path = Path(__file__).parent / "data" / "three_link_planar.urdf"
+    path = Path(__file__).parents[1] / "data" / "three_link_planar.urdf"
     return robot_scenario(str(path)).replace(t_final=0.5, samples=501)
 
 

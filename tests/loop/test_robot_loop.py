@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from matplotlib.figure import Figure
-from test_robot_simulate import DATA, cli_json, robot_scenario_file
+from robot_scenarios import DATA, cli_json, robot_scenario_file
 
 from imdob.cli import main
 from imdob.loop.blocks import loop_at_input_system

@@ -22,7 +22,7 @@ from imdob.simulation.reproduction import (
     reproduce_paper,
 )
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 #: Section V as docs/theory.md restates it, typed here (not read from imdob): rms(q1 - q-bar1) per
 #: sigma.
 PAPER_RMS = {0.1: 5.34e-4, 0.01: 4.19e-5, 0.001: 2.63e-6}

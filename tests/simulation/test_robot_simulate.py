@@ -6,12 +6,12 @@ for n."""
 from __future__ import annotations
 
 import csv
-import json
 from pathlib import Path
 
 import numpy as np
 import pytest
 from paper_laws import paper_rhs, scenario_law
+from robot_scenarios import DATA, PANDA_EFFORT, cli_json, robot_scenario_file
 from scipy.integrate import solve_ivp
 
 from imdob.cli import main
@@ -20,35 +20,10 @@ from imdob.simulation.simulate import simulate
 
 pytest.importorskip("pinocchio")
 
-from imdob.scenario.robot import robot_template_text
-
-DATA = Path(__file__).parent / "data"
-#: The Panda's effort limits [N m] (franka_description, as example-robot-data ships them).
-PANDA_EFFORT = (87.0,) * 4 + (12.0,) * 3
-
-
-def robot_scenario_file(folder: Path, source: str, *, t_final: float = 1.0, edit=None) -> Path:
-    """The template scenario of ``source`` over ``t_final`` s (1000 samples per second),
-    optionally edited (``edit(text) -> text``), written as ``folder/<robot>.toml``."""
-    text = robot_template_text(source)
-    text = text.replace("t_final = 10.0", f"t_final = {t_final!r}")
-    text = text.replace("samples = 10001", f"samples = {round(1000 * t_final) + 1}")
-    path = folder / f"{Path(source).stem}.toml"
-    path.write_text(edit(text) if edit else text)
-    return path
-
 
 @pytest.fixture(scope="module")
 def short_panda(tmp_path_factory) -> Path:
     return robot_scenario_file(tmp_path_factory.mktemp("panda"), "panda")
-
-
-def cli_json(capsys, *args: str) -> dict:
-    """``imdob <args> --json`` in process: exit 0, one JSON line, nothing on stderr."""
-    assert main([*args, "--json"]) == 0
-    out, err = capsys.readouterr()
-    assert err == "" and out.count("\n") == 1
-    return json.loads(out)
 
 
 def test_simulate_robot_panda_reports_torque_against_effort(capsys) -> None:

@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 import pytest
-from test_robot_simulate import robot_scenario_file
+from robot_scenarios import robot_scenario_file
 
 from imdob.cli import main
 from imdob.report.sections.robustness import ROBOT_TIME_LIMIT

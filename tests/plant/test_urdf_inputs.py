@@ -9,7 +9,7 @@ import pytest
 from imdob.errors import InputError
 from imdob.plant.urdf import ArmChanges, Payload, check_inertia
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).parents[1] / "data"
 RIG = (DATA / "three_link_planar.urdf").read_text(encoding="utf-8")
 
 

@@ -15,7 +15,7 @@ from imdob.plant.two_link import TwoLinkArm
 from imdob.scenario.model import load_scenario, robot_scenario
 from imdob.scenario.robot import robot_template_text
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).parents[1] / "data"
 
 
 def write(tmp_path: Path, text: str, name: str = "arm.toml") -> Path:

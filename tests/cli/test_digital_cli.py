@@ -125,7 +125,7 @@ def test_bad_input_is_one_line_and_exit_2(capsys, argv, message):
     assert message in err and err.count("\n") == 1
 
 
-THREE_LINK = str(Path(__file__).parent / "data" / "three_link_planar.urdf")
+THREE_LINK = str(Path(__file__).parents[1] / "data" / "three_link_planar.urdf")
 
 
 def test_robot_simulation_takes_every_simulation_option(capsys):

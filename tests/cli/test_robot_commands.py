@@ -16,7 +16,7 @@ from imdob.cli import main
 pytest.importorskip("pinocchio")
 pytest.importorskip("example_robot_data")
 
-THREE_LINK = str(Path(__file__).parent / "data" / "three_link_planar.urdf")
+THREE_LINK = str(Path(__file__).parents[1] / "data" / "three_link_planar.urdf")
 ARMS = [("ur5", 6), (THREE_LINK, 3)]
 
 

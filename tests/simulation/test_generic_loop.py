@@ -28,7 +28,7 @@ from imdob.simulation.generic_loop import (
 )
 from imdob.simulation.simulate import TORQUE_SCALE, simulate
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).parents[1] / "data"
 PAPER = load_scenario()
 PROPOSED = InternalModelObserver.name  # the observer's name in simulate()
 KINDS = ("ct", "proposed", "chen")

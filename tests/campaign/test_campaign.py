@@ -1,13 +1,12 @@
 """Campaigns without a cluster: the file, its keys, the cases and draws, rows, resuming, report.
 
-Runs with a Dask cluster are in ``test_campaign_dask.py``; it imports the helpers here.
+Runs with a Dask cluster are in ``test_campaign_dask.py``; the helpers both use are in
+``campaign_files.py``.
 """
 
 from __future__ import annotations
 
-import csv
 import dataclasses
-import io
 import json
 import subprocess
 import sys
@@ -18,6 +17,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from campaign_files import SMALL, run_in_process, without_timings, write_campaign
 from figure_checks import assert_readable
 from matplotlib.colors import to_hex
 
@@ -49,57 +49,6 @@ from imdob.campaign.summary import summarize
 from imdob.cli import main
 from imdob.errors import InputError
 from imdob.scenario.model import load_scenario
-
-#: A 1 s horizon keeps a case at about 0.03 s.
-SHORT = "[simulation]\nt_final = 1.0\nsamples = 1001\n"
-#: 2 x 2 grid x 3 draws of the link parameters and a payload.
-SMALL = """
-name = "small"
-scenario = "short.toml"
-seed = 11
-samples = 3
-outputs = ["simulation", "a_psi", "sample_period"]
-
-[grid]
-sigma = [0.1, 0.03]
-mu = [20, 50]
-
-[random]
-"plant.actual.m?" = { distribution = "uniform", low = 0.9, high = 1.1, relative = true }
-"plant.actual.payload" = { distribution = "uniform", low = 0, high = 0.5 }
-"""
-
-
-def write_campaign(
-    folder: Path, text: str = SMALL, name: str = "campaign.toml", scenario: str = SHORT
-) -> Path:
-    """``folder/name`` with ``text`` and ``short.toml`` (``scenario``) beside it."""
-    folder.mkdir(parents=True, exist_ok=True)
-    (folder / "short.toml").write_text(scenario, encoding="utf-8")
-    path = folder / name
-    path.write_text(text, encoding="utf-8")
-    return path
-
-
-def without_timings(text: str) -> list[list[str]]:
-    """The rows of a results file's text, wall-time columns removed (they differ between
-    runs)."""
-    rows = list(csv.reader(io.StringIO(text)))
-    keep = [i for i, name in enumerate(rows[0]) if not name.endswith(runner.TIMING_SUFFIX)]
-    return [[row[i] for i in keep] for row in rows]
-
-
-def run_in_process(campaign, out: Path) -> Path:
-    """All cases of ``campaign`` run here, rows written as a campaign writes them."""
-    cols = runner.columns(campaign)
-    state = inspect_folder(out, campaign.fingerprint, cols, resume=False)
-    results = start_folder(
-        state,
-        {"fingerprint": campaign.fingerprint, "columns": [[c.name, c.kind] for c in cols]},
-        cols,
-    )
-    append_rows(results, cols, runner.run_batch(campaign, range(campaign.cases)))
-    return results
 
 
 # ---------------------------------------------------------------------------- keys
@@ -594,7 +543,7 @@ def test_campaign_figures_are_colour_blind_safe_and_readable(tmp_path):
 
 
 def test_the_campaign_extra_pins_bokeh_for_the_dashboard():
-    text = (Path(__file__).parents[1] / "pyproject.toml").read_text(encoding="utf-8")
+    text = (Path(__file__).parents[2] / "pyproject.toml").read_text(encoding="utf-8")
     extras = tomllib.loads(text)["project"]["optional-dependencies"]
     assert any(r.startswith("bokeh==") for r in extras["campaign"])
     assert any(r.startswith("dask[distributed]==") for r in extras["campaign"])
