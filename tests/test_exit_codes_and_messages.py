@@ -290,7 +290,9 @@ def test_a_second_campaign_in_the_same_folder_is_refused(capsys, tmp_path):
     assert list(out.iterdir()) == []
 
 
-@pytest.mark.parametrize("address", ["localhost", "tcp://localhost", "tcp://127.0.0.1:"])
+# "tcp://localhost" is not a case of its own: distributed parses it as "localhost" (the same
+# ('tcp', 'localhost') and the same "missing port number" error); an empty port is the other.
+@pytest.mark.parametrize("address", ["localhost", "tcp://127.0.0.1:"])
 def test_a_scheduler_address_without_a_port_is_one_line(tmp_path, address):
     pytest.importorskip("distributed")
     from campaign_files import SMALL, write_campaign

@@ -35,6 +35,7 @@ def test_a_users_file_of_the_same_name_is_refused_and_kept(capsys, tmp_path, arg
     assert mine.read_text() == "my own data\n"
 
 
+@pytest.mark.slow  # two loop runs with their 6 figures each: about 13 s
 def test_runs_into_the_same_folder_replace_their_own_files(capsys, tmp_path):
     other = tmp_path / "notes.txt"
     other.write_text("keep me\n")

@@ -323,6 +323,7 @@ def test_report_out_as_a_symbolic_link_is_refused_before_any_work(
 
 
 # ------------------------------------------------------------------ campaign --out
+@pytest.mark.slow  # a campaign with its report: about 10 s
 def test_campaign_files_that_appear_during_the_run_are_kept(monkeypatch, tmp_path):
     from campaign_files import SMALL, write_campaign
 

@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
+import importlib.util
 import json
-import subprocess
-import sys
 import tomllib
 from pathlib import Path
 
@@ -106,16 +105,24 @@ def test_figures_have_the_papers_axes(rep: PaperReproduction, tmp_path: Path) ->
     assert all(p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in paths)
 
 
-def test_analysis_script(tmp_path: Path) -> None:
-    done = subprocess.run(
-        [sys.executable, str(ROOT / "analysis" / "reproduce.py"), "--out", str(tmp_path)],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=False,
-    )
-    assert done.returncode == 0, done.stderr
-    assert "rms(q1 - q-bar1)" in done.stdout and "windows:" in done.stdout
+def test_analysis_script(rep: PaperReproduction, tmp_path: Path, monkeypatch, capsys) -> None:
+    """analysis/reproduce.py loaded from its file and run in process on the module's
+    reproduction (the same call on the paper scenario, made once for this module): its options,
+    its table and its six figures."""
+    spec = importlib.util.spec_from_file_location("reproduce", ROOT / "analysis" / "reproduce.py")
+    script = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(script)
+    calls = []
+
+    def reproduced(scenario):
+        calls.append(scenario)
+        return rep
+
+    monkeypatch.setattr(script, "reproduce_paper", reproduced)
+    assert script.main(["--out", str(tmp_path)]) == 0
+    assert [c.name for c in calls] == [rep.scenario.name]
+    out = capsys.readouterr().out
+    assert "rms(q1 - q-bar1)" in out and "windows:" in out
     assert len(list(tmp_path.glob("fig*.png"))) == 6
 
 

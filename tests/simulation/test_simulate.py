@@ -114,10 +114,13 @@ def test_metrics_stable_to_three_digits_when_tolerances_shrink_tenfold() -> None
 def test_lsoda_agrees_with_radau_at_tight_tolerances() -> None:
     """Two different stiff integrators (BDF in LSODA, Radau IIA in solve_ivp) on the same f, J.
 
-    Measured: max |q_LSODA - q_Radau| = 8e-12 rad, and each is within 8e-12 of a run at
+    On [0, 4] s: the transient and a whole period of every disturbance frequency (2, 3, 5 rad/s),
+    at 40 % of the cost of the 10 s horizon (Radau in Python is the slow one). Measured: max
+    |q_LSODA - q_Radau| = 5e-12 rad (8e-12 on [0, 10] s), and each is within 5e-12 of a run at
     rtol 1e-12 / atol 1e-14; 1e-9 leaves a factor 100 for other platforms and BLAS."""
-    a = simulate(PAPER, "proposed", sigma=0.01, rtol=1e-10, atol=1e-12)
-    b = simulate(PAPER, "proposed", sigma=0.01, rtol=1e-10, atol=1e-12, method="Radau")
+    short = PAPER.replace(t_final=4.0, samples=4001)
+    a = simulate(short, "proposed", sigma=0.01, rtol=1e-10, atol=1e-12)
+    b = simulate(short, "proposed", sigma=0.01, rtol=1e-10, atol=1e-12, method="Radau")
     assert np.max(np.abs(a.q - b.q)) < 1e-9
     assert b.solver.method == "Radau" and b.solver.stiff_share is None
 
@@ -203,10 +206,14 @@ def test_samples_of_a_diverged_run_are_those_of_the_run_on_the_shorter_horizon(w
 
 def test_the_failure_time_is_where_the_quantity_crosses_its_bound() -> None:
     """With the angle bound doubled the run goes on; its error first exceeds two turns within
-    one grid step (1 ms) of the time the default limits reported."""
-    r = simulate(SPINNING, "proposed", sigma=0.1)
+    one grid step (1 ms) of the time the default limits reported. Both on [0, 1.5] s, the same
+    1 ms grid as the 10 s run (LSODA does not step to the outputs, so the steps up to the failure
+    are those of the 10 s run): the crossing is at 1.161 s, and the wide run, which goes on
+    to t_final, costs a seventh of the 10 s one."""
+    spinning = SPINNING.replace(t_final=1.5, samples=1501)
+    r = simulate(spinning, "proposed", sigma=0.1)
     assert r.outcome == "diverged" and "|qd2 - q2| exceeded 12.57 rad (2 turns)" in r.message
-    wide = simulate(SPINNING, "proposed", sigma=0.1, limits=RunLimits(angle_error=8 * math.pi))
+    wide = simulate(spinning, "proposed", sigma=0.1, limits=RunLimits(angle_error=8 * math.pi))
     over = np.max(np.abs(wide.e), axis=0) > 4 * math.pi
     assert over.any() and np.max(np.abs(r.e)) <= 4 * math.pi
     assert abs(wide.t[np.argmax(over)] - r.t_failure) <= 1e-3
