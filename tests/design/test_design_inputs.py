@@ -59,9 +59,7 @@ def test_torque_limits_of_the_wrong_length_exit_2(tmp_path, capsys) -> None:
 def test_a_rate_no_design_can_meet_exits_2(tmp_path, capsys) -> None:
     """At 4 Hz with one sample of delay computed torque alone, the outer loop every design
     keeps, is unstable: bad requirements, not an infeasible design."""
-    code, line = _exit(
-        ["design", "--sample-rate", "4", "--out", str(tmp_path / "o")], capsys
-    )
+    code, line = _exit(["design", "--sample-rate", "4", "--out", str(tmp_path / "o")], capsys)
     assert code == 2
     assert line.startswith("imdob: error: --sample-rate must let computed torque alone")
     assert not (tmp_path / "o").exists()

@@ -107,7 +107,9 @@ def test_paper_design_beats_the_tuned_chen_by_25x_confirmed_by_imdob_digital(
 
 def test_a_restricted_search_from_the_api_and_its_figure() -> None:
     """One observer, one configuration, one finalist: the API path end to end, and a
-    readable figure (tick labels apart, no empty panel, one legend)."""
+    readable figure (tick labels apart, no empty panel, one legend). One configuration is too
+    thin a sample: the best candidate there (c = 107 max m-bar) diverges on the arm at 2.9 s,
+    and the search goes on to the next ones."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -120,8 +122,11 @@ def test_a_restricted_search_from_the_api_and_its_figure() -> None:
     result = design(load_scenario().replace(design=req))
     chen = result.observer("chen")
     assert chen.chosen is not None and chen.run.accepted
+    assert not chen.runs[0][1].accepted and len(chen.runs) > 1
     assert chen.chosen.violated(req.radius_margin) is None
-    # every feasible point scanned on the line is no better than the chosen one's prediction
+    # the chosen candidate is the best-predicted one whose run holds
     feasible = [p for p in chen.scans[0].points if p.violated(req.radius_margin) is None]
-    assert chen.chosen.predicted_error == min(p.predicted_error for p in feasible)
+    tried = {id(p) for p, _ in chen.runs}
+    better = [p for p in feasible if p.predicted_error < chen.chosen.predicted_error]
+    assert all(id(p) in tried for p in better)
     assert_readable(result.plot())

@@ -74,7 +74,9 @@ def design_tradeoff(result: DesignResult, ax: Axes | None = None) -> Figure:
     ax.set_yscale("log")
     ax.set_xlabel("bandwidth w [rad/s] (1/sigma for the proposed observer)")
     ax.set_ylabel("steady-state max |qd - q| [rad]")
-    ax.set_title("predicted (o; hollow: a constraint fails; * chosen), measured (diamond)", fontsize=10)
+    ax.set_title(
+        "predicted (o; hollow: a constraint fails; * chosen), measured (diamond)", fontsize=10
+    )
     ax.grid(True, which="major", alpha=0.3)
     if ax2 is not None:
         ax2.axhline(margin, color="black", lw=1, ls=":", label=f"required margin {margin:g}")

@@ -10,7 +10,9 @@ point above its best breaks (or the line's end). The ``finalists`` feasible cand
 least predicted error over all of an observer's lines are run on the nonlinear arm at the
 rate (:func:`~imdob.digital.simulate.simulate_digital`, the requirements' digital settings,
 the scenario's horizon); the chosen design is the finalist with the least measured steady-state
-error whose run finished and whose commanded torque stayed within the torque limits.
+error whose run finished and whose commanded torque stayed within the torque limits. When every
+finalist fails on the arm (the constraints hold at the samples, not between them), the next
+candidates by prediction are run, at most :data:`FALLBACK`, until one holds.
 
 The search stops scanning when the time budget is spent (it says so); finalists already found
 are still confirmed.
@@ -39,6 +41,8 @@ from imdob.scenario.model import Scenario, Signal
 GRID = 16
 #: Refinement rounds around a line's best point.
 REFINE = 3
+#: Candidates run after the finalists when every finalist's run failed.
+FALLBACK = 6
 #: Seconds for the condition (15) search on the chosen design.
 CERTIFICATE_SECONDS = 15.0
 
@@ -185,6 +189,14 @@ def _choose(scenario: Scenario, name: str, scans: list[LineScan], req: DesignReq
     for p in finalists:
         runs.append((p, _run(scenario, req, p.observer)))
         say(f"design: {name} finalist at w = {p.bandwidth:.4g} rad/s: measured "
+            f"{runs[-1][1].text}")  # fmt: skip
+    # a finalist can meet every constraint at the samples and still fail on the arm between
+    # them: then the next candidates by prediction, until one holds (at most FALLBACK more)
+    rest = [p for p in feasible if id(p) not in seen][:FALLBACK]
+    while rest and not any(r.accepted for _, r in runs):
+        p = rest.pop(0)
+        runs.append((p, _run(scenario, req, p.observer)))
+        say(f"design: {name} next candidate at w = {p.bandwidth:.4g} rad/s: measured "
             f"{runs[-1][1].text}")  # fmt: skip
     accepted = [(p, r) for p, r in runs if r.accepted]
     chosen = min(accepted, key=lambda pr: pr[1].ss_max_error) if accepted else None
