@@ -54,6 +54,7 @@ from imdob.scenario.actual import (
     engine_from_mapping,
     friction_from_mapping,
 )
+from imdob.scenario.design import TOML_EXAMPLE as DESIGN_TOML
 from imdob.scenario.design import DesignRequirements, design_from_mapping
 from imdob.scenario.digital import DigitalSettings, digital_from_mapping
 from imdob.scenario.expressions import parse_integer, parse_toml, parse_value
@@ -505,7 +506,9 @@ def scenario_template_text() -> str:
             ]
         else:
             lines.append(line)
-    return "\n".join(lines + observer_table_comments(load_scenario())) + "\n"
+    design = ["", "# The requirements of `imdob design`; uncomment to set them."]
+    design += [f"# {line}" for line in DESIGN_TOML.splitlines()]
+    return "\n".join(lines + observer_table_comments(load_scenario()) + design) + "\n"
 
 
 def observer_table_comments(scenario: Scenario) -> list[str]:
