@@ -186,8 +186,6 @@ def designed_toml(scenario: Scenario, result: Any, args: argparse.Namespace) -> 
 
 def design_markdown(result: Any) -> str:
     """The design report in Markdown."""
-    from imdob.design.result import parameters_text
-
     d = result.requirements.digital
     lines = [
         f"# Design: {result.scenario} at {d.sample_rate:g} Hz",
@@ -215,24 +213,17 @@ def design_markdown(result: Any) -> str:
         "",
         "## Each observer, tuned",
         "",
-        "| observer | parameters | predicted [rad] | measured [rad] | without tau_d [rad] | "
-        "headroom | binding constraint |",
+        "| observer | parameters | predicted | measured | without tau_d | headroom | binding "
+        "constraint |",
         "|---|---|---|---|---|---|---|",
     ]
     for o in result.observers:
-        if o.chosen is None:
-            lines.append(f"| {o.name} | - | - | - | - | - | {o.reason} |")
-            continue
-        c = o.chosen
-        lines.append(
-            f"| {o.name} | {parameters_text(c.observer)} | {c.predicted_error:.3g} | "
-            f"{o.run.text if o.run else '-'} | {o.undisturbed.text if o.undisturbed else '-'} "
-            f"| {c.headroom:.2f} | {o.binding} |"
-        )
+        cells = o.cells() or ("-",) * 5 + (o.reason,)
+        lines.append("| " + " | ".join((o.name, *cells)) + " |")
     ct = result.computed_torque_run
     lines += [
-        f"| computed torque | kp, kd of the scenario | {result.computed_torque.predicted_error:.3g}"
-        f" | {ct.text} | - | 1 | - |",
+        f"| computed torque | kp, kd of the scenario | "
+        f"{result.computed_torque.predicted_error:.3g} rad | {ct.text} | - | 1 | - |",
         "",
         "The prediction is the sampled linear loop's response at each sample; it leaves out "
         "the sampled tracking of the reference (an effect of order Ts, the column 'without "

@@ -114,6 +114,21 @@ class ObserverDesign:
         scan = next(s for s in self.scans if self.chosen in s.points)
         return scan.binding
 
+    def cells(self) -> tuple[str, str, str, str, str, str] | None:
+        """Parameters, predicted, measured, measured without ``tau_d``, headroom and binding
+        constraint as text (``None`` without a design)."""
+        if self.chosen is None:
+            return None
+        c = self.chosen
+        return (
+            parameters_text(c.observer) if c.observer is not None else "-",
+            f"{c.predicted_error:.3g} rad",
+            self.run.text if self.run else "-",
+            self.undisturbed.text if self.undisturbed else "-",
+            f"{c.headroom:.2f}",
+            self.binding,
+        )
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready."""
         return {
@@ -195,15 +210,14 @@ class DesignResult:
             f"  computed torque alone: measured {self.computed_torque_run.text}",
         ]
         for o in self.observers:
-            if o.chosen is None:
+            cells = o.cells()
+            if cells is None:
                 lines.append(f"  {o.name}: no design ({o.reason})")
                 continue
-            c = o.chosen
+            parameters, predicted, measured, without, headroom, binding = cells
             lines.append(
-                f"  {o.name}: {parameters_text(c.observer)}; predicted {c.predicted_error:.3g} "
-                f"rad, measured {o.run.text if o.run else '-'} (without tau_d: "
-                f"{o.undisturbed.text if o.undisturbed else '-'}); headroom {c.headroom:.2f}; "
-                f"binding: {o.binding}"
+                f"  {o.name}: {parameters}; predicted {predicted}, measured {measured} (without "
+                f"tau_d: {without}); headroom {headroom}; binding: {binding}"
             )
         ratio = self.ratio("proposed") if any(o.name == "chen" for o in self.observers) else None
         if ratio is not None:
