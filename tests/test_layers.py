@@ -4,12 +4,13 @@ The layers, bottom to top (a module may import its own layer's modules and any l
 
     0  helpers      imdob.errors, imdob._io, imdob._json, imdob._registry, imdob._style,
                     imdob._version
-    1  models       imdob.observer, imdob.plant
+    1  models       imdob.observer, imdob.plant, imdob.export.runtime (the exported step,
+                    which the observers' digital laws run)
     2  scenario     imdob.scenario
     3  exact        imdob.exact
     4  controllers  imdob.controllers
     5  analyses     imdob.loop, imdob.robust, imdob.simulation
-    6  digital      imdob.digital
+    6  digital      imdob.digital, imdob.export
     7  report       imdob.report
     8  campaigns    imdob.campaign
     9  shell        imdob.cli, imdob.__main__
@@ -39,6 +40,7 @@ LAYERS: dict[str, int] = {
     "imdob._version": 0,
     "imdob.observer": 1,
     "imdob.plant": 1,
+    "imdob.export.runtime": 1,
     "imdob.scenario": 2,
     "imdob.exact": 3,
     "imdob.controllers": 4,
@@ -46,6 +48,7 @@ LAYERS: dict[str, int] = {
     "imdob.robust": 5,
     "imdob.simulation": 5,
     "imdob.digital": 6,
+    "imdob.export": 6,
     "imdob.report": 7,
     "imdob.campaign": 8,
     "imdob.cli": 9,

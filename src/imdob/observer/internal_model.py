@@ -35,6 +35,7 @@ import numpy as np
 
 from imdob._registry import Registry
 from imdob.errors import InputError, require_positive
+from imdob.export.runtime import InternalModelStep, step_law
 from imdob.observer.base import (
     DigitalBlock,
     DigitalContext,
@@ -47,7 +48,6 @@ from imdob.observer.base import (
     StateBlock,
     TableContext,
     TwoTimeScale,
-    Vector,
 )
 from imdob.observer.filter import (
     MAX_DEFAULT_NU,
@@ -375,30 +375,29 @@ class InternalModelObserver(Observer):
             ),
         ]
 
+    def digital_step(self, context: DigitalContext) -> InternalModelStep:
+        """The discrete controller as the exported object (:mod:`imdob.export.runtime`): per
+        joint gain ``mu``, ``C(s)`` discretized by the context's method."""
+        n, T = context.n, context.sample_period
+        Ad, Bd, Cd, Dd = context.method.lti(*internal_model_controller(self.internal_model), T)
+        return InternalModelStep(
+            T,
+            context.method.name,
+            context.kp,
+            context.kd,
+            self.sigma,
+            [self.mu] * n,
+            np.repeat(Ad[None], n, axis=0),
+            np.repeat(Bd[:, 0][None], n, axis=0),
+            np.repeat(Cd[0][None], n, axis=0),
+            np.full(n, Dd[0, 0]),
+            context.torque_limits,
+        )
+
     def digital_law(self, context: DigitalContext) -> Law:
-        """The difference equations on ``(n,)`` arrays (module docstring)."""
-        n, T, g = context.n, context.sample_period, self.gain
-        method, sat = context.method, context.saturate
-        ext, dd = internal_model_recursion(self.internal_model, method, T)
-        nu = ext.shape[0] - 1
-        state: dict[str, np.ndarray] = {"row": np.zeros((n, nu + 1))}  # eta(0) = 0
-
-        def proposed(k: int, q: Vector, w: Vector) -> tuple[np.ndarray, np.ndarray]:
-            q, w = np.asarray(q, dtype=float), np.asarray(w, dtype=float)
-            M, v = context.outer(k, q, w)
-            psi, phi = spectral_lowpass(method, T * g, M)
-            xi = w if k == 0 else state["xi"]  # zeta(0) = q'(0): the filter starts at rest
-            x = psi @ (xi - w)  # zeta - q'
-            state["xi"] = w + phi @ x
-            r = M @ v + g * x  # r = tau_r - tau_p-hat
-            row = state["row"]
-            tau = row[:, nu] + dd * r
-            u = np.asarray(sat(tau), dtype=float)
-            row[:, nu] = r + (u - tau) / dd
-            state["row"] = row @ ext
-            return tau, u
-
-        return proposed
+        """The difference equations (module docstring): the exported step of
+        :meth:`digital_step`, called with ``M-bar(q_k)`` of the context's model."""
+        return step_law(self.digital_step(context), context)
 
 
 def internal_model_controller(
@@ -464,38 +463,3 @@ def internal_model_recursion(
     ext[:nu, :nu], ext[nu, :nu] = Ad.T, Bd[:, 0]
     ext[:, nu] = ext[:, :nu] @ Cd[0]
     return ext, float(Dd[0, 0])
-
-
-def spectral_lowpass(
-    method: DiscretizationMethod, gain: float, M: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """``(Psi, Phi)`` of the low-pass with ``S = gain M^-1``, ``M`` symmetric positive definite.
-
-    ``S`` is symmetric with the eigenvectors ``V`` of ``M`` and eigenvalues ``gain / lambda_i``,
-    so ``Psi = V psi(S_i) V^T`` and ``Phi = V phi(S_i) V^T`` with each mode's scalar ``psi,
-    phi`` from the method's ``lowpass_2x2`` of diagonal pairs: for ``zoh`` the exponential of
-    an ``n x n`` matrix costs one ``eigh`` instead of 18 products (7 joints: about 15 us
-    instead of 80).
-
-    Parameters
-    ----------
-    method : DiscretizationMethod
-    gain : float
-        ``Ts mu / sigma`` for the zeta filter.
-    M : ndarray, shape (n, n)
-
-    Returns
-    -------
-    tuple of ndarray
-        ``Psi`` and ``Phi``, each ``(n, n)``.
-    """
-    lam, V = np.linalg.eigh(M)
-    s = (gain / lam).tolist()
-    s += s[-1:] * (len(s) % 2)  # an even count: the last mode twice
-    psi, phi = [], []
-    for a, d in zip(s[::2], s[1::2], strict=True):
-        (p1, _, _, p2), (f1, _, _, f2) = method.lowpass_2x2(a, 0.0, 0.0, d)
-        psi += [p1, p2]
-        phi += [f1, f2]
-    n = lam.size
-    return (V * psi[:n]) @ V.T, (V * phi[:n]) @ V.T

@@ -1,0 +1,239 @@
+"""The exported discrete controller as a Python object: ``reset()`` and ``step(...)``.
+
+:class:`InternalModelStep` is the proposed observer's digital law (docs/theory.md, section 10)
+as the host of a real arm runs it, one call per sample period ``Ts``:
+
+1. outer loop (eq. 4): ``v = qd'' + kp (qd - q) + kd (qd' - q')``;
+2. the zeta low-pass ``zeta' = (1 / sigma) M-bar(q)^-1 K (q' - zeta)``, ``K = diag(mu_i)``
+   (one gain per joint; the paper's scalar ``mu`` is ``mu_i = mu``), discretized with
+   ``S = (Ts / sigma) M-bar(q_k)^-1 K``. ``S`` is similar to the symmetric ``(Ts / sigma)
+   (K^-1/2 M-bar K^-1/2)^-1``: with ``K^-1/2 M-bar K^-1/2 = V diag(lambda_i) V^T`` every
+   function of ``S`` is ``K^-1/2 V diag(f(s_i)) V^T K^1/2`` with ``s_i = Ts / (sigma
+   lambda_i)`` and each mode's scalar ``psi(s), phi(s)`` of the method (:data:`MODES`):
+   ``x = Psi (xi - q')`` (``= zeta_k - q'_k``), ``xi+ = q' + Phi x``; ``xi(0) = q'(0)`` (the
+   filter starts at rest);
+3. ``r = M-bar v + (K / sigma) x``: ``tau_r - tau_p-hat`` (``N-bar`` cancels);
+4. per joint the discrete ``C(s) = 1 / (1 - Q_chi)`` in the well-conditioned ``eta``
+   coordinates, ``(Ad, Bd, Cd, Dd)``, in the conditioning (Hanus) form with the saturation:
+   ``tau = Cd eta + Dd r``, ``u = sat(tau)``, ``eta+ = Ad eta + Bd (r + (u - tau) / Dd)``;
+   ``eta(0) = 0``.
+
+The sampled-data simulation runs exactly this object
+(:meth:`imdob.observer.InternalModelObserver.digital_law` is a thin wrapper over it); the C
+code of :mod:`imdob.export.c_code` is the same arithmetic with a cyclic Jacobi eigen-solver in
+place of LAPACK's ``eigh``.
+
+This module is in the observers' layer (it imports only NumPy and the saturation).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from imdob.errors import InputError
+from imdob.observer.base import DigitalContext, Law, Vector
+from imdob.observer.saturation import saturation
+
+#: ``psi(s), phi(s)`` of the scalar low-pass ``x' = (s / Ts)(u - x)`` per discretization:
+#: ``x_k = u_k + psi (xi_k - u_k)``, ``xi_k+1 = u_k + phi (x_k - u_k)`` (the diagonal case of
+#: :mod:`imdob.digital.methods`).
+MODES: dict[str, Callable[[float], tuple[float, float]]] = {
+    "zoh": lambda s: (1.0, math.exp(-s)),
+    "tustin": lambda s: (1.0 / (1.0 + s / 2.0), 1.0 - s / 2.0),
+    "euler": lambda s: (1.0, 1.0 - s),
+}
+
+
+class InternalModelStep:
+    """The proposed observer's discrete controller for ``n`` joints (module docstring).
+
+    Parameters
+    ----------
+    sample_period : float
+        ``Ts`` [s].
+    method : {"zoh", "tustin", "euler"}
+    kp, kd : float
+        Outer-loop gains [1/s^2], [1/s].
+    sigma : float
+        Time-scale parameter.
+    gains : sequence of float
+        ``mu_i`` per joint [N m s / rad per unit of ``M-bar``], each ``> 0``.
+    A, B, C, D : array_like
+        The discrete ``C(s)`` of each joint: ``(n, nu, nu)``, ``(n, nu)``, ``(n, nu)``,
+        ``(n,)`` (input ``r``, output ``tau``, both [N m]).
+    torque_limits : sequence of float, optional
+        ``|u_i| <= limit_i`` [N m]; ``None``: no saturation.
+
+    Examples
+    --------
+    >>> step = InternalModelStep(1e-3, "zoh", 100.0, 20.0, 0.01, [50.0], [[[1.0]]], [[1e-3]],
+    ...                          [[1.0]], [1.0])
+    >>> tau, u = step.step([0.0], [0.0], [0.0], [0.0], [1.0], [[2.0]])
+    >>> tau.tolist()  # M-bar qd'' at rest
+    [2.0]
+    """
+
+    #: Whether :meth:`step` reads ``N-bar`` (it cancels in this law).
+    uses_bias = False
+
+    def __init__(
+        self,
+        sample_period: float,
+        method: str,
+        kp: float,
+        kd: float,
+        sigma: float,
+        gains: Sequence[float],
+        A: Any,
+        B: Any,
+        C: Any,
+        D: Any,
+        torque_limits: Sequence[float] | None = None,
+    ) -> None:
+        if method not in MODES:
+            raise InputError.rule("method", f"be one of {', '.join(MODES)}", method)
+        self.sample_period, self.method = float(sample_period), method
+        self.kp, self.kd, self.sigma = float(kp), float(kd), float(sigma)
+        self.gains = np.array(gains, dtype=float)
+        n = self.gains.size
+        self.A, self.B = np.array(A, dtype=float), np.array(B, dtype=float)
+        self.C, self.D = np.array(C, dtype=float), np.array(D, dtype=float)
+        nu = self.B.shape[-1] if self.B.ndim == 2 else -1
+        for name, shape in {"A": (n, nu, nu), "B": (n, nu), "C": (n, nu), "D": (n,)}.items():
+            if getattr(self, name).shape != shape:
+                raise InputError.rule(name, f"have shape {shape}", getattr(self, name).shape)
+        if not np.all(self.gains > 0):
+            raise InputError.rule("gains", "be > 0", self.gains.tolist())
+        self.torque_limits = None if torque_limits is None else tuple(map(float, torque_limits))
+        self._sat = saturation(self.torque_limits)
+        self._mode = MODES[method]
+        self._identity_psi = method != "tustin"  # psi = 1 for every mode
+        self._root = np.sqrt(self.gains)  # K^1/2
+        self._rate = self.gains / self.sigma  # K / sigma
+        self.reset()
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return int(self.gains.size)
+
+    @property
+    def nu(self) -> int:
+        """States of ``C(s)`` per joint."""
+        return int(self.B.shape[1])
+
+    def reset(self) -> None:
+        """The initial state: ``eta = 0``, the zeta filter at rest on the first ``q'``."""
+        self.eta = np.zeros((self.n, self.nu))
+        self.xi: np.ndarray | None = None
+
+    def lowpass(self, M_bar: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """``Phi`` and ``Psi`` (``None`` when it is the identity) of the zeta filter at
+        ``M-bar`` (module docstring, step 2)."""
+        root = self._root
+        lam, V = np.linalg.eigh(M_bar / np.outer(root, root))  # K^-1/2 M-bar K^-1/2
+        modes = [self._mode(self.sample_period / (self.sigma * x)) for x in lam.tolist()]
+        left, right = V / root[:, None], V.T * root  # K^-1/2 V, V^T K^1/2
+        phi = (left * [m[1] for m in modes]) @ right
+        psi = None if self._identity_psi else (left * [m[0] for m in modes]) @ right
+        return phi, psi
+
+    def step(
+        self,
+        q: Sequence[float],
+        dq: Sequence[float],
+        qd: Sequence[float],
+        dqd: Sequence[float],
+        ddqd: Sequence[float],
+        M_bar: Any,
+        N_bar: Sequence[float] | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """One sample: ``(tau, u)`` from the measured ``q``, ``q'``, the reference and
+        ``M-bar(q)`` (``N-bar`` is not read: it cancels).
+
+        Parameters
+        ----------
+        q, dq : sequence of float
+            Measured angles [rad] and rates [rad/s], ``(n,)``.
+        qd, dqd, ddqd : sequence of float
+            Reference and its two derivatives at this sample, ``(n,)``.
+        M_bar : array_like, shape (n, n)
+            The nominal inertia at ``q`` [kg m^2], symmetric positive definite.
+        N_bar : sequence of float, optional
+            Unused (the signature of every exported step).
+
+        Returns
+        -------
+        tau, u : ndarray, shape (n,)
+            The computed torque and ``sat(tau)`` [N m]; the state advances with ``u``.
+        """
+        q, w = np.asarray(q, dtype=float), np.asarray(dq, dtype=float)
+        M = np.asarray(M_bar, dtype=float)
+        v = np.asarray(ddqd) + self.kp * (np.asarray(qd) - q) + self.kd * (np.asarray(dqd) - w)
+        phi, psi = self.lowpass(M)
+        xi = w if self.xi is None else self.xi
+        x = xi - w if psi is None else psi @ (xi - w)  # zeta - q'
+        self.xi = w + phi @ x
+        r = M @ v + self._rate * x  # tau_r - tau_p-hat
+        tau = np.einsum("ij,ij->i", self.C, self.eta) + self.D * r
+        u = np.asarray(self._sat(tau), dtype=float)
+        conditioned = r + (u - tau) / self.D
+        self.eta = np.einsum("ijk,ik->ij", self.A, self.eta) + self.B * conditioned[:, None]
+        return tau, u
+
+    def to_dict(self) -> dict[str, Any]:
+        """The parameters, JSON-ready (:meth:`from_dict` of it gives the same step)."""
+        return {
+            "sample_period": self.sample_period,
+            "method": self.method,
+            "kp": self.kp,
+            "kd": self.kd,
+            "sigma": self.sigma,
+            "gains": self.gains.tolist(),
+            "A": self.A.tolist(),
+            "B": self.B.tolist(),
+            "C": self.C.tolist(),
+            "D": self.D.tolist(),
+            "torque_limits": None if self.torque_limits is None else list(self.torque_limits),
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> InternalModelStep:
+        """The step from :meth:`to_dict`'s keys (e.g. read back from the exported JSON)."""
+        keys = ("sample_period", "method", "kp", "kd", "sigma", "gains", "A", "B", "C", "D")
+        missing = [k for k in keys if k not in data]
+        if missing:
+            raise InputError.rule("controller parameters", "have every key", missing[0])
+        return cls(*(data[k] for k in keys), torque_limits=data.get("torque_limits"))
+
+
+def step_law(step: InternalModelStep, context: DigitalContext) -> Law:
+    """The sampled-data simulation's ``law(k, q_k, q'_k) -> (tau, u)`` of an exported step.
+
+    ``M-bar(q_k)`` (and ``N-bar`` when the step reads it) from the context's model, the
+    reference at sample ``k`` from its references; ``k = 0`` resets the step.
+
+    Parameters
+    ----------
+    step : InternalModelStep
+    context : DigitalContext
+
+    Returns
+    -------
+    callable
+    """
+    model, references = context.model, context.references
+
+    def law(k: int, q: Vector, w: Vector) -> tuple[np.ndarray, np.ndarray]:
+        if k == 0:
+            step.reset()
+        q, w = np.asarray(q, dtype=float), np.asarray(w, dtype=float)
+        qd, dqd, ddqd = references[k]
+        bias = model.bias(q, w) if step.uses_bias else None
+        return step.step(q, w, qd, dqd, ddqd, model.inertia(q), bias)
+
+    return law
