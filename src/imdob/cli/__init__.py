@@ -39,6 +39,7 @@ COMMANDS: tuple[str, ...] = (
     "simulate",
     "digital",
     "campaign",
+    "export",
 )
 
 __all__ = ["COMMANDS", "CommandOutput", "build_parser", "main"]

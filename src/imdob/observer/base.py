@@ -522,6 +522,16 @@ class Observer(ABC):
     ) -> list[DigitalBlock]:
         """The controller at ``q*`` as discrete blocks from ``q``, ``w_m``, ``tau`` to ``tau``."""
 
+    #: What the observer lacks to be exported (:mod:`imdob.export`), named in the one-line
+    #: refusal of ``imdob export``; empty when :meth:`digital_step` gives its step.
+    export_missing: ClassVar[str] = "a digital_step (its discrete law as an exported step)"
+
+    def digital_step(self, context: DigitalContext) -> Any | None:
+        """The discrete law as an exported step object with ``reset()`` and ``step(...)``
+        (:mod:`imdob.export.runtime`), or ``None`` (default) if the observer has none
+        (:attr:`export_missing` says what is missing)."""
+        return None
+
     @abstractmethod
     def digital_law(self, context: DigitalContext) -> Law:
         """The difference equations on the nonlinear arm: ``law(k, q_k, q'_k) -> (tau, u)``.

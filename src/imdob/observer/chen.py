@@ -78,6 +78,10 @@ class ChenObserver(Observer):
     keys: ClassVar[Mapping[str, str]] = {
         "c": "gain: X = c * lower-triangular ones (c [[1, 0], [1, 1]] for 2 joints), > 0",
     }
+    export_missing: ClassVar[str] = (
+        "a step computing exp(-Ts X M-bar^-1) of the non-symmetric rate matrix in C (and, with "
+        "tustin, the saturated solve of tau = a + D sat(tau))"
+    )
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "c", require_positive("observer.chen.c", self.c))

@@ -99,6 +99,9 @@ class AccelerationObserver(Observer):
     bandwidth: ClassVar[str]
     #: The largest ``order``.
     max_order: ClassVar[int]
+    export_missing: ClassVar[str] = (
+        "an exported step of the acceleration-observer chain (M-bar^-1 (u - N-bar) per sample)"
+    )
     order: int
 
     def __post_init__(self) -> None:

@@ -111,6 +111,7 @@ class InternalModelObserver(Observer):
         "alpha_poles": "roots of p_alpha (default: all at -1), Hurwitz, conjugate pairs",
         "frequencies": "internal-model frequencies [rad/s] (default: the disturbance's)",
     }
+    export_missing: ClassVar[str] = ""
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "mu", require_positive("observer.internal_model.mu", self.mu))

@@ -1,0 +1,56 @@
+"""The figure of an export (``matplotlib.figure.Figure``, no pyplot).
+
+:func:`plot_export` draws what a host can check its implementation against: the gain of each
+joint's discrete ``C(z) = 1 / (1 - Q_chi)`` on the unit circle up to the Nyquist frequency,
+infinite at the internal-model frequencies that the zero-order-hold equivalent keeps exactly.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from imdob._style import LEGEND, positive
+
+if TYPE_CHECKING:  # pragma: no cover
+    from matplotlib.axes import Axes
+
+    from imdob.export.design import ExportedController
+
+
+def plot_export(export: ExportedController, ax: Axes | None = None) -> Figure:
+    """``|C_i(e^(j w Ts))|`` of every joint over ``w`` [rad/s], up to ``pi / Ts``.
+
+    Parameters
+    ----------
+    export : ExportedController
+    ax : matplotlib.axes.Axes, optional
+        Given: drawn there and its figure returned.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    if ax is None:
+        fig = Figure(figsize=(6.4, 3.6), layout="constrained")
+        ax = fig.add_subplot()
+    else:
+        fig = ax.get_figure()
+    nyquist = np.pi / export.sample_period
+    omega = np.geomspace(nyquist * 1e-5, nyquist, 2000)
+    response = export.frequency_response(omega)
+    for i, name in enumerate(export.joint_names):
+        ax.loglog(
+            omega, positive(response[i]), lw=1.2, ls=("-", "--", ":", "-.")[i % 4], label=name
+        )
+    ax.set_xlabel("frequency w [rad/s]")
+    ax.set_ylabel("|C(exp(j w Ts))| [N m / N m]")
+    ax.set_title(
+        f"exported C(z) = 1 / (1 - Q_chi) per joint, {export.parameters['method']}, "
+        f"Ts = {export.sample_period:g} s"
+    )
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(**LEGEND)
+    return fig
