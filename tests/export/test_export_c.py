@@ -1,0 +1,153 @@
+"""The exported C99 step against the Python step the sampled-data simulation runs.
+
+Each 10 s run (the paper arm, the 3-link URDF arm) is replayed through the Python step to
+record, per sample, its state before the step, its inputs and its outputs; a small C driver
+sets the C state to the recorded one, calls ``imdob_controller_step`` once and prints its
+outputs and next state. Sample by sample (not one open-loop replay: ``C(s)`` integrates, and
+its gain of ``1 / (sigma^nu D(s))`` would grow any rounding difference without bound when no
+loop is closed around it), so each comparison is one step's rounding.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from export_cases import replay
+
+from imdob.export.c_code import c_sources
+from imdob.export.design import export_controller
+from imdob.scenario.digital import DigitalSettings
+from imdob.scenario.model import load_scenario, robot_scenario
+
+CC = shutil.which("cc") or shutil.which("gcc")
+pytestmark = pytest.mark.skipif(CC is None, reason="no C compiler (cc or gcc) on PATH")
+FLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-O2"]
+EPS = np.finfo(float).eps
+#: Each compared number is a sum of at most 2 n + nu <= 13 rounded products in either code
+#: (error <= 13 eps times the sum of the terms' magnitudes), and Jacobi's and LAPACK's
+#: eigenvectors give the same Phi to a few n eps (a matrix function of a symmetric matrix is
+#: as well conditioned as the function): at most about 50 eps of the terms' magnitudes, 100
+#: with a margin of two (measured: 2.1 eps at most, the paper arm saturated).
+ROUNDING = 100 * EPS
+
+DRIVER = r"""
+#include <stdio.h>
+#include "imdob_controller.h"
+int main(void) {
+    imdob_state s; imdob_inputs in; imdob_outputs out; int started, i, j;
+    imdob_controller_init(&s);
+    while (scanf("%d", &started) == 1) {
+        s.started = started;
+        for (i = 0; i < IMDOB_N; ++i) if (scanf("%lf", &s.xi[i]) != 1) return 1;
+        for (i = 0; i < IMDOB_N; ++i) if (scanf("%lf", &s.u_held[i]) != 1) return 1;
+        for (i = 0; i < IMDOB_N; ++i)
+            for (j = 0; j < IMDOB_NU; ++j) if (scanf("%lf", &s.eta[i][j]) != 1) return 1;
+        double *fields[] = {in.q, in.dq, in.qd, in.dqd, in.ddqd};
+        for (j = 0; j < 5; ++j)
+            for (i = 0; i < IMDOB_N; ++i) if (scanf("%lf", &fields[j][i]) != 1) return 1;
+        for (i = 0; i < IMDOB_N * IMDOB_N; ++i) if (scanf("%lf", &in.M_bar[i]) != 1) return 1;
+        for (i = 0; i < IMDOB_N; ++i) if (scanf("%lf", &in.N_bar[i]) != 1) return 1;
+        imdob_controller_step(&s, &in, &out);
+        for (i = 0; i < IMDOB_N; ++i) printf("%.17g ", out.tau[i]);
+        for (i = 0; i < IMDOB_N; ++i) printf("%.17g ", out.u[i]);
+        for (i = 0; i < IMDOB_N; ++i) printf("%.17g ", out.u_apply[i]);
+        for (i = 0; i < IMDOB_N; ++i) printf("%.17g ", s.xi[i]);
+        for (i = 0; i < IMDOB_N; ++i)
+            for (j = 0; j < IMDOB_NU; ++j) printf("%.17g ", s.eta[i][j]);
+        printf("\n");
+    }
+    return 0;
+}
+"""
+
+
+def compile_driver(export, folder: Path) -> Path:
+    """The export's C files and the driver, compiled with the strict flags."""
+    for name, text in c_sources(export).items():
+        (folder / name).write_text(text)
+    (folder / "driver.c").write_text(DRIVER)
+    program = folder / "driver"
+    sources = [str(folder / "imdob_controller.c"), str(folder / "driver.c")]
+    subprocess.run([CC, *FLAGS, "-I", str(folder), *sources, "-o", str(program), "-lm"], check=True)
+    return program
+
+
+def c_outputs(rec, program: Path) -> np.ndarray:
+    """One line of the driver's outputs per recorded sample."""
+    K = rec.tau.shape[0]
+    fields = [
+        rec.started.astype(int)[:, None],
+        rec.xi,
+        rec.u_held,
+        rec.eta.reshape(K, -1),
+        rec.inputs,
+    ]
+    lines = [
+        f"{int(row[0])} " + " ".join(repr(float(x)) for x in row[1:])
+        for row in np.hstack([f.astype(float) for f in fields])
+    ]
+    done = subprocess.run(
+        [str(program)], input="\n".join(lines) + "\n", capture_output=True, text=True, check=True
+    )
+    return np.array([line.split() for line in done.stdout.splitlines()], dtype=float)
+
+
+CASES = {
+    "paper, zoh, delay 1, saturated": (
+        lambda: load_scenario().replace(sigma=0.3),
+        DigitalSettings(delay=1, torque_limits=(30.0, 9.0)),
+    ),
+    "paper, tustin": (lambda: load_scenario().replace(sigma=0.3), DigitalSettings(method="tustin")),
+    "3-link URDF, zoh": (
+        lambda: robot_scenario(
+            str(Path(__file__).parents[1] / "data" / "three_link_planar.urdf")
+        ).replace(sigma=0.5, mu=2.0),
+        DigitalSettings(),
+    ),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_c_step_equals_the_python_step_at_every_sample(case, tmp_path):
+    make, settings = CASES[case]
+    if case.startswith("3-link"):
+        pytest.importorskip("pinocchio")
+    rec = replay(make(), settings)
+    K, n = rec.tau.shape
+    nu = rec.export.nu
+    out = c_outputs(rec, compile_driver(rec.export, tmp_path))
+    assert out.shape == (K, 3 * n + n + n * nu)
+    tau, u, u_apply = out[:, :n], out[:, n : 2 * n], out[:, 2 * n : 3 * n]
+    xi, eta = out[:, 3 * n : 4 * n], out[:, 4 * n :].reshape(K, n, nu)
+    p = rec.export.parameters
+    M = np.abs(rec.inputs[:, 5 * n : 5 * n + n * n].reshape(K, n, n))
+    rate = np.array(p["gains"]) / p["sigma"]
+    r_scale = np.einsum("kij,kj->ki", M, np.abs(rec.v)) + rate * np.abs(rec.x)
+    C, D = np.abs(np.array(p["C"])), np.abs(np.array(p["D"]))
+    tau_scale = np.einsum("ij,kij->ki", C, np.abs(rec.eta)) + D * r_scale
+    assert np.all(np.abs(tau - rec.tau) <= ROUNDING * tau_scale)
+    # the clip: identical where the torque is not at a limit within rounding
+    assert np.all(np.abs(u - rec.u) <= ROUNDING * tau_scale)
+    # the delay and the hold against the simulation's own applied torque
+    held_scale = np.vstack([np.zeros(n), tau_scale[:-1]]) if rec.export.delay else tau_scale
+    assert np.all(np.abs(u_apply - rec.run.u.T) <= ROUNDING * held_scale)
+    xi_scale = np.abs(rec.inputs[:, n : 2 * n]) + n * np.max(np.abs(rec.x), axis=1)[:, None]
+    assert np.all(np.abs(xi - rec.xi_next) <= ROUNDING * xi_scale)
+    A, B = np.abs(np.array(p["A"])), np.abs(np.array(p["B"]))
+    w_scale = r_scale + (np.abs(rec.u) + np.abs(rec.tau)) / D
+    eta_scale = np.einsum("ijl,kil->kij", A, np.abs(rec.eta)) + B * w_scale[:, :, None]
+    assert np.all(np.abs(eta - rec.eta_next) <= ROUNDING * eta_scale)
+    if settings.torque_limits is not None:  # the case exercises the saturation
+        assert np.mean(rec.u != rec.tau) > 0.01
+
+
+def test_the_c_sources_include_only_math_and_string_and_allocate_nothing():
+    export = export_controller(load_scenario())
+    source = c_sources(export)["imdob_controller.c"]
+    includes = {line.split()[1] for line in source.splitlines() if line.startswith("#include")}
+    assert includes == {"<math.h>", "<string.h>", '"imdob_controller.h"'}
+    assert not any(word in source for word in ("malloc", "calloc", "realloc", "free("))
