@@ -23,6 +23,10 @@ Every timing is the median of ``--repeat`` runs in this process. Sections:
 * ``report`` (issue 6) -- the whole design report for the paper scenario.
 * ``campaign`` (issue 13) -- 200 paper-arm cases on 1 and 2 local Dask worker processes:
   throughput, overhead per case, worker memory (needs the ``campaign`` extra).
+* ``export`` (issue 21) -- the exported C step of the proposed controller for the 7-joint
+  Panda template (``imdob export --robot panda``) per call, compiled with ``cc -O2``
+  (target < 20 us), beside the Python step the simulation runs (needs a C compiler and the
+  ``robots`` extra).
 
 Further sections are ``section_*(options) -> list[Row]`` functions registered in
 ``SECTIONS``.
@@ -1117,6 +1121,133 @@ def section_physics(options: Options) -> list[Row]:
     return rows
 
 
+#: The C benchmark driver of section ``export``: one step per input set read from stdin (a
+#: trajectory sampled at 1 kHz), re-initialised every 1000 calls (C(s) integrates, and no loop
+#: is closed around it here), timed with the monotonic clock.
+_EXPORT_DRIVER = r"""
+#define _POSIX_C_SOURCE 199309L
+#include <stdio.h>
+#include <stdlib.h>
+#include <time.h>
+#include "imdob_controller.h"
+#define SETS 10000
+static imdob_inputs inputs[SETS];
+int main(int argc, char **argv) {
+    imdob_state s; imdob_outputs out; struct timespec t0, t1; long calls, k; int i, j;
+    double sink = 0.0;
+    if (argc < 2 || (calls = atol(argv[1])) > SETS) return 1;
+    for (k = 0; k < calls; ++k) {
+        double *fields[] = {inputs[k].q, inputs[k].dq, inputs[k].qd, inputs[k].dqd,
+                            inputs[k].ddqd, inputs[k].M_bar, inputs[k].N_bar};
+        int sizes[] = {IMDOB_N, IMDOB_N, IMDOB_N, IMDOB_N, IMDOB_N, IMDOB_N * IMDOB_N, IMDOB_N};
+        for (j = 0; j < 7; ++j)
+            for (i = 0; i < sizes[j]; ++i)
+                if (scanf("%lf", &fields[j][i]) != 1) return 1;
+    }
+    imdob_controller_init(&s);
+    clock_gettime(CLOCK_MONOTONIC, &t0);
+    for (k = 0; k < calls; ++k) {
+        if (k % 1000 == 0) imdob_controller_init(&s);
+        imdob_controller_step(&s, &inputs[k], &out);
+        sink += out.tau[0];
+    }
+    clock_gettime(CLOCK_MONOTONIC, &t1);
+    printf("%.6g %g\n", ((t1.tv_sec - t0.tv_sec) + 1e-9 * (t1.tv_nsec - t0.tv_nsec)) / calls,
+           sink);
+    return 0;
+}
+"""
+
+
+def section_export(options: Options) -> list[Row]:
+    """The exported C step for the 7-joint Panda template per call (target < 20 us), median
+    of ``--repeat`` runs over a 10 s trajectory at 1 kHz (each joint ``q0 + 0.3 sin``), beside
+    the Python step's time on its first 2000 samples."""
+    import shutil
+    import subprocess
+
+    from imdob.export.c_code import c_sources
+    from imdob.export.design import export_controller
+    from imdob.scenario.model import robot_scenario
+
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        return [Row("export", "C step, Panda", None, "no C compiler (cc, gcc) on PATH")]
+    scenario = robot_scenario("panda")
+    export = export_controller(scenario)
+    model, n = scenario.arm("nominal"), scenario.n
+    calls = 10_000
+    t = np.arange(calls) * export.sample_period
+    phases = np.arange(n)[:, None]
+    q = np.asarray(scenario.q0)[:, None] + 0.3 * np.sin(np.pi * t + phases)
+    dq, ddq = 0.3 * np.pi * np.cos(np.pi * t + phases), -0.3 * np.pi**2 * np.sin(np.pi * t + phases)
+    sets = [
+        [
+            q[:, k],
+            dq[:, k],
+            q[:, k] + 1e-4,
+            dq[:, k],
+            ddq[:, k],
+            model.inertia(q[:, k]),
+            model.bias(q[:, k], dq[:, k]),
+        ]
+        for k in range(calls)
+    ]
+    text = "\n".join(" ".join(repr(float(x)) for a in row for x in np.ravel(a)) for row in sets)
+    with tempfile.TemporaryDirectory() as folder:
+        root = Path(folder)
+        for name, source in c_sources(export).items():
+            (root / name).write_text(source)
+        (root / "bench.c").write_text(_EXPORT_DRIVER)
+        program = root / "bench"
+        subprocess.run(
+            [
+                cc,
+                "-std=c99",
+                "-Wall",
+                "-Wextra",
+                "-Werror",
+                "-O2",
+                "-I",
+                folder,
+                str(root / "imdob_controller.c"),
+                str(root / "bench.c"),
+                "-o",
+                str(program),
+                "-lm",
+            ],
+            check=True,
+        )
+        per_call = []
+        for _ in range(options.repeat):
+            done = subprocess.run(
+                [str(program), str(calls)], input=text, capture_output=True, text=True, check=True
+            )
+            per_call.append(float(done.stdout.split()[0]))
+    c_us = statistics.median(per_call) * 1e6
+    step = export.step()
+    python_times = []
+    for _ in range(options.repeat):
+        step.reset()
+        start = time.perf_counter()
+        for k in range(2000):
+            if k % 1000 == 0:
+                step.reset()
+            step.step(*sets[k])
+        python_times.append((time.perf_counter() - start) / 2000)
+    py_us = statistics.median(python_times) * 1e6
+    return [
+        Row(
+            "export",
+            f"C step, Panda ({n} joints, nu = {export.nu}), per call",
+            c_us * 1e-6,
+            f"{c_us:.2f} us per call (cc -O2; target < 20 us); the Python step "
+            f"{py_us:.1f} us ({py_us / c_us:.0f}x)",
+            c_us < 20.0,
+        )
+    ]
+
+
 SECTIONS: dict[str, Callable[[Options], list[Row]]] = {
     "simulation": section_simulation,
     "accuracy": section_accuracy,
@@ -1129,6 +1260,7 @@ SECTIONS: dict[str, Callable[[Options], list[Row]]] = {
     "digital": section_digital,
     "robot": section_robot,
     "physics": section_physics,
+    "export": section_export,
 }
 
 

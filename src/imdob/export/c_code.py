@@ -12,7 +12,8 @@ with ``M_bar`` (row-major) and ``N_bar`` from its own dynamics library. The step
 arithmetic of :class:`imdob.export.runtime.InternalModelStep` (the equations of
 :data:`imdob.export.design.EQUATIONS`); the symmetric eigen-decomposition of ``K^-1/2 M-bar
 K^-1/2`` is a cyclic Jacobi iteration on fixed-size arrays (``IMDOB_N <= 16``), which converges
-quadratically: a 7-joint inertia needs 5 to 7 sweeps of 21 rotations.
+quadratically, warm-started from the last sample's eigenvectors (``state.basis``): with
+``M-bar`` moved little since, ``V^T M-bar V`` is nearly diagonal and one or two sweeps do.
 """
 
 from __future__ import annotations
@@ -112,6 +113,7 @@ typedef struct {{
     double eta[IMDOB_N][IMDOB_NU]; /* C(s) per joint, well-conditioned coordinates [N m] */
     double xi[IMDOB_N];            /* zeta filter state [rad/s] */
     double u_held[IMDOB_N];        /* the previous u (delay 1) [N m] */
+    double basis[IMDOB_N][IMDOB_N]; /* last eigenvectors: Jacobi's warm start (any rotation) */
     int started;                   /* 0 until the first step */
 }} imdob_state;
 
@@ -157,19 +159,18 @@ static const double IMDOB_B[IMDOB_N][IMDOB_NU] = {_array(p["B"])};
 static const double IMDOB_C[IMDOB_N][IMDOB_NU] = {_array(p["C"])};
 static const double IMDOB_D[IMDOB_N] = {_array(p["D"])};
 {limit_array}
-/* Cyclic Jacobi: a (symmetric) -> diagonal of eigenvalues, v -> eigenvectors (columns). */
+/* Cyclic Jacobi: a (symmetric) -> diagonal of eigenvalues; v (orthogonal) -> v times the
+ * rotations, so that the input a = v^T A v gives A's eigenvectors in v's columns. */
 static void imdob_jacobi(double a[IMDOB_N][IMDOB_N], double v[IMDOB_N][IMDOB_N])
 {{
     int i, j, k, sweep;
-    for (i = 0; i < IMDOB_N; ++i)
-        for (j = 0; j < IMDOB_N; ++j) v[i][j] = i == j ? 1.0 : 0.0;
     for (sweep = 0; sweep < IMDOB_JACOBI_SWEEPS; ++sweep) {{
         double off = 0.0, diag = 0.0;
         for (i = 0; i < IMDOB_N; ++i) {{
             diag += a[i][i] * a[i][i];
             for (j = i + 1; j < IMDOB_N; ++j) off += a[i][j] * a[i][j];
         }}
-        if (off <= 1e-36 * diag) break; /* off-diagonal below rounding */
+        if (off <= 1e-30 * diag) break; /* |off-diagonal| <= 1e-15 |diagonal|: rounding */
         for (i = 0; i < IMDOB_N - 1; ++i) {{
             for (j = i + 1; j < IMDOB_N; ++j) {{
                 double theta, t, c, s;
@@ -193,6 +194,7 @@ static void imdob_jacobi(double a[IMDOB_N][IMDOB_N], double v[IMDOB_N][IMDOB_N])
                     v[k][i] = c * x - s * y;
                     v[k][j] = s * x + c * y;
                 }}
+                a[i][j] = a[j][i] = 0.0; /* annihilated, exactly in exact arithmetic */
             }}
         }}
     }}
@@ -216,14 +218,34 @@ static void imdob_apply(double v[IMDOB_N][IMDOB_N], const double root[IMDOB_N],
     }}
 }}
 
+/* Modified Gram-Schmidt on the columns of v: keeps the warm start orthonormal to rounding. */
+static void imdob_orthonormalize(double v[IMDOB_N][IMDOB_N])
+{{
+    int i, j, k;
+    for (j = 0; j < IMDOB_N; ++j) {{
+        double norm = 0.0;
+        for (k = 0; k < j; ++k) {{
+            double dot = 0.0;
+            for (i = 0; i < IMDOB_N; ++i) dot += v[i][k] * v[i][j];
+            for (i = 0; i < IMDOB_N; ++i) v[i][j] -= dot * v[i][k];
+        }}
+        for (i = 0; i < IMDOB_N; ++i) norm += v[i][j] * v[i][j];
+        norm = sqrt(norm);
+        for (i = 0; i < IMDOB_N; ++i) v[i][j] /= norm;
+    }}
+}}
+
 void imdob_controller_init(imdob_state *state)
 {{
+    int i;
     memset(state, 0, sizeof *state);
+    for (i = 0; i < IMDOB_N; ++i) state->basis[i][i] = 1.0;
 }}
 
 void imdob_controller_step(imdob_state *state, const imdob_inputs *in, imdob_outputs *out)
 {{
-    double a[IMDOB_N][IMDOB_N], v[IMDOB_N][IMDOB_N], root[IMDOB_N], phi[IMDOB_N];
+    double m[IMDOB_N][IMDOB_N], a[IMDOB_N][IMDOB_N], v[IMDOB_N][IMDOB_N];
+    double root[IMDOB_N], phi[IMDOB_N];
 {psi_declaration}    double acc[IMDOB_N], y[IMDOB_N], x[IMDOB_N], next[IMDOB_N];
     int i, j, k;
     for (i = 0; i < IMDOB_N; ++i) {{
@@ -231,9 +253,22 @@ void imdob_controller_step(imdob_state *state, const imdob_inputs *in, imdob_out
         acc[i] = in->ddqd[i] + IMDOB_KP * (in->qd[i] - in->q[i])
                  + IMDOB_KD * (in->dqd[i] - in->dq[i]);
     }}
-    for (i = 0; i < IMDOB_N; ++i)
-        for (j = 0; j < IMDOB_N; ++j) a[i][j] = in->M_bar[i * IMDOB_N + j] / (root[i] * root[j]);
+    for (i = 0; i < IMDOB_N; ++i) /* m = K^-1/2 M_bar K^-1/2 V, V the last eigenvectors */
+        for (j = 0; j < IMDOB_N; ++j) {{
+            m[i][j] = 0.0;
+            for (k = 0; k < IMDOB_N; ++k)
+                m[i][j] += in->M_bar[i * IMDOB_N + k] / (root[i] * root[k]) * state->basis[k][j];
+        }}
+    for (i = 0; i < IMDOB_N; ++i) /* a = V^T m: nearly diagonal when M_bar moved little */
+        for (j = i; j < IMDOB_N; ++j) {{
+            double sum = 0.0;
+            for (k = 0; k < IMDOB_N; ++k) sum += state->basis[k][i] * m[k][j];
+            a[i][j] = a[j][i] = sum;
+        }}
+    memcpy(v, state->basis, sizeof v);
     imdob_jacobi(a, v);
+    imdob_orthonormalize(v);
+    memcpy(state->basis, v, sizeof v);
     for (i = 0; i < IMDOB_N; ++i) {{
         double s = IMDOB_SAMPLE_PERIOD / (IMDOB_SIGMA * a[i][i]);
 {psi_value}        phi[i] = {phi};
