@@ -151,3 +151,37 @@ def test_the_c_sources_include_only_math_and_string_and_allocate_nothing():
     includes = {line.split()[1] for line in source.splitlines() if line.startswith("#include")}
     assert includes == {"<math.h>", "<string.h>", '"imdob_controller.h"'}
     assert not any(word in source for word in ("malloc", "calloc", "realloc", "free("))
+
+
+def test_the_readme_host_loop_compiles(tmp_path):
+    """The README's ten-line host loop, with the host's functions declared, against the
+    paper controller's exported header."""
+    readme = (Path(__file__).parents[2] / "README.md").read_text()
+    section = readme.split("## Export", 1)[1]
+    loop = section.split("```c\n", 1)[1].split("```", 1)[0]
+    assert 8 <= len(loop.strip().splitlines()) <= 12
+    for name, text in c_sources(export_controller(load_scenario())).items():
+        (tmp_path / name).write_text(text)
+    host = (
+        '#include "imdob_controller.h"\n'
+        "void read_sensors(double *q, double *dq);\n"
+        "void reference(double *qd, double *dqd, double *ddqd);\n"
+        "void host_inertia(const double *q, double *M_bar);\n"
+        "void host_bias(const double *q, const double *dq, double *N_bar);\n"
+        "void apply_torque(const double *u);\n"
+        "void host_loop(void) {\n" + loop + "}\n"
+    )
+    (tmp_path / "host.c").write_text(host)
+    subprocess.run(
+        [
+            CC,
+            *FLAGS,
+            "-c",
+            "-I",
+            str(tmp_path),
+            str(tmp_path / "host.c"),
+            "-o",
+            str(tmp_path / "host.o"),
+        ],
+        check=True,
+    )
