@@ -160,10 +160,37 @@ def test_cli_writes_the_three_formats_and_refuses_bad_input(tmp_path, capsys):
     assert not (tmp_path / "x").exists()  # nothing written before the refusal
 
 
-def test_cli_exports_the_panda_template(tmp_path):
+PANDA_DESIGN = """
+[plant]
+robot = "panda"
+
+[observer.internal_model]
+mu = 2.0
+sigma = 0.5
+
+[digital]
+sample_rate = 1000.0
+delay = 1
+torque_limits = [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]
+"""
+
+
+def test_cli_exports_the_panda_template_and_a_designed_panda(tmp_path, capsys):
+    """The template (sigma = 0.01 at 1 kHz) is exported with a note that the sampled loop is
+    unstable; the designed scenario (mu = 2, sigma = 0.5) is stable at its rate, no note."""
     pytest.importorskip("pinocchio")
-    out = tmp_path / "panda"
-    assert main(["export", "--robot", "panda", "--json", "--out", str(out)]) == 0
+    assert main(["export", "--robot", "panda", "--json", "--out", str(tmp_path / "t")]) == 0
+    template = json.loads(capsys.readouterr().out)
+    assert template["n"] == 7 and not template["stable_at_rate"]
+    assert any(note.startswith("UNSTABLE at this rate") for note in template["notes"])
+    design = tmp_path / "panda.toml"
+    design.write_text(PANDA_DESIGN)
+    out = tmp_path / "designed"
+    assert main(["export", "--scenario", str(design), "--json", "--out", str(out)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["stable_at_rate"] and summary["notes"] == [] and summary["delay"] == 1
     data = json.loads((out / "controller.json").read_text())
     assert data["n"] == 7 and len(data["parameters"]["A"]) == 7
-    assert "#define IMDOB_N 7" in (out / "imdob_controller.h").read_text()
+    assert data["parameters"]["torque_limits"][4] == 12.0
+    header = (out / "imdob_controller.h").read_text()
+    assert "#define IMDOB_N 7" in header and "#define IMDOB_DELAY 1" in header

@@ -84,6 +84,8 @@ def run(args: argparse.Namespace) -> CommandOutput:
         "method": p["method"],
         "sample_period": export.sample_period,
         "delay": export.delay,
+        "spectral_radius": export.spectral_radius,
+        "stable_at_rate": export.spectral_radius < 1.0,
         "formats": formats,
         "files": paths,
         "notes": list(export.notes),

@@ -21,9 +21,11 @@ import numpy as np
 
 from imdob.digital.analysis import scenario_settings
 from imdob.digital.controller import digital_context
+from imdob.digital.linear import DigitalLoop
 from imdob.errors import InputError
 from imdob.export import figures
 from imdob.export.runtime import InternalModelStep
+from imdob.loop.linear import LinearLoop
 from imdob.observer import OBSERVERS
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -131,6 +133,10 @@ class ExportedController:
         discrete ``C(s)`` matrices ``A, B, C, D`` in the ``eta`` coordinates, torque limits.
     delay : int
         Computation delay in samples (0 or 1): which torque the host holds (``u_apply``).
+    spectral_radius : float
+        Of the sampled loop linearised at ``q*`` (:class:`~imdob.digital.linear.DigitalLoop`,
+        the check of ``imdob digital``): below 1 when the exported design is stable at its
+        rate. An unstable design is still exported, with a note saying so.
     notes : tuple of str
         What stays with the host (velocity processing) and where the settings came from.
     """
@@ -139,6 +145,7 @@ class ExportedController:
     joint_names: tuple[str, ...]
     parameters: dict[str, Any] = field(repr=False)
     delay: int
+    spectral_radius: float
     notes: tuple[str, ...] = ()
 
     @property
@@ -202,6 +209,8 @@ class ExportedController:
             "n": self.n,
             "nu": self.nu,
             "delay": self.delay,
+            "spectral_radius": self.spectral_radius,
+            "stable_at_rate": self.spectral_radius < 1.0,
             "parameters": self.parameters,
             "units": UNITS,
             "inputs": [s.to_dict() for s in INPUTS],
@@ -218,7 +227,7 @@ class ExportedController:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> ExportedController:
         """The export from :meth:`to_dict` (e.g. the JSON or YAML read back)."""
-        for key in ("observer", "joints", "parameters", "delay"):
+        for key in ("observer", "joints", "parameters", "delay", "spectral_radius"):
             if key not in data:
                 raise InputError.rule("export", f"have the key {key!r}", sorted(data))
         return cls(
@@ -226,6 +235,7 @@ class ExportedController:
             tuple(data["joints"]),
             dict(data["parameters"]),
             int(data["delay"]),
+            float(data["spectral_radius"]),
             tuple(data.get("notes", ())),
         )
 
@@ -283,6 +293,15 @@ def export_controller(
             f"be an observer with an exported step ({observer} lacks {instance.export_missing})",
             observer,
         )
+    radius = DigitalLoop.from_settings(
+        LinearLoop.from_scenario(scenario), settings, observer
+    ).spectral_radius
+    if not radius < 1.0:
+        notes += (
+            f"UNSTABLE at this rate: the sampled loop linearised at q* has spectral radius "
+            f"{radius:.4g} >= 1 (see imdob digital for the largest stable period and the "
+            "smallest stable sigma)",
+        )
     if settings.velocity == "difference":
         notes += (
             "[digital] velocity = 'difference': the host forms dq as the backward difference "
@@ -298,5 +317,6 @@ def export_controller(
         joint_names=tuple(scenario.arm("nominal").joint_names),
         parameters=step.to_dict(),
         delay=settings.delay,
+        spectral_radius=radius,
         notes=notes,
     )

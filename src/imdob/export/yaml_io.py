@@ -66,6 +66,7 @@ def to_yaml(export: ExportedController) -> str:
         "observer": export.observer,
         "joints": list(export.joint_names),
         "delay": export.delay,
+        "spectral_radius": export.spectral_radius,
     }
     for key, value in export.parameters.items():
         if key in MATRICES:
@@ -186,7 +187,9 @@ def from_yaml(text: str) -> ExportedController:
         raise InputError.rule(
             "YAML", f"have {CONTROLLER_NAME}.ros__parameters", sorted(data)
         ) from None
-    header = {key: parameters.pop(key) for key in ("observer", "joints", "delay")}
+    header = {
+        key: parameters.pop(key) for key in ("observer", "joints", "delay", "spectral_radius")
+    }
     for key in MATRICES:
         block = parameters[key]
         parameters[key] = np.reshape(block["data"], block["shape"]).tolist()
@@ -196,5 +199,10 @@ def from_yaml(text: str) -> ExportedController:
         line.removeprefix("# note: ") for line in text.splitlines() if line.startswith("# note: ")
     ]
     return ExportedController(
-        header["observer"], tuple(header["joints"]), parameters, int(header["delay"]), tuple(notes)
+        header["observer"],
+        tuple(header["joints"]),
+        parameters,
+        int(header["delay"]),
+        float(header["spectral_radius"]),
+        tuple(notes),
     )
