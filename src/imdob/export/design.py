@@ -110,7 +110,7 @@ UNITS: dict[str, str] = {
     "kp": "1/s^2",
     "kd": "1/s",
     "sigma": "1",
-    "gains": "N m s/rad per unit of M-bar^-1 K (mu_i)",
+    "gains": "N m s/rad (mu_i; Lambda = M-bar^-1 K in 1/s)",
     "torque_limits": "N m",
     "A": "1",
     "B": "1 (r in N m to eta in N m)",
