@@ -109,7 +109,9 @@ def test_state_space_objects_keep_the_internal_model():
     assert np.allclose(own, reference, rtol=1e-9)  # two solves of a matrix of condition 1e9
 
 
-@pytest.mark.parametrize("name", [n for n in OBSERVERS.names if n != "proposed"])
+@pytest.mark.parametrize(
+    "name", [n for n in OBSERVERS.names if load_scenario().observer(n).export_missing]
+)
 def test_an_observer_without_a_step_is_refused_naming_what_it_lacks(name):
     observer = load_scenario().observer(name)
     with pytest.raises(InputError) as caught:

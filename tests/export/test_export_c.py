@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from export_cases import replay
+from export_cases import chain_replay, replay
 
 from imdob.export.c_code import c_sources
 from imdob.export.design import export_controller
@@ -185,3 +185,91 @@ def test_the_readme_host_loop_compiles(tmp_path):
         ],
         check=True,
     )
+
+
+CHAIN_DRIVER = r"""
+#include <stdio.h>
+#include "imdob_controller.h"
+int main(void) {
+    imdob_state s; imdob_inputs in; imdob_outputs out; int started, i, j;
+    imdob_controller_init(&s);
+    while (scanf("%d", &started) == 1) {
+        s.started = started;
+        for (i = 0; i < IMDOB_N; ++i) if (scanf("%lf", &s.u_held[i]) != 1) return 1;
+        for (i = 0; i < IMDOB_N; ++i)
+            for (j = 0; j < IMDOB_NU; ++j) if (scanf("%lf", &s.x[i][j]) != 1) return 1;
+        double *fields[] = {in.q, in.dq, in.qd, in.dqd, in.ddqd};
+        for (j = 0; j < 5; ++j)
+            for (i = 0; i < IMDOB_N; ++i) if (scanf("%lf", &fields[j][i]) != 1) return 1;
+        for (i = 0; i < IMDOB_N * IMDOB_N; ++i) if (scanf("%lf", &in.M_bar[i]) != 1) return 1;
+        for (i = 0; i < IMDOB_N; ++i) if (scanf("%lf", &in.N_bar[i]) != 1) return 1;
+        imdob_controller_step(&s, &in, &out);
+        for (i = 0; i < IMDOB_N; ++i) printf("%.17g ", out.tau[i]);
+        for (i = 0; i < IMDOB_N; ++i) printf("%.17g ", out.u[i]);
+        for (i = 0; i < IMDOB_N; ++i) printf("%.17g ", out.u_apply[i]);
+        for (i = 0; i < IMDOB_N; ++i)
+            for (j = 0; j < IMDOB_NU; ++j) printf("%.17g ", s.x[i][j]);
+        printf("\n");
+    }
+    return 0;
+}
+"""
+
+
+@pytest.mark.parametrize("observer", ["dob", "eso"])
+@pytest.mark.parametrize(
+    "settings",
+    [DigitalSettings(), DigitalSettings(method="tustin", delay=1, torque_limits=(30.0, 9.0))],
+    ids=["zoh", "tustin-saturated-delay"],
+)
+def test_c_chain_step_equals_the_python_step_at_every_sample(observer, settings, tmp_path):
+    """The acceleration observers' C step (Cholesky for M-bar^-1) against the Python step,
+    sample by sample on 10 s of the paper arm; the tolerance as above, with the solve's error
+    bound cond(M-bar) eps |M-bar^-1| |u - N-bar| for b."""
+    rec = chain_replay(load_scenario(), settings, observer)
+    assert np.array_equal(rec.tau, rec.run.tau.T)  # the simulation ran this step (from YAML)
+    K, n = rec.tau.shape
+    k = rec.export.nu
+    for name, text in c_sources(rec.export).items():
+        (tmp_path / name).write_text(text)
+    (tmp_path / "driver.c").write_text(CHAIN_DRIVER)
+    program = tmp_path / "driver"
+    sources = [str(tmp_path / "imdob_controller.c"), str(tmp_path / "driver.c")]
+    subprocess.run(
+        [CC, *FLAGS, "-I", str(tmp_path), *sources, "-o", str(program), "-lm"], check=True
+    )
+    rows = np.hstack([rec.started[:, None], rec.u_held, rec.x.reshape(K, -1), rec.inputs])
+    lines = [f"{int(r[0])} " + " ".join(repr(float(x)) for x in r[1:]) for r in rows]
+    done = subprocess.run(
+        [str(program)], input="\n".join(lines) + "\n", capture_output=True, text=True, check=True
+    )
+    out = np.array([line.split() for line in done.stdout.splitlines()], dtype=float)
+    assert out.shape == (K, 3 * n + n * k)
+    p = rec.export.parameters
+    M = rec.inputs[:, 5 * n : 5 * n + n * n].reshape(K, n, n)
+    N, dq = rec.inputs[:, -n:], rec.inputs[:, n : 2 * n]
+    C, d_rate, d_acc = np.abs(np.array(p["C"])), np.abs(np.array(p["D_rate"])), np.array(p["D_acc"])
+    f_scale = np.einsum("ij,kij->ki", C, np.abs(rec.x)) + d_rate * np.abs(dq)
+    tau_scale = (
+        np.einsum("kij,kj->ki", np.abs(M), np.abs(rec.v) + f_scale)
+        + (1 + np.abs(d_acc)) * np.abs(N)
+    ) / np.abs(1 + d_acc)
+    tau, u, u_apply = out[:, :n], out[:, n : 2 * n], out[:, 2 * n : 3 * n]
+    assert np.all(np.abs(tau - rec.tau) <= ROUNDING * tau_scale)
+    assert np.all(np.abs(u - rec.u) <= ROUNDING * tau_scale)
+    held_scale = np.vstack([np.zeros(n), tau_scale[:-1]]) if rec.export.delay else tau_scale
+    assert np.all(np.abs(u_apply - rec.run.u.T) <= ROUNDING * held_scale)
+    M_inv = np.linalg.inv(M)
+    b = np.einsum("kij,kj->ki", M_inv, rec.u - N)
+    b_scale = np.linalg.cond(M)[:, None] * np.einsum(
+        "kij,kj->ki", np.abs(M_inv), np.abs(rec.u - N) + tau_scale
+    )
+    A, B_rate, B_acc = (np.abs(np.array(p[key])) for key in ("A", "B_rate", "B_acc"))
+    x_scale = (
+        np.einsum("ijl,kil->kij", A, np.abs(rec.x))
+        + B_rate * np.abs(dq)[:, :, None]
+        + B_acc * (np.abs(b) + b_scale)[:, :, None]
+    )
+    assert np.all(np.abs(out[:, 3 * n :].reshape(K, n, k) - rec.x_next) <= ROUNDING * x_scale)
+    if settings.torque_limits is not None:
+        assert np.mean(rec.u != rec.tau) > 0.01

@@ -10,7 +10,7 @@ doubles of the design, exactly). The host calls::
 
 with ``M_bar`` (row-major) and ``N_bar`` from its own dynamics library. The step is the
 arithmetic of :class:`imdob.export.runtime.InternalModelStep` (the equations of
-:data:`imdob.export.design.EQUATIONS`); the symmetric eigen-decomposition of ``K^-1/2 M-bar
+:data:`imdob.export.design.KINDS`); the symmetric eigen-decomposition of ``K^-1/2 M-bar
 K^-1/2`` is a cyclic Jacobi iteration on fixed-size arrays (``IMDOB_N <= 16``), which converges
 quadratically, warm-started from the last sample's eigenvectors (``state.basis``): with
 ``M-bar`` moved little since, ``V^T M-bar V`` is nearly diagonal and one or two sweeps do.
@@ -73,6 +73,7 @@ def c_sources(export: ExportedController) -> dict[str, str]:
     if n > MAX_JOINTS:
         raise InputError.rule("joints", f"number at most {MAX_JOINTS} for the C export", n)
     limits = p["torque_limits"]
+    bias_note = " (cancels: unused)" if p.get("kind", "internal_model") == "internal_model" else ""
     defines = "\n".join(
         [
             f"#define IMDOB_N {n}",
@@ -100,7 +101,7 @@ typedef struct {{
     double dqd[IMDOB_N];    /* reference rate [rad/s] */
     double ddqd[IMDOB_N];   /* reference acceleration [rad/s^2] */
     double M_bar[IMDOB_N * IMDOB_N]; /* nominal inertia at q, row-major [kg m^2] */
-    double N_bar[IMDOB_N];  /* nominal Coriolis and gravity [N m] (cancels: unused) */
+    double N_bar[IMDOB_N];  /* nominal Coriolis and gravity [N m]{bias_note} */
 }} imdob_inputs;
 
 typedef struct {{
@@ -110,10 +111,8 @@ typedef struct {{
 }} imdob_outputs;
 
 typedef struct {{
-    double eta[IMDOB_N][IMDOB_NU]; /* C(s) per joint, well-conditioned coordinates [N m] */
-    double xi[IMDOB_N];            /* zeta filter state [rad/s] */
+{_STATES[p.get("kind", "internal_model")]}
     double u_held[IMDOB_N];        /* the previous u (delay 1) [N m] */
-    double basis[IMDOB_N][IMDOB_N]; /* last eigenvectors: Jacobi's warm start (any rotation) */
     int started;                   /* 0 until the first step */
 }} imdob_state;
 
@@ -122,16 +121,27 @@ void imdob_controller_step(imdob_state *state, const imdob_inputs *in, imdob_out
 
 #endif /* IMDOB_CONTROLLER_H */
 """
-    psi, phi = _MODES[p["method"]]
-    limit_array = (
-        "" if limits is None else f"static const double IMDOB_LIMITS[IMDOB_N] = {_array(limits)};\n"
-    )
+    source = _SOURCES[p.get("kind", "internal_model")](export)
+    return {HEADER: header, SOURCE: source}
+
+
+def _limits(limits: Sequence[float] | None) -> tuple[str, str]:
+    """The limits' array (or nothing) and the clip of ``tau`` to ``u`` of joint ``i``."""
+    if limits is None:
+        return "", "u = tau;"
+    array = f"static const double IMDOB_LIMITS[IMDOB_N] = {_array(limits)};\n"
     clip = (
-        "        u = tau;\n"
-        if limits is None
-        else "        u = tau > IMDOB_LIMITS[i] ? IMDOB_LIMITS[i]"
-        " : (tau < -IMDOB_LIMITS[i] ? -IMDOB_LIMITS[i] : tau);\n"
+        "u = tau > IMDOB_LIMITS[i] ? IMDOB_LIMITS[i]"
+        " : (tau < -IMDOB_LIMITS[i] ? -IMDOB_LIMITS[i] : tau);"
     )
+    return array, clip
+
+
+def _internal_model_source(export: ExportedController) -> str:
+    """The proposed observer's step (:class:`imdob.export.runtime.InternalModelStep`)."""
+    p = export.parameters
+    psi, phi = _MODES[p["method"]]
+    limit_array, clip = _limits(p["torque_limits"])
     identity_psi = psi == "1.0"
     apply_psi = (
         "    for (i = 0; i < IMDOB_N; ++i) x[i] = y[i];\n"
@@ -285,7 +295,8 @@ void imdob_controller_step(imdob_state *state, const imdob_inputs *in, imdob_out
         for (j = 0; j < IMDOB_N; ++j) r += in->M_bar[i * IMDOB_N + j] * acc[j];
         tau = IMDOB_D[i] * r;
         for (j = 0; j < IMDOB_NU; ++j) tau += IMDOB_C[i][j] * state->eta[i][j];
-{clip}        w = r + (u - tau) / IMDOB_D[i]; /* conditioned input (Hanus) */
+        {clip}
+        w = r + (u - tau) / IMDOB_D[i]; /* conditioned input (Hanus) */
         for (j = 0; j < IMDOB_NU; ++j) {{
             eta[j] = IMDOB_B[i][j] * w;
             for (k = 0; k < IMDOB_NU; ++k) eta[j] += IMDOB_A[i][j][k] * state->eta[i][k];
@@ -302,4 +313,132 @@ void imdob_controller_step(imdob_state *state, const imdob_inputs *in, imdob_out
     }}
 }}
 """
-    return {HEADER: header, SOURCE: source}
+    return source
+
+
+def _acceleration_source(export: ExportedController) -> str:
+    """The acceleration observers' step (:class:`imdob.export.runtime.AccelerationStep`)."""
+    p = export.parameters
+    limit_array, clip = _limits(p["torque_limits"])
+    held = (
+        ""
+        if p["torque_limits"] is None
+        else """
+        if (u != tau && IMDOB_D_ACC[i] != 0.0) { /* tau = base - D_acc sat(tau): held */
+            double up = base[i] - IMDOB_D_ACC[i] * IMDOB_LIMITS[i];
+            double low = base[i] + IMDOB_D_ACC[i] * IMDOB_LIMITS[i];
+            tau = up >= IMDOB_LIMITS[i] ? up : (low <= -IMDOB_LIMITS[i] ? low : tau);
+            """
+        + clip
+        + """
+        }"""
+    )
+    arrays = "\n".join(
+        f"static const double IMDOB_{name.upper()}{shape} = {_array(p[name])};"
+        for name, shape in (
+            ("A", "[IMDOB_N][IMDOB_NU][IMDOB_NU]"),
+            ("B_rate", "[IMDOB_N][IMDOB_NU]"),
+            ("B_acc", "[IMDOB_N][IMDOB_NU]"),
+            ("C", "[IMDOB_N][IMDOB_NU]"),
+            ("D_rate", "[IMDOB_N]"),
+            ("D_acc", "[IMDOB_N]"),
+            ("rest", "[IMDOB_N][IMDOB_NU]"),
+        )
+    )
+    return f"""\
+/* imdob exported controller: the step of imdob.export.runtime.AccelerationStep in C99.
+ * Generated by imdob export; do not edit. No allocation; <math.h> and <string.h> only. */
+#include <math.h>
+#include <string.h>
+
+#include "{HEADER}"
+
+static const double IMDOB_KP = {_number(p["kp"])};
+static const double IMDOB_KD = {_number(p["kd"])};
+{arrays}
+{limit_array}
+/* x = M^-1 y by Cholesky (M symmetric positive definite, row-major). */
+static void imdob_solve(const double M[IMDOB_N * IMDOB_N], const double y[IMDOB_N],
+                        double x[IMDOB_N])
+{{
+    double L[IMDOB_N][IMDOB_N], z[IMDOB_N];
+    int i, j, k;
+    for (i = 0; i < IMDOB_N; ++i) {{
+        for (j = 0; j <= i; ++j) {{
+            double sum = M[i * IMDOB_N + j];
+            for (k = 0; k < j; ++k) sum -= L[i][k] * L[j][k];
+            L[i][j] = i == j ? sqrt(sum) : sum / L[j][j];
+        }}
+    }}
+    for (i = 0; i < IMDOB_N; ++i) {{
+        double sum = y[i];
+        for (k = 0; k < i; ++k) sum -= L[i][k] * z[k];
+        z[i] = sum / L[i][i];
+    }}
+    for (i = IMDOB_N - 1; i >= 0; --i) {{
+        double sum = z[i];
+        for (k = i + 1; k < IMDOB_N; ++k) sum -= L[k][i] * x[k];
+        x[i] = sum / L[i][i];
+    }}
+}}
+
+void imdob_controller_init(imdob_state *state)
+{{
+    memset(state, 0, sizeof *state);
+}}
+
+void imdob_controller_step(imdob_state *state, const imdob_inputs *in, imdob_outputs *out)
+{{
+    double acc[IMDOB_N], f_hat[IMDOB_N], base[IMDOB_N], net[IMDOB_N], b[IMDOB_N];
+    int i, j, k;
+    if (!state->started) {{ /* the chain at rest: f-hat(0) = 0 */
+        for (i = 0; i < IMDOB_N; ++i)
+            for (j = 0; j < IMDOB_NU; ++j) state->x[i][j] = IMDOB_REST[i][j] * in->dq[i];
+        state->started = 1;
+    }}
+    for (i = 0; i < IMDOB_N; ++i) {{
+        acc[i] = in->ddqd[i] + IMDOB_KP * (in->qd[i] - in->q[i])
+                 + IMDOB_KD * (in->dqd[i] - in->dq[i]);
+        f_hat[i] = IMDOB_D_RATE[i] * in->dq[i];
+        for (j = 0; j < IMDOB_NU; ++j) f_hat[i] += IMDOB_C[i][j] * state->x[i][j];
+    }}
+    for (i = 0; i < IMDOB_N; ++i) {{
+        double tau, u;
+        base[i] = in->N_bar[i] + IMDOB_D_ACC[i] * in->N_bar[i];
+        for (j = 0; j < IMDOB_N; ++j) base[i] += in->M_bar[i * IMDOB_N + j] * (acc[j] - f_hat[j]);
+        tau = base[i] / (1.0 + IMDOB_D_ACC[i]);
+        {clip}{held}
+        out->tau[i] = tau;
+        out->u[i] = u;
+        net[i] = u - in->N_bar[i];
+#if IMDOB_DELAY
+        out->u_apply[i] = state->u_held[i];
+        state->u_held[i] = u;
+#else
+        out->u_apply[i] = u;
+#endif
+    }}
+    imdob_solve(in->M_bar, net, b); /* b = M_bar^-1 (u - N_bar) */
+    for (i = 0; i < IMDOB_N; ++i) {{
+        double x[IMDOB_NU];
+        for (j = 0; j < IMDOB_NU; ++j) {{
+            x[j] = IMDOB_B_RATE[i][j] * in->dq[i] + IMDOB_B_ACC[i][j] * b[i];
+            for (k = 0; k < IMDOB_NU; ++k) x[j] += IMDOB_A[i][j][k] * state->x[i][k];
+        }}
+        for (j = 0; j < IMDOB_NU; ++j) state->x[i][j] = x[j];
+    }}
+}}
+"""
+
+
+#: The state struct's fields per kind of step.
+_STATES = {
+    "internal_model": """\
+    double eta[IMDOB_N][IMDOB_NU]; /* C(s) per joint, well-conditioned coordinates [N m] */
+    double xi[IMDOB_N];            /* zeta filter state [rad/s] */
+    double basis[IMDOB_N][IMDOB_N]; /* last eigenvectors: Jacobi's warm start (any rotation) */""",
+    "acceleration": """\
+    double x[IMDOB_N][IMDOB_NU];   /* the chain per joint (f-hat = C x + D_rate dq) */""",
+}
+#: The source per kind of step.
+_SOURCES = {"internal_model": _internal_model_source, "acceleration": _acceleration_source}

@@ -24,7 +24,7 @@ from imdob.digital.controller import digital_context
 from imdob.digital.linear import DigitalLoop
 from imdob.errors import InputError
 from imdob.export import figures
-from imdob.export.runtime import InternalModelStep
+from imdob.export.runtime import AccelerationStep, InternalModelStep, step_from_dict
 from imdob.loop.linear import LinearLoop
 from imdob.observer import OBSERVERS
 
@@ -90,32 +90,113 @@ OUTPUTS: tuple[Signal, ...] = (
         "torque to hold over [t_k, t_k+1): u (delay 0) or the previous u (delay 1, zero first)",
     ),
 )
-#: The proposed observer's step, equation by equation (:mod:`imdob.export.runtime`).
-EQUATIONS: tuple[str, ...] = (
-    "v = ddqd + kp (qd - q) + kd (dqd - dq)",
-    "K^-1/2 M_bar K^-1/2 = V diag(lambda) V^T, K = diag(gains); s_i = Ts / (sigma lambda_i)",
-    "Psi = K^-1/2 V diag(psi(s_i)) V^T K^1/2, Phi likewise with phi(s_i) "
-    "(zoh: psi = 1, phi = exp(-s); tustin: psi = 1 / (1 + s/2), phi = 1 - s/2; "
-    "euler: psi = 1, phi = 1 - s)",
-    "x = Psi (xi - dq)            (zeta_k - q'_k; xi = dq at the first step)",
-    "xi <- dq + Phi x",
-    "r = M_bar v + (gains / sigma) x   (per joint: tau_r - tau_p-hat; N_bar cancels)",
-    "tau_i = C_i eta_i + D_i r_i",
-    "u_i = clip(tau_i, -limit_i, limit_i)",
-    "eta_i <- A_i eta_i + B_i (r_i + (u_i - tau_i) / D_i)   (conditioned: Hanus form)",
-)
-#: Units of the parameters.
-UNITS: dict[str, str] = {
-    "sample_period": "s",
-    "kp": "1/s^2",
-    "kd": "1/s",
-    "sigma": "1",
-    "gains": "N m s/rad (mu_i; Lambda = M-bar^-1 K in 1/s)",
-    "torque_limits": "N m",
-    "A": "1",
-    "B": "1 (r in N m to eta in N m)",
-    "C": "1",
-    "D": "1",
+
+
+@dataclass(frozen=True)
+class StepKind:
+    """What an export says about one kind of step (:data:`imdob.export.runtime.STEPS`).
+
+    Attributes
+    ----------
+    name : str
+        ``parameters["kind"]``.
+    equations : tuple of str
+        The step, equation by equation.
+    units : dict
+        Of the parameters.
+    initial_state : dict
+        Each state with its initial value.
+    block_inputs : tuple of (str, str, str)
+        The per-joint LTI block's inputs: the keys of its ``B`` and ``D`` columns and the
+        signal name.
+    block_output, block_state : str
+        Signal names of its output and states.
+    response : int
+        The input whose response :func:`imdob.export.figures.plot_export` draws.
+    response_label : str
+        What that response is.
+    """
+
+    name: str
+    equations: tuple[str, ...]
+    units: dict[str, str]
+    initial_state: dict[str, str]
+    block_inputs: tuple[tuple[str, str, str], ...]
+    block_output: str
+    block_state: str
+    response: int
+    response_label: str
+
+
+_COMMON_UNITS = {"sample_period": "s", "kp": "1/s^2", "kd": "1/s", "torque_limits": "N m"}
+#: The kinds of exported step, by ``parameters["kind"]``.
+KINDS: dict[str, StepKind] = {
+    "internal_model": StepKind(
+        "internal_model",
+        (
+            "v = ddqd + kp (qd - q) + kd (dqd - dq)",
+            "K^-1/2 M_bar K^-1/2 = V diag(lambda) V^T, K = diag(gains); "
+            "s_i = Ts / (sigma lambda_i)",
+            "Psi = K^-1/2 V diag(psi(s_i)) V^T K^1/2, Phi likewise with phi(s_i) "
+            "(zoh: psi = 1, phi = exp(-s); tustin: psi = 1 / (1 + s/2), phi = 1 - s/2; "
+            "euler: psi = 1, phi = 1 - s)",
+            "x = Psi (xi - dq)            (zeta_k - q'_k; xi = dq at the first step)",
+            "xi <- dq + Phi x",
+            "r = M_bar v + (gains / sigma) x   (per joint: tau_r - tau_p-hat; N_bar cancels)",
+            "tau_i = C_i eta_i + D_i r_i",
+            "u_i = clip(tau_i, -limit_i, limit_i)",
+            "eta_i <- A_i eta_i + B_i (r_i + (u_i - tau_i) / D_i)   (conditioned: Hanus form)",
+        ),
+        _COMMON_UNITS
+        | {
+            "sigma": "1",
+            "gains": "N m s/rad (mu_i; Lambda = M-bar^-1 K in 1/s)",
+            "A": "1",
+            "B": "1 (r in N m to eta in N m)",
+            "C": "1",
+            "D": "1",
+        },
+        {
+            "eta": "0 (n x nu)",
+            "xi": "dq at the first step (the zeta filter at rest)",
+            "u_apply": "0 before the first step (delay 1)",
+        },
+        (("B", "D", "r"),),
+        "tau",
+        "eta",
+        0,
+        "C(z) = 1 / (1 - Q_chi) from r = tau_r - tau_p-hat to tau",
+    ),
+    "acceleration": StepKind(
+        "acceleration",
+        (
+            "v = ddqd + kp (qd - q) + kd (dqd - dq)",
+            "x_i = rest_i dq_i at the first step (f-hat(0) = 0)",
+            "f_hat_i = C_i x_i + D_rate_i dq_i",
+            "base = M_bar (v - f_hat) + (1 + D_acc) N_bar",
+            "tau_i = base_i / (1 + D_acc_i); with limits and D_acc != 0 (tustin): tau_i = "
+            "base_i - D_acc_i clip(tau_i) (held at +-limit_i when free gives |tau_i| > limit_i)",
+            "u_i = clip(tau_i, -limit_i, limit_i)",
+            "b = M_bar^-1 (u - N_bar)   (nominal acceleration of the commanded torque)",
+            "x_i <- A_i x_i + B_rate_i dq_i + B_acc_i b_i",
+        ),
+        _COMMON_UNITS
+        | {
+            "A": "1",
+            "B_rate": "rad/s per rad/s of the chain's states",
+            "B_acc": "s (rad/s^2 to the chain's states)",
+            "C": "1/s or 1 (states to f-hat in rad/s^2)",
+            "D_rate": "1/s",
+            "D_acc": "1",
+            "rest": "1 (per rad/s of dq at the first step)",
+        },
+        {"x": "rest * dq at the first step", "u_apply": "0 before the first step (delay 1)"},
+        (("B_rate", "D_rate", "dq"), ("B_acc", "D_acc", "b")),
+        "f_hat",
+        "x",
+        1,
+        "-Q(z) from b = M_bar^-1 (u - N_bar) to f-hat",
+    ),
 }
 
 
@@ -129,8 +210,9 @@ class ExportedController:
         The observer's name.
     joint_names : tuple of str
     parameters : dict
-        :meth:`InternalModelStep.to_dict`: sample period, method, gains, the per-joint
-        discrete ``C(s)`` matrices ``A, B, C, D`` in the ``eta`` coordinates, torque limits.
+        The step's ``to_dict()``: its ``kind`` (:data:`KINDS`), sample period, method, gains,
+        the per-joint discrete blocks (the proposed observer's ``C(s)`` as ``A, B, C, D`` in the
+        ``eta`` coordinates), torque limits.
     delay : int
         Computation delay in samples (0 or 1): which torque the host holds (``u_apply``).
     spectral_radius : float
@@ -154,50 +236,62 @@ class ExportedController:
         return len(self.joint_names)
 
     @property
+    def kind(self) -> StepKind:
+        """What kind of step this is (:data:`KINDS`)."""
+        return KINDS[self.parameters.get("kind", "internal_model")]
+
+    @property
     def nu(self) -> int:
-        """States of ``C(s)`` per joint."""
-        return len(self.parameters["B"][0])
+        """States of the per-joint block (``C(s)``, the chain)."""
+        return len(self.parameters["C"][0])
 
     @property
     def sample_period(self) -> float:
         """``Ts`` [s]."""
         return float(self.parameters["sample_period"])
 
-    def step(self) -> InternalModelStep:
+    def step(self) -> InternalModelStep | AccelerationStep:
         """A fresh Python step of this controller (the simulation's own law)."""
-        return InternalModelStep.from_dict(self.parameters)
+        return step_from_dict(self.parameters)
+
+    def block(self, joint: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The LTI block of ``joint``: ``(A, B, C, D)`` with one column of ``B`` and ``D`` per
+        input of :attr:`StepKind.block_inputs`, one output."""
+        p, inputs = self.parameters, self.kind.block_inputs
+        B = np.column_stack([p[b][joint] for b, _, _ in inputs])
+        D = np.array([[p[d][joint] for _, d, _ in inputs]])
+        return np.array(p["A"][joint]), B, np.array(p["C"][joint])[None, :], D
 
     def state_space(self) -> list[control.StateSpace]:
-        """Each joint's discrete ``C(s)`` as a python-control ``StateSpace`` (``dt = Ts``) from
-        ``r[i]`` to ``tau[i]`` with states ``eta[i][j]`` (the LTI part of the step)."""
+        """Each joint's discrete block as a python-control ``StateSpace`` (``dt = Ts``): the
+        proposed observer's ``C(s)`` from ``r[i]`` to ``tau[i]`` with states ``eta[i][j]``,
+        the acceleration observers' chain from ``(dq[i], b[i])`` to ``f_hat[i]`` (the LTI
+        parts of the step)."""
         import control
 
-        p, out = self.parameters, []
+        kind, out = self.kind, []
         for i in range(self.n):
             out.append(
                 control.ss(
-                    np.array(p["A"][i]),
-                    np.array(p["B"][i]).reshape(-1, 1),
-                    np.array(p["C"][i]).reshape(1, -1),
-                    np.array([[p["D"][i]]]),
+                    *self.block(i),
                     dt=self.sample_period,
-                    inputs=f"r[{i}]",
-                    outputs=f"tau[{i}]",
-                    states=[f"eta[{i}][{j}]" for j in range(self.nu)],
-                    name=f"C_{self.joint_names[i]}",
+                    inputs=[f"{name}[{i}]" for _, _, name in kind.block_inputs],
+                    outputs=f"{kind.block_output}[{i}]",
+                    states=[f"{kind.block_state}[{i}][{j}]" for j in range(self.nu)],
+                    name=f"{kind.block_state}_{self.joint_names[i]}",
                 )
             )
         return out
 
     def frequency_response(self, omega: np.ndarray) -> np.ndarray:
-        """``C_i(e^(j w Ts))`` of every joint at the frequencies ``omega`` [rad/s], ``(n, N)``."""
-        p, out = self.parameters, []
+        """Each joint's block from its input :attr:`StepKind.response` (the proposed
+        observer's ``C``) at ``e^(j w Ts)``, ``omega`` [rad/s]; ``(n, N)``."""
         z = np.exp(1j * np.asarray(omega, dtype=float) * self.sample_period)
-        eye = np.eye(self.nu)
-        for A, B, C, D in zip(p["A"], p["B"], p["C"], p["D"], strict=True):
-            A, B, C = np.array(A), np.array(B), np.array(C)
-            solved = np.array([np.linalg.solve(x * eye - A, B) for x in z])
-            out.append(solved @ C + D)
+        eye, column, out = np.eye(self.nu), self.kind.response, []
+        for i in range(self.n):
+            A, B, C, D = self.block(i)
+            solved = np.array([np.linalg.solve(x * eye - A, B[:, column]) for x in z])
+            out.append(solved @ C[0] + D[0, column])
         return np.array(out)
 
     def to_dict(self) -> dict[str, Any]:
@@ -212,15 +306,11 @@ class ExportedController:
             "spectral_radius": self.spectral_radius,
             "stable_at_rate": self.spectral_radius < 1.0,
             "parameters": self.parameters,
-            "units": UNITS,
+            "units": self.kind.units,
             "inputs": [s.to_dict() for s in INPUTS],
             "outputs": [s.to_dict() for s in OUTPUTS],
-            "equations": list(EQUATIONS),
-            "initial_state": {
-                "eta": "0 (n x nu)",
-                "xi": "dq at the first step (the zeta filter at rest)",
-                "u_apply": "0 before the first step (delay 1)",
-            },
+            "equations": list(self.kind.equations),
+            "initial_state": self.kind.initial_state,
             "notes": list(self.notes),
         }
 

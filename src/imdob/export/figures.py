@@ -21,7 +21,8 @@ if TYPE_CHECKING:  # pragma: no cover
 
 
 def plot_export(export: ExportedController, ax: Axes | None = None) -> Figure:
-    """``|C_i(e^(j w Ts))|`` of every joint over ``w`` [rad/s], up to ``pi / Ts``.
+    """The gain of every joint's block (:meth:`ExportedController.frequency_response`) over
+    ``w`` [rad/s], up to ``pi / Ts``.
 
     Parameters
     ----------
@@ -46,10 +47,11 @@ def plot_export(export: ExportedController, ax: Axes | None = None) -> Figure:
             omega, positive(response[i]), lw=1.2, ls=("-", "--", ":", "-.")[i % 4], label=name
         )
     ax.set_xlabel("frequency w [rad/s]")
-    ax.set_ylabel("|C(exp(j w Ts))| [N m / N m]")
+    ax.set_ylabel("gain at z = exp(j w Ts)")
     ax.set_title(
-        f"exported C(z) = 1 / (1 - Q_chi) per joint, {export.parameters['method']}, "
-        f"Ts = {export.sample_period:g} s"
+        f"{export.observer}: {export.kind.response_label}\n"
+        f"per joint, {export.parameters['method']}, Ts = {export.sample_period:g} s",
+        fontsize=10,
     )
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(**LEGEND)

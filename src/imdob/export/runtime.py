@@ -188,6 +188,7 @@ class InternalModelStep:
     def to_dict(self) -> dict[str, Any]:
         """The parameters, JSON-ready (:meth:`from_dict` of it gives the same step)."""
         return {
+            "kind": "internal_model",
             "sample_period": self.sample_period,
             "method": self.method,
             "kp": self.kp,
@@ -211,7 +212,162 @@ class InternalModelStep:
         return cls(*(data[k] for k in keys), torque_limits=data.get("torque_limits"))
 
 
-def step_law(step: InternalModelStep, context: DigitalContext) -> Law:
+class AccelerationStep:
+    """The acceleration observers' discrete controller (``dob``, ``eso``) for ``n`` joints.
+
+    Per sample, with each joint's discrete chain ``(A, B_rate, B_acc, C, D_rate, D_acc)`` from
+    ``(q', b)`` to ``f-hat`` (``b = M-bar^-1 (u - N-bar)``, the nominal acceleration of the
+    commanded torque; :class:`imdob.observer.dob.JointChain` discretized by the method):
+
+    1. ``v = qd'' + kp (qd - q) + kd (qd' - q')``; at the first step ``x = rest * q'``;
+    2. ``f-hat = C x + D_rate q'``, ``base = M-bar (v - f-hat) + (1 + D_acc) N-bar``;
+    3. ``tau = base / (1 + D_acc)`` (Tustin's ``D_acc != 0``: ``tau`` depends on ``sat(tau)``;
+       with limits each joint solves ``tau = base - D_acc sat(tau)``: free if ``|tau| <=
+       limit``, else held at ``+-limit``), ``u = sat(tau)``;
+    4. ``x <- A x + B_rate q' + B_acc b`` with ``b = M-bar^-1 (u - N-bar)``.
+
+    Parameters
+    ----------
+    sample_period : float
+        ``Ts`` [s].
+    method : {"zoh", "tustin", "euler"}
+    kp, kd : float
+        Outer-loop gains.
+    A : array_like, shape (n, k, k)
+    B_rate, B_acc, C, rest : array_like, shape (n, k)
+    D_rate, D_acc : array_like, shape (n,)
+    torque_limits : sequence of float, optional
+
+    Examples
+    --------
+    >>> step = AccelerationStep(1e-3, "zoh", 100.0, 20.0, [[[1.0]]], [[0.0]], [[0.0]], [[0.0]],
+    ...                         [0.0], [0.0], [[0.0]])
+    >>> tau, u = step.step([0.0], [0.0], [0.0], [0.0], [1.0], [[2.0]], [0.5])
+    >>> tau.tolist()  # M-bar qd'' + N-bar with f-hat = 0
+    [2.5]
+    """
+
+    #: Whether :meth:`step` reads ``N-bar``.
+    uses_bias = True
+    #: The arrays of :meth:`to_dict`, in the order of the constructor.
+    ARRAYS = ("A", "B_rate", "B_acc", "C", "D_rate", "D_acc", "rest")
+
+    def __init__(
+        self,
+        sample_period: float,
+        method: str,
+        kp: float,
+        kd: float,
+        A: Any,
+        B_rate: Any,
+        B_acc: Any,
+        C: Any,
+        D_rate: Any,
+        D_acc: Any,
+        rest: Any,
+        torque_limits: Sequence[float] | None = None,
+    ) -> None:
+        if method not in MODES:
+            raise InputError.rule("method", f"be one of {', '.join(MODES)}", method)
+        self.sample_period, self.method = float(sample_period), method
+        self.kp, self.kd = float(kp), float(kd)
+        values = (A, B_rate, B_acc, C, D_rate, D_acc, rest)
+        for name, value in zip(self.ARRAYS, values, strict=True):
+            setattr(self, name, np.array(value, dtype=float))
+        n, k = self.C.shape
+        shapes = {"A": (n, k, k), "D_rate": (n,), "D_acc": (n,)}
+        for name in self.ARRAYS:
+            shape = shapes.get(name, (n, k))
+            if getattr(self, name).shape != shape:
+                raise InputError.rule(name, f"have shape {shape}", getattr(self, name).shape)
+        self.torque_limits = None if torque_limits is None else tuple(map(float, torque_limits))
+        self._sat = saturation(self.torque_limits)
+        self.reset()
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return int(self.C.shape[0])
+
+    @property
+    def nu(self) -> int:
+        """States of the chain per joint."""
+        return int(self.C.shape[1])
+
+    def reset(self) -> None:
+        """The initial state: the chain at rest on the first ``q'`` (``f-hat(0) = 0``)."""
+        self.x: np.ndarray | None = None
+
+    def step(
+        self,
+        q: Sequence[float],
+        dq: Sequence[float],
+        qd: Sequence[float],
+        dqd: Sequence[float],
+        ddqd: Sequence[float],
+        M_bar: Any,
+        N_bar: Sequence[float] | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """One sample: ``(tau, u)`` (the signature of :meth:`InternalModelStep.step`;
+        ``N_bar`` is required here)."""
+        q, w = np.asarray(q, dtype=float), np.asarray(dq, dtype=float)
+        M, N = np.asarray(M_bar, dtype=float), np.asarray(N_bar, dtype=float)
+        v = np.asarray(ddqd) + self.kp * (np.asarray(qd) - q) + self.kd * (np.asarray(dqd) - w)
+        x = self.rest * w[:, None] if self.x is None else self.x
+        d = self.D_acc
+        base = M @ (v - np.einsum("ij,ij->i", self.C, x) - self.D_rate * w) + N + d * N
+        tau = base / (1.0 + d)
+        u = np.asarray(self._sat(tau), dtype=float)
+        if self.torque_limits is not None and np.any(d != 0) and np.any(u != tau):
+            limit = np.array(self.torque_limits)
+            upper, lower = base - d * limit, base + d * limit  # held at +limit, -limit
+            held = np.where(upper >= limit, upper, np.where(lower <= -limit, lower, tau))
+            tau = np.where(np.abs(tau) <= limit, tau, held)
+            u = np.asarray(self._sat(tau), dtype=float)
+        b = np.linalg.solve(M, u - N)
+        self.x = (
+            np.einsum("ijk,ik->ij", self.A, x) + self.B_rate * w[:, None] + self.B_acc * b[:, None]
+        )
+        return tau, u
+
+    def to_dict(self) -> dict[str, Any]:
+        """The parameters, JSON-ready (:meth:`from_dict` of it gives the same step)."""
+        return {
+            "kind": "acceleration",
+            "sample_period": self.sample_period,
+            "method": self.method,
+            "kp": self.kp,
+            "kd": self.kd,
+            **{name: getattr(self, name).tolist() for name in self.ARRAYS},
+            "torque_limits": None if self.torque_limits is None else list(self.torque_limits),
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> AccelerationStep:
+        """The step from :meth:`to_dict`'s keys."""
+        keys = ("sample_period", "method", "kp", "kd", *cls.ARRAYS)
+        missing = [k for k in keys if k not in data]
+        if missing:
+            raise InputError.rule("controller parameters", "have every key", missing[0])
+        return cls(*(data[k] for k in keys), torque_limits=data.get("torque_limits"))
+
+
+#: The exported steps by the ``kind`` of their parameters.
+STEPS: dict[str, type[InternalModelStep] | type[AccelerationStep]] = {
+    "internal_model": InternalModelStep,
+    "acceleration": AccelerationStep,
+}
+
+
+def step_from_dict(data: Mapping[str, Any]) -> InternalModelStep | AccelerationStep:
+    """The exported step of ``data["kind"]`` (:data:`STEPS`) from its parameters."""
+    kind = data.get("kind", "internal_model")
+    if kind not in STEPS:
+        raise InputError.rule("kind", f"be one of {', '.join(STEPS)}", kind)
+    return STEPS[kind].from_dict(data)
+
+
+def step_law(step: InternalModelStep | AccelerationStep, context: DigitalContext) -> Law:
     """The sampled-data simulation's ``law(k, q_k, q'_k) -> (tau, u)`` of an exported step.
 
     ``M-bar(q_k)`` (and ``N-bar`` when the step reads it) from the context's model, the
@@ -219,7 +375,7 @@ def step_law(step: InternalModelStep, context: DigitalContext) -> Law:
 
     Parameters
     ----------
-    step : InternalModelStep
+    step : InternalModelStep or AccelerationStep
     context : DigitalContext
 
     Returns

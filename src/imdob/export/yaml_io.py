@@ -1,8 +1,8 @@
 """The export's parameters as YAML in the layout a ros2_control controller reads.
 
 ``ros2_control`` loads a controller's parameters from ``<controller>: ros__parameters: ...``
-with scalars and flat arrays only, so the matrices are written row-major and flat beside their
-shapes (``A: {shape: [n, nu, nu], data: [...]}``). The emitter writes that subset and
+with scalars and flat arrays only, so every matrix is written row-major and flat beside its
+shape (``A: {shape: [n, nu, nu], data: [...]}``). The emitter writes that subset and
 :func:`read_yaml` reads it back (maps by two-space indentation, numbers, quoted strings,
 ``null``/``true``/``false`` and one-line ``[...]`` lists): PyYAML is not a dependency. Every
 float is written with :func:`repr`, which reads back as the same double.
@@ -23,8 +23,6 @@ if TYPE_CHECKING:  # pragma: no cover
 
 #: The controller's name in the YAML (its top-level key).
 CONTROLLER_NAME = "imdob_controller"
-#: Parameters written as ``{shape, data}`` (row-major).
-MATRICES = ("A", "B", "C", "D")
 
 
 def _scalar(value: Any) -> str:
@@ -69,7 +67,7 @@ def to_yaml(export: ExportedController) -> str:
         "spectral_radius": export.spectral_radius,
     }
     for key, value in export.parameters.items():
-        if key in MATRICES:
+        if isinstance(value, list) and value and isinstance(value[0], list):  # a matrix
             array = np.asarray(value, dtype=float)
             value = {"shape": list(array.shape), "data": array.ravel().tolist()}
         elif key == "torque_limits" and value is None:
@@ -190,9 +188,9 @@ def from_yaml(text: str) -> ExportedController:
     header = {
         key: parameters.pop(key) for key in ("observer", "joints", "delay", "spectral_radius")
     }
-    for key in MATRICES:
-        block = parameters[key]
-        parameters[key] = np.reshape(block["data"], block["shape"]).tolist()
+    for key, block in parameters.items():
+        if isinstance(block, dict) and set(block) == {"shape", "data"}:
+            parameters[key] = np.reshape(block["data"], block["shape"]).tolist()
     if parameters.get("torque_limits") == []:
         parameters["torque_limits"] = None
     notes = [

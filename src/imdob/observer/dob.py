@@ -39,6 +39,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from imdob.errors import InputError, require_positive
+from imdob.export.runtime import AccelerationStep, step_law
 from imdob.observer.base import (
     DigitalBlock,
     DigitalContext,
@@ -50,9 +51,7 @@ from imdob.observer.base import (
     Observer,
     StateBlock,
     TableContext,
-    Vector,
 )
-from imdob.observer.saturation import solve_saturated
 
 #: Largest filter order ``r`` (higher orders add nothing but ill-conditioned states).
 MAX_ORDER = 8
@@ -99,9 +98,7 @@ class AccelerationObserver(Observer):
     bandwidth: ClassVar[str]
     #: The largest ``order``.
     max_order: ClassVar[int]
-    export_missing: ClassVar[str] = (
-        "an exported step of the acceleration-observer chain (M-bar^-1 (u - N-bar) per sample)"
-    )
+    export_missing: ClassVar[str] = ""
     order: int
 
     def __post_init__(self) -> None:
@@ -201,35 +198,40 @@ class AccelerationObserver(Observer):
             ),
         ]
 
+    def digital_step(self, context: DigitalContext) -> AccelerationStep | None:
+        """The chains discretized by the context's method as the exported step
+        (:class:`imdob.export.runtime.AccelerationStep`); ``None`` if the rest state is not
+        linear in ``q'(0)`` (a chain the step cannot start)."""
+        n = context.n
+        rest = self.rest_state(np.zeros(n), np.ones(n))
+        if not np.array_equal(self.rest_state(np.ones(n), 2 * np.ones(n)), 2 * rest):
+            return None
+        Ad, Bd, Cd, Dd = context.method.lti(*self.chain().matrices(), context.sample_period)
+        return AccelerationStep(
+            context.sample_period,
+            context.method.name,
+            context.kp,
+            context.kd,
+            np.repeat(Ad[None], n, axis=0),
+            np.repeat(Bd[:, 0][None], n, axis=0),
+            np.repeat(Bd[:, 1][None], n, axis=0),
+            np.repeat(Cd[0][None], n, axis=0),
+            np.full(n, Dd[0, 0]),
+            np.full(n, Dd[0, 1]),  # != 0 only with tustin
+            rest,
+            context.torque_limits,
+        )
+
     def digital_law(self, context: DigitalContext) -> Law:
         """Per sample: ``f-hat = Cd x + Dd (q', b)``, ``tau = M-bar (v - f-hat) + N-bar``, ``x+ =
-        Ad x + Bd (q', b)`` with ``b = M-bar^-1 (sat(tau) - N-bar)``."""
-        chain = self.chain()
-        Ad, Bd, Cd, Dd = context.method.lti(*chain.matrices(), context.sample_period)
-        AdT, bd_m, bd_u, cd = Ad.T, Bd[:, 0], Bd[:, 1], Cd[0]
-        dd_m, dd_u = float(Dd[0, 0]), float(Dd[0, 1])  # dd_u != 0 only with tustin
-        n, sat, bias = context.n, context.saturate, context.model.bias
-        state: dict[str, np.ndarray] = {}
-
-        def law(k: int, q: Vector, w: Vector) -> tuple[np.ndarray, np.ndarray]:
-            q, w = np.asarray(q, dtype=float), np.asarray(w, dtype=float)
-            M, v = context.outer(k, q, w)
-            n_bar = bias(q, w)
-            if k == 0:
-                state["x"] = self.rest_state(q, w)
-            x = state["x"]
-            # tau = M (v - c0) + N - dd_u (u - N): a + D sat(tau) with D = -dd_u I
-            base = M @ (v - x @ cd - dd_m * w) + n_bar + dd_u * n_bar
-            tau = base / (1.0 + dd_u)
-            u = np.asarray(sat(tau), dtype=float)
-            if dd_u != 0 and np.any(u != tau):
-                tau = solve_saturated(base, -dd_u * np.eye(n), context.torque_limits)
-                u = np.asarray(sat(tau), dtype=float)
-            b = np.linalg.solve(M, u - n_bar)
-            state["x"] = x @ AdT + np.outer(w, bd_m) + np.outer(b, bd_u)
-            return tau, u
-
-        return law
+        Ad x + Bd (q', b)`` with ``b = M-bar^-1 (sat(tau) - N-bar)``: the exported step of
+        :meth:`digital_step`."""
+        step = self.digital_step(context)
+        if step is None:
+            raise InputError.rule(
+                f"observer.{self.table}", "have a rest state linear in q'(0)", self.name
+            )
+        return step_law(step, context)
 
 
 def _binomial_chain(r: int, w: float) -> np.ndarray:
