@@ -1,19 +1,21 @@
 """The exported controller as C99: ``imdob_controller.h`` and ``imdob_controller.c``.
 
 The source has no dynamic allocation and includes only ``<math.h>`` and ``<string.h>``; every
-size is a ``#define`` of the design (``IMDOB_N`` joints, ``IMDOB_NU`` states of ``C(s)`` per
+size is a ``#define`` of the design (``IMDOB_N`` joints, ``IMDOB_NU`` states of the block per
 joint) and every parameter a ``static const double`` written with 17 significant digits (the
 doubles of the design, exactly). The host calls::
 
-    imdob_controller_init(&state);                   /* once: eta = 0, filter at rest */
+    imdob_controller_init(&state);                   /* once */
     imdob_controller_step(&state, &inputs, &outputs); /* every Ts */
 
 with ``M_bar`` (row-major) and ``N_bar`` from its own dynamics library. The step is the
-arithmetic of :class:`imdob.export.runtime.InternalModelStep` (the equations of
-:data:`imdob.export.design.KINDS`); the symmetric eigen-decomposition of ``K^-1/2 M-bar
-K^-1/2`` is a cyclic Jacobi iteration on fixed-size arrays (``IMDOB_N <= 16``), which converges
-quadratically, warm-started from the last sample's eigenvectors (``state.basis``): with
-``M-bar`` moved little since, ``V^T M-bar V`` is nearly diagonal and one or two sweeps do.
+arithmetic of the Python step (:mod:`imdob.export.runtime`, the equations of
+:data:`imdob.export.design.KINDS`). For the proposed observer the symmetric
+eigen-decomposition of ``K^-1/2 M-bar K^-1/2`` is a cyclic Jacobi iteration on fixed-size
+arrays (``IMDOB_N <= 16``), which converges quadratically, warm-started from the last sample's
+eigenvectors (``state.basis``): with ``M-bar`` moved little since, ``V^T M-bar V`` is nearly
+diagonal and one or two sweeps do. For the acceleration observers ``M-bar^-1 (u - N-bar)`` is a
+Cholesky solve.
 """
 
 from __future__ import annotations

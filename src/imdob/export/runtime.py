@@ -1,4 +1,8 @@
-"""The exported discrete controller as a Python object: ``reset()`` and ``step(...)``.
+"""The exported discrete controllers as Python objects: ``reset()`` and ``step(...)``.
+
+:class:`InternalModelStep` (below) and :class:`AccelerationStep` (the ``dob`` and ``eso``
+observers' chains) share the step's signature ``step(q, dq, qd, dqd, ddqd, M_bar, N_bar) ->
+(tau, u)``; :func:`step_from_dict` rebuilds either from its parameters.
 
 :class:`InternalModelStep` is the proposed observer's digital law (docs/theory.md, section 10)
 as the host of a real arm runs it, one call per sample period ``Ts``:
@@ -18,10 +22,10 @@ as the host of a real arm runs it, one call per sample period ``Ts``:
    ``tau = Cd eta + Dd r``, ``u = sat(tau)``, ``eta+ = Ad eta + Bd (r + (u - tau) / Dd)``;
    ``eta(0) = 0``.
 
-The sampled-data simulation runs exactly this object
-(:meth:`imdob.observer.InternalModelObserver.digital_law` is a thin wrapper over it); the C
-code of :mod:`imdob.export.c_code` is the same arithmetic with a cyclic Jacobi eigen-solver in
-place of LAPACK's ``eigh``.
+The sampled-data simulation runs exactly these objects (the observers' ``digital_law`` is a thin
+wrapper over their ``digital_step``, :func:`step_law`); the C code of :mod:`imdob.export.c_code`
+is the same arithmetic with a cyclic Jacobi eigen-solver in place of LAPACK's ``eigh`` and a
+Cholesky solve in place of LAPACK's ``solve``.
 
 This module is in the observers' layer (it imports only NumPy and the saturation).
 """
