@@ -24,7 +24,7 @@ from imdob.digital.controller import digital_context
 from imdob.digital.linear import DigitalLoop
 from imdob.errors import InputError
 from imdob.export import figures
-from imdob.export.runtime import AccelerationStep, InternalModelStep, step_from_dict
+from imdob.export.runtime import ExportedStep, step_from_dict
 from imdob.loop.linear import LinearLoop
 from imdob.observer import OBSERVERS
 
@@ -69,7 +69,7 @@ class Signal:
         }
 
 
-#: The step's inputs, in the order of :meth:`InternalModelStep.step` and the C struct.
+#: The step's inputs, in the order of :meth:`~imdob.export.runtime.ExportedStep.step` and the C struct.
 INPUTS: tuple[Signal, ...] = (
     Signal("q", "n", "rad", "measured joint angles q_k"),
     Signal("dq", "n", "rad/s", "measured joint rates q'_k (as the verified law saw them)"),
@@ -250,7 +250,7 @@ class ExportedController:
         """``Ts`` [s]."""
         return float(self.parameters["sample_period"])
 
-    def step(self) -> InternalModelStep | AccelerationStep:
+    def step(self) -> ExportedStep:
         """A fresh Python step of this controller (the simulation's own law)."""
         return step_from_dict(self.parameters)
 

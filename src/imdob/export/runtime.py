@@ -33,8 +33,9 @@ This module is in the observers' layer (it imports only NumPy and the saturation
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -52,7 +53,115 @@ MODES: dict[str, Callable[[float], tuple[float, float]]] = {
 }
 
 
-class InternalModelStep:
+class ExportedStep(ABC):
+    """What every exported step shares: the outer loop, the saturation, the parameters.
+
+    Subclasses set :attr:`kind`, :attr:`uses_bias` and :attr:`PARAMETERS` (their constructor's
+    arguments after ``sample_period, method, kp, kd``, before ``torque_limits``) and implement
+    :meth:`reset` and :meth:`advance`.
+
+    Parameters
+    ----------
+    sample_period : float
+        ``Ts`` [s].
+    method : {"zoh", "tustin", "euler"}
+    kp, kd : float
+        Outer-loop gains [1/s^2], [1/s].
+    torque_limits : sequence of float, optional
+        ``|u_i| <= limit_i`` [N m]; ``None``: no saturation.
+    """
+
+    #: ``parameters["kind"]`` of the export.
+    kind: ClassVar[str]
+    #: Whether :meth:`step` reads ``N-bar``.
+    uses_bias: ClassVar[bool]
+    #: The constructor's own arguments, the keys of :meth:`to_dict` besides the common ones.
+    PARAMETERS: ClassVar[tuple[str, ...]]
+
+    def __init__(
+        self,
+        sample_period: float,
+        method: str,
+        kp: float,
+        kd: float,
+        torque_limits: Sequence[float] | None = None,
+    ) -> None:
+        if method not in MODES:
+            raise InputError.rule("method", f"be one of {', '.join(MODES)}", method)
+        self.sample_period, self.method = float(sample_period), method
+        self.kp, self.kd = float(kp), float(kd)
+        self.torque_limits = None if torque_limits is None else tuple(map(float, torque_limits))
+        self._sat = saturation(self.torque_limits)
+
+    @abstractmethod
+    def reset(self) -> None:
+        """Back to the initial state."""
+
+    @abstractmethod
+    def advance(
+        self, w: np.ndarray, v: np.ndarray, M: np.ndarray, N: np.ndarray | None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(tau, u)`` of one sample from the measured rate ``w``, the outer loop's ``v``,
+        ``M-bar`` and ``N-bar``; the state advances with ``u``."""
+
+    def step(
+        self,
+        q: Sequence[float],
+        dq: Sequence[float],
+        qd: Sequence[float],
+        dqd: Sequence[float],
+        ddqd: Sequence[float],
+        M_bar: Any,
+        N_bar: Sequence[float] | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """One sample: ``(tau, u)`` from the measured ``q``, ``q'``, the reference and the
+        host's ``M-bar(q)``, ``N-bar(q, q')``.
+
+        Parameters
+        ----------
+        q, dq : sequence of float
+            Measured angles [rad] and rates [rad/s], ``(n,)``.
+        qd, dqd, ddqd : sequence of float
+            Reference and its two derivatives at this sample, ``(n,)``.
+        M_bar : array_like, shape (n, n)
+            The nominal inertia at ``q`` [kg m^2], symmetric positive definite.
+        N_bar : sequence of float, optional
+            The nominal Coriolis and gravity torque [N m]; read only when :attr:`uses_bias`.
+
+        Returns
+        -------
+        tau, u : ndarray, shape (n,)
+            The computed torque and ``sat(tau)`` [N m]; the state advances with ``u``.
+        """
+        q, w = np.asarray(q, dtype=float), np.asarray(dq, dtype=float)
+        v = np.asarray(ddqd) + self.kp * (np.asarray(qd) - q) + self.kd * (np.asarray(dqd) - w)
+        N = np.asarray(N_bar, dtype=float) if self.uses_bias else None
+        return self.advance(w, v, np.asarray(M_bar, dtype=float), N)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The parameters, JSON-ready (:meth:`from_dict` of it gives the same step)."""
+        own = {name: getattr(self, name) for name in self.PARAMETERS}
+        return {
+            "kind": self.kind,
+            "sample_period": self.sample_period,
+            "method": self.method,
+            "kp": self.kp,
+            "kd": self.kd,
+            **{k: x.tolist() if isinstance(x, np.ndarray) else x for k, x in own.items()},
+            "torque_limits": None if self.torque_limits is None else list(self.torque_limits),
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> ExportedStep:
+        """The step from :meth:`to_dict`'s keys (e.g. read back from the exported JSON)."""
+        keys = ("sample_period", "method", "kp", "kd", *cls.PARAMETERS)
+        missing = [k for k in keys if k not in data]
+        if missing:
+            raise InputError.rule("controller parameters", "have every key", missing[0])
+        return cls(*(data[k] for k in keys), torque_limits=data.get("torque_limits"))
+
+
+class InternalModelStep(ExportedStep):
     """The proposed observer's discrete controller for ``n`` joints (module docstring).
 
     Parameters
@@ -81,8 +190,9 @@ class InternalModelStep:
     [2.0]
     """
 
-    #: Whether :meth:`step` reads ``N-bar`` (it cancels in this law).
-    uses_bias = False
+    kind: ClassVar[str] = "internal_model"
+    uses_bias: ClassVar[bool] = False  # N-bar cancels in this law
+    PARAMETERS: ClassVar[tuple[str, ...]] = ("sigma", "gains", "A", "B", "C", "D")
 
     def __init__(
         self,
@@ -98,10 +208,8 @@ class InternalModelStep:
         D: Any,
         torque_limits: Sequence[float] | None = None,
     ) -> None:
-        if method not in MODES:
-            raise InputError.rule("method", f"be one of {', '.join(MODES)}", method)
-        self.sample_period, self.method = float(sample_period), method
-        self.kp, self.kd, self.sigma = float(kp), float(kd), float(sigma)
+        super().__init__(sample_period, method, kp, kd, torque_limits)
+        self.sigma = float(sigma)
         self.gains = np.array(gains, dtype=float)
         n = self.gains.size
         self.A, self.B = np.array(A, dtype=float), np.array(B, dtype=float)
@@ -112,8 +220,6 @@ class InternalModelStep:
                 raise InputError.rule(name, f"have shape {shape}", getattr(self, name).shape)
         if not np.all(self.gains > 0):
             raise InputError.rule("gains", "be > 0", self.gains.tolist())
-        self.torque_limits = None if torque_limits is None else tuple(map(float, torque_limits))
-        self._sat = saturation(self.torque_limits)
         self._mode = MODES[method]
         self._identity_psi = method != "tustin"  # psi = 1 for every mode
         self._root = np.sqrt(self.gains)  # K^1/2
@@ -146,38 +252,10 @@ class InternalModelStep:
         psi = None if self._identity_psi else (left * [m[0] for m in modes]) @ right
         return phi, psi
 
-    def step(
-        self,
-        q: Sequence[float],
-        dq: Sequence[float],
-        qd: Sequence[float],
-        dqd: Sequence[float],
-        ddqd: Sequence[float],
-        M_bar: Any,
-        N_bar: Sequence[float] | None = None,
+    def advance(
+        self, w: np.ndarray, v: np.ndarray, M: np.ndarray, N: np.ndarray | None
     ) -> tuple[np.ndarray, np.ndarray]:
-        """One sample: ``(tau, u)`` from the measured ``q``, ``q'``, the reference and
-        ``M-bar(q)`` (``N-bar`` is not read: it cancels).
-
-        Parameters
-        ----------
-        q, dq : sequence of float
-            Measured angles [rad] and rates [rad/s], ``(n,)``.
-        qd, dqd, ddqd : sequence of float
-            Reference and its two derivatives at this sample, ``(n,)``.
-        M_bar : array_like, shape (n, n)
-            The nominal inertia at ``q`` [kg m^2], symmetric positive definite.
-        N_bar : sequence of float, optional
-            Unused (the signature of every exported step).
-
-        Returns
-        -------
-        tau, u : ndarray, shape (n,)
-            The computed torque and ``sat(tau)`` [N m]; the state advances with ``u``.
-        """
-        q, w = np.asarray(q, dtype=float), np.asarray(dq, dtype=float)
-        M = np.asarray(M_bar, dtype=float)
-        v = np.asarray(ddqd) + self.kp * (np.asarray(qd) - q) + self.kd * (np.asarray(dqd) - w)
+        """Steps 2-4 of the module docstring (``N`` is not read: it cancels)."""
         phi, psi = self.lowpass(M)
         xi = w if self.xi is None else self.xi
         x = xi - w if psi is None else psi @ (xi - w)  # zeta - q'
@@ -189,34 +267,8 @@ class InternalModelStep:
         self.eta = np.einsum("ijk,ik->ij", self.A, self.eta) + self.B * conditioned[:, None]
         return tau, u
 
-    def to_dict(self) -> dict[str, Any]:
-        """The parameters, JSON-ready (:meth:`from_dict` of it gives the same step)."""
-        return {
-            "kind": "internal_model",
-            "sample_period": self.sample_period,
-            "method": self.method,
-            "kp": self.kp,
-            "kd": self.kd,
-            "sigma": self.sigma,
-            "gains": self.gains.tolist(),
-            "A": self.A.tolist(),
-            "B": self.B.tolist(),
-            "C": self.C.tolist(),
-            "D": self.D.tolist(),
-            "torque_limits": None if self.torque_limits is None else list(self.torque_limits),
-        }
 
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> InternalModelStep:
-        """The step from :meth:`to_dict`'s keys (e.g. read back from the exported JSON)."""
-        keys = ("sample_period", "method", "kp", "kd", "sigma", "gains", "A", "B", "C", "D")
-        missing = [k for k in keys if k not in data]
-        if missing:
-            raise InputError.rule("controller parameters", "have every key", missing[0])
-        return cls(*(data[k] for k in keys), torque_limits=data.get("torque_limits"))
-
-
-class AccelerationStep:
+class AccelerationStep(ExportedStep):
     """The acceleration observers' discrete controller (``dob``, ``eso``) for ``n`` joints.
 
     Per sample, with each joint's discrete chain ``(A, B_rate, B_acc, C, D_rate, D_acc)`` from
@@ -251,10 +303,9 @@ class AccelerationStep:
     [2.5]
     """
 
-    #: Whether :meth:`step` reads ``N-bar``.
-    uses_bias = True
-    #: The arrays of :meth:`to_dict`, in the order of the constructor.
-    ARRAYS = ("A", "B_rate", "B_acc", "C", "D_rate", "D_acc", "rest")
+    kind: ClassVar[str] = "acceleration"
+    uses_bias: ClassVar[bool] = True
+    PARAMETERS: ClassVar[tuple[str, ...]] = ("A", "B_rate", "B_acc", "C", "D_rate", "D_acc", "rest")
 
     def __init__(
         self,
@@ -271,21 +322,16 @@ class AccelerationStep:
         rest: Any,
         torque_limits: Sequence[float] | None = None,
     ) -> None:
-        if method not in MODES:
-            raise InputError.rule("method", f"be one of {', '.join(MODES)}", method)
-        self.sample_period, self.method = float(sample_period), method
-        self.kp, self.kd = float(kp), float(kd)
+        super().__init__(sample_period, method, kp, kd, torque_limits)
         values = (A, B_rate, B_acc, C, D_rate, D_acc, rest)
-        for name, value in zip(self.ARRAYS, values, strict=True):
+        for name, value in zip(self.PARAMETERS, values, strict=True):
             setattr(self, name, np.array(value, dtype=float))
         n, k = self.C.shape
         shapes = {"A": (n, k, k), "D_rate": (n,), "D_acc": (n,)}
-        for name in self.ARRAYS:
+        for name in self.PARAMETERS:
             shape = shapes.get(name, (n, k))
             if getattr(self, name).shape != shape:
                 raise InputError.rule(name, f"have shape {shape}", getattr(self, name).shape)
-        self.torque_limits = None if torque_limits is None else tuple(map(float, torque_limits))
-        self._sat = saturation(self.torque_limits)
         self.reset()
 
     @property
@@ -302,21 +348,11 @@ class AccelerationStep:
         """The initial state: the chain at rest on the first ``q'`` (``f-hat(0) = 0``)."""
         self.x: np.ndarray | None = None
 
-    def step(
-        self,
-        q: Sequence[float],
-        dq: Sequence[float],
-        qd: Sequence[float],
-        dqd: Sequence[float],
-        ddqd: Sequence[float],
-        M_bar: Any,
-        N_bar: Sequence[float] | None = None,
+    def advance(
+        self, w: np.ndarray, v: np.ndarray, M: np.ndarray, N: np.ndarray | None
     ) -> tuple[np.ndarray, np.ndarray]:
-        """One sample: ``(tau, u)`` (the signature of :meth:`InternalModelStep.step`;
-        ``N_bar`` is required here)."""
-        q, w = np.asarray(q, dtype=float), np.asarray(dq, dtype=float)
-        M, N = np.asarray(M_bar, dtype=float), np.asarray(N_bar, dtype=float)
-        v = np.asarray(ddqd) + self.kp * (np.asarray(qd) - q) + self.kd * (np.asarray(dqd) - w)
+        """Steps 1-4 above after ``v`` (``N`` is required)."""
+        assert N is not None  # uses_bias: step passes it
         x = self.rest * w[:, None] if self.x is None else self.x
         d = self.D_acc
         base = M @ (v - np.einsum("ij,ij->i", self.C, x) - self.D_rate * w) + N + d * N
@@ -334,36 +370,14 @@ class AccelerationStep:
         )
         return tau, u
 
-    def to_dict(self) -> dict[str, Any]:
-        """The parameters, JSON-ready (:meth:`from_dict` of it gives the same step)."""
-        return {
-            "kind": "acceleration",
-            "sample_period": self.sample_period,
-            "method": self.method,
-            "kp": self.kp,
-            "kd": self.kd,
-            **{name: getattr(self, name).tolist() for name in self.ARRAYS},
-            "torque_limits": None if self.torque_limits is None else list(self.torque_limits),
-        }
-
-    @classmethod
-    def from_dict(cls, data: Mapping[str, Any]) -> AccelerationStep:
-        """The step from :meth:`to_dict`'s keys."""
-        keys = ("sample_period", "method", "kp", "kd", *cls.ARRAYS)
-        missing = [k for k in keys if k not in data]
-        if missing:
-            raise InputError.rule("controller parameters", "have every key", missing[0])
-        return cls(*(data[k] for k in keys), torque_limits=data.get("torque_limits"))
-
 
 #: The exported steps by the ``kind`` of their parameters.
-STEPS: dict[str, type[InternalModelStep] | type[AccelerationStep]] = {
-    "internal_model": InternalModelStep,
-    "acceleration": AccelerationStep,
+STEPS: dict[str, type[ExportedStep]] = {
+    cls.kind: cls for cls in (InternalModelStep, AccelerationStep)
 }
 
 
-def step_from_dict(data: Mapping[str, Any]) -> InternalModelStep | AccelerationStep:
+def step_from_dict(data: Mapping[str, Any]) -> ExportedStep:
     """The exported step of ``data["kind"]`` (:data:`STEPS`) from its parameters."""
     kind = data.get("kind", "internal_model")
     if kind not in STEPS:
@@ -371,7 +385,7 @@ def step_from_dict(data: Mapping[str, Any]) -> InternalModelStep | AccelerationS
     return STEPS[kind].from_dict(data)
 
 
-def step_law(step: InternalModelStep | AccelerationStep, context: DigitalContext) -> Law:
+def step_law(step: ExportedStep, context: DigitalContext) -> Law:
     """The sampled-data simulation's ``law(k, q_k, q'_k) -> (tau, u)`` of an exported step.
 
     ``M-bar(q_k)`` (and ``N-bar`` when the step reads it) from the context's model, the
@@ -379,7 +393,7 @@ def step_law(step: InternalModelStep | AccelerationStep, context: DigitalContext
 
     Parameters
     ----------
-    step : InternalModelStep or AccelerationStep
+    step : ExportedStep
     context : DigitalContext
 
     Returns
