@@ -42,10 +42,8 @@ int main(void) {
     imdob_controller_init(&s);
     while (scanf("%d", &started) == 1) {
         s.started = started;
-        for (i = 0; i < IMDOB_N; ++i) if (scanf("%lf", &s.xi[i]) != 1) return 1;
         for (i = 0; i < IMDOB_N; ++i) if (scanf("%lf", &s.u_held[i]) != 1) return 1;
-        for (i = 0; i < IMDOB_N; ++i)
-            for (j = 0; j < IMDOB_NU; ++j) if (scanf("%lf", &s.eta[i][j]) != 1) return 1;
+        STATE_IN
         double *fields[] = {in.q, in.dq, in.qd, in.dqd, in.ddqd};
         for (j = 0; j < 5; ++j)
             for (i = 0; i < IMDOB_N; ++i) if (scanf("%lf", &fields[j][i]) != 1) return 1;
@@ -55,41 +53,48 @@ int main(void) {
         for (i = 0; i < IMDOB_N; ++i) printf("%.17g ", out.tau[i]);
         for (i = 0; i < IMDOB_N; ++i) printf("%.17g ", out.u[i]);
         for (i = 0; i < IMDOB_N; ++i) printf("%.17g ", out.u_apply[i]);
-        for (i = 0; i < IMDOB_N; ++i) printf("%.17g ", s.xi[i]);
-        for (i = 0; i < IMDOB_N; ++i)
-            for (j = 0; j < IMDOB_NU; ++j) printf("%.17g ", s.eta[i][j]);
+        STATE_OUT
         printf("\n");
     }
     return 0;
 }
 """
+#: The state each kind of step reads (after ``started``, ``u_held``) and prints, in C.
+STATES = {
+    "internal_model": (
+        """for (i = 0; i < IMDOB_N; ++i) if (scanf("%lf", &s.xi[i]) != 1) return 1;
+        for (i = 0; i < IMDOB_N; ++i)
+            for (j = 0; j < IMDOB_NU; ++j) if (scanf("%lf", &s.eta[i][j]) != 1) return 1;""",
+        """for (i = 0; i < IMDOB_N; ++i) printf("%.17g ", s.xi[i]);
+        for (i = 0; i < IMDOB_N; ++i)
+            for (j = 0; j < IMDOB_NU; ++j) printf("%.17g ", s.eta[i][j]);""",
+    ),
+    "acceleration": (
+        """for (i = 0; i < IMDOB_N; ++i)
+            for (j = 0; j < IMDOB_NU; ++j) if (scanf("%lf", &s.x[i][j]) != 1) return 1;""",
+        """for (i = 0; i < IMDOB_N; ++i)
+            for (j = 0; j < IMDOB_NU; ++j) printf("%.17g ", s.x[i][j]);""",
+    ),
+}
 
 
 def compile_driver(export, folder: Path) -> Path:
     """The export's C files and the driver, compiled with the strict flags."""
     for name, text in c_sources(export).items():
         (folder / name).write_text(text)
-    (folder / "driver.c").write_text(DRIVER)
+    state_in, state_out = STATES[export.kind.name]
+    (folder / "driver.c").write_text(
+        DRIVER.replace("STATE_IN", state_in).replace("STATE_OUT", state_out)
+    )
     program = folder / "driver"
     sources = [str(folder / "imdob_controller.c"), str(folder / "driver.c")]
     subprocess.run([CC, *FLAGS, "-I", str(folder), *sources, "-o", str(program), "-lm"], check=True)
     return program
 
 
-def c_outputs(rec, program: Path) -> np.ndarray:
-    """One line of the driver's outputs per recorded sample."""
-    K = rec.tau.shape[0]
-    fields = [
-        rec.started.astype(int)[:, None],
-        rec.xi,
-        rec.u_held,
-        rec.eta.reshape(K, -1),
-        rec.inputs,
-    ]
-    lines = [
-        f"{int(row[0])} " + " ".join(repr(float(x)) for x in row[1:])
-        for row in np.hstack([f.astype(float) for f in fields])
-    ]
+def run_driver(program: Path, rows: np.ndarray) -> np.ndarray:
+    """The driver's outputs, one line per row ``(started, u_held, state, inputs)``."""
+    lines = [f"{int(r[0])} " + " ".join(repr(float(x)) for x in r[1:]) for r in rows]
     done = subprocess.run(
         [str(program)], input="\n".join(lines) + "\n", capture_output=True, text=True, check=True
     )
@@ -119,7 +124,9 @@ def test_c_step_equals_the_python_step_at_every_sample(case, tmp_path):
     rec = replay(make(), settings)
     K, n = rec.tau.shape
     nu = rec.export.nu
-    out = c_outputs(rec, compile_driver(rec.export, tmp_path))
+    state = np.hstack([rec.xi, rec.eta.reshape(K, -1)])
+    rows = np.hstack([rec.started[:, None], rec.u_held, state, rec.inputs])
+    out = run_driver(compile_driver(rec.export, tmp_path), rows)
     assert out.shape == (K, 3 * n + n + n * nu)
     tau, u, u_apply = out[:, :n], out[:, n : 2 * n], out[:, 2 * n : 3 * n]
     xi, eta = out[:, 3 * n : 4 * n], out[:, 4 * n :].reshape(K, n, nu)
@@ -187,35 +194,6 @@ def test_the_readme_host_loop_compiles(tmp_path):
     )
 
 
-CHAIN_DRIVER = r"""
-#include <stdio.h>
-#include "imdob_controller.h"
-int main(void) {
-    imdob_state s; imdob_inputs in; imdob_outputs out; int started, i, j;
-    imdob_controller_init(&s);
-    while (scanf("%d", &started) == 1) {
-        s.started = started;
-        for (i = 0; i < IMDOB_N; ++i) if (scanf("%lf", &s.u_held[i]) != 1) return 1;
-        for (i = 0; i < IMDOB_N; ++i)
-            for (j = 0; j < IMDOB_NU; ++j) if (scanf("%lf", &s.x[i][j]) != 1) return 1;
-        double *fields[] = {in.q, in.dq, in.qd, in.dqd, in.ddqd};
-        for (j = 0; j < 5; ++j)
-            for (i = 0; i < IMDOB_N; ++i) if (scanf("%lf", &fields[j][i]) != 1) return 1;
-        for (i = 0; i < IMDOB_N * IMDOB_N; ++i) if (scanf("%lf", &in.M_bar[i]) != 1) return 1;
-        for (i = 0; i < IMDOB_N; ++i) if (scanf("%lf", &in.N_bar[i]) != 1) return 1;
-        imdob_controller_step(&s, &in, &out);
-        for (i = 0; i < IMDOB_N; ++i) printf("%.17g ", out.tau[i]);
-        for (i = 0; i < IMDOB_N; ++i) printf("%.17g ", out.u[i]);
-        for (i = 0; i < IMDOB_N; ++i) printf("%.17g ", out.u_apply[i]);
-        for (i = 0; i < IMDOB_N; ++i)
-            for (j = 0; j < IMDOB_NU; ++j) printf("%.17g ", s.x[i][j]);
-        printf("\n");
-    }
-    return 0;
-}
-"""
-
-
 @pytest.mark.parametrize("observer", ["dob", "eso"])
 @pytest.mark.parametrize(
     "settings",
@@ -230,20 +208,8 @@ def test_c_chain_step_equals_the_python_step_at_every_sample(observer, settings,
     assert np.array_equal(rec.tau, rec.run.tau.T)  # the simulation ran this step (from YAML)
     K, n = rec.tau.shape
     k = rec.export.nu
-    for name, text in c_sources(rec.export).items():
-        (tmp_path / name).write_text(text)
-    (tmp_path / "driver.c").write_text(CHAIN_DRIVER)
-    program = tmp_path / "driver"
-    sources = [str(tmp_path / "imdob_controller.c"), str(tmp_path / "driver.c")]
-    subprocess.run(
-        [CC, *FLAGS, "-I", str(tmp_path), *sources, "-o", str(program), "-lm"], check=True
-    )
     rows = np.hstack([rec.started[:, None], rec.u_held, rec.x.reshape(K, -1), rec.inputs])
-    lines = [f"{int(r[0])} " + " ".join(repr(float(x)) for x in r[1:]) for r in rows]
-    done = subprocess.run(
-        [str(program)], input="\n".join(lines) + "\n", capture_output=True, text=True, check=True
-    )
-    out = np.array([line.split() for line in done.stdout.splitlines()], dtype=float)
+    out = run_driver(compile_driver(rec.export, tmp_path), rows)
     assert out.shape == (K, 3 * n + n * k)
     p = rec.export.parameters
     M = rec.inputs[:, 5 * n : 5 * n + n * n].reshape(K, n, n)

@@ -69,7 +69,8 @@ class Signal:
         }
 
 
-#: The step's inputs, in the order of :meth:`~imdob.export.runtime.ExportedStep.step` and the C struct.
+#: The step's inputs, in the order of :meth:`~imdob.export.runtime.ExportedStep.step` and
+#: the C struct.
 INPUTS: tuple[Signal, ...] = (
     Signal("q", "n", "rad", "measured joint angles q_k"),
     Signal("dq", "n", "rad/s", "measured joint rates q'_k (as the verified law saw them)"),

@@ -77,6 +77,8 @@ class ExportedStep(ABC):
     uses_bias: ClassVar[bool]
     #: The constructor's own arguments, the keys of :meth:`to_dict` besides the common ones.
     PARAMETERS: ClassVar[tuple[str, ...]]
+    #: Every step has a per-joint block whose output row ``C`` is ``(n, nu)``.
+    C: np.ndarray
 
     def __init__(
         self,
@@ -92,6 +94,16 @@ class ExportedStep(ABC):
         self.kp, self.kd = float(kp), float(kd)
         self.torque_limits = None if torque_limits is None else tuple(map(float, torque_limits))
         self._sat = saturation(self.torque_limits)
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return int(self.C.shape[0])
+
+    @property
+    def nu(self) -> int:
+        """States of the per-joint block (``C(s)``, the chain)."""
+        return int(self.C.shape[1])
 
     @abstractmethod
     def reset(self) -> None:
@@ -166,11 +178,8 @@ class InternalModelStep(ExportedStep):
 
     Parameters
     ----------
-    sample_period : float
-        ``Ts`` [s].
-    method : {"zoh", "tustin", "euler"}
-    kp, kd : float
-        Outer-loop gains [1/s^2], [1/s].
+    sample_period, method, kp, kd
+        As for :class:`ExportedStep`.
     sigma : float
         Time-scale parameter.
     gains : sequence of float
@@ -178,8 +187,8 @@ class InternalModelStep(ExportedStep):
     A, B, C, D : array_like
         The discrete ``C(s)`` of each joint: ``(n, nu, nu)``, ``(n, nu)``, ``(n, nu)``,
         ``(n,)`` (input ``r``, output ``tau``, both [N m]).
-    torque_limits : sequence of float, optional
-        ``|u_i| <= limit_i`` [N m]; ``None``: no saturation.
+    torque_limits
+        As for :class:`ExportedStep`.
 
     Examples
     --------
@@ -225,16 +234,6 @@ class InternalModelStep(ExportedStep):
         self._root = np.sqrt(self.gains)  # K^1/2
         self._rate = self.gains / self.sigma  # K / sigma
         self.reset()
-
-    @property
-    def n(self) -> int:
-        """Number of joints."""
-        return int(self.gains.size)
-
-    @property
-    def nu(self) -> int:
-        """States of ``C(s)`` per joint."""
-        return int(self.B.shape[1])
 
     def reset(self) -> None:
         """The initial state: ``eta = 0``, the zeta filter at rest on the first ``q'``."""
@@ -284,15 +283,13 @@ class AccelerationStep(ExportedStep):
 
     Parameters
     ----------
-    sample_period : float
-        ``Ts`` [s].
-    method : {"zoh", "tustin", "euler"}
-    kp, kd : float
-        Outer-loop gains.
+    sample_period, method, kp, kd
+        As for :class:`ExportedStep`.
     A : array_like, shape (n, k, k)
     B_rate, B_acc, C, rest : array_like, shape (n, k)
     D_rate, D_acc : array_like, shape (n,)
-    torque_limits : sequence of float, optional
+    torque_limits
+        As for :class:`ExportedStep`.
 
     Examples
     --------
@@ -333,16 +330,6 @@ class AccelerationStep(ExportedStep):
             if getattr(self, name).shape != shape:
                 raise InputError.rule(name, f"have shape {shape}", getattr(self, name).shape)
         self.reset()
-
-    @property
-    def n(self) -> int:
-        """Number of joints."""
-        return int(self.C.shape[0])
-
-    @property
-    def nu(self) -> int:
-        """States of the chain per joint."""
-        return int(self.C.shape[1])
 
     def reset(self) -> None:
         """The initial state: the chain at rest on the first ``q'`` (``f-hat(0) = 0``)."""
