@@ -32,7 +32,7 @@ def register(subparsers: Any, parents: list[argparse.ArgumentParser]) -> None:
         "export",
         parents=parents,
         help="write the digital controller as JSON, ros2_control YAML and C99 for the robot",
-        description=__doc__.split("\n\n", 1)[0].replace("``", ""),
+        description=__doc__.split("\n\n", 1)[1].replace("``", ""),
     )
     parser.add_argument(
         "--observer",
