@@ -40,6 +40,7 @@ COMMANDS: tuple[str, ...] = (
     "digital",
     "design",
     "campaign",
+    "export",
 )
 
 __all__ = ["COMMANDS", "CommandOutput", "build_parser", "main"]
