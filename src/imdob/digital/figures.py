@@ -240,7 +240,9 @@ def plot_mismatch(study: MismatchStudy, ax: Axes | None = None, kind: str = "not
 
 
 def mismatch_figure(study: MismatchStudy) -> Figure:
-    """Both panels of :func:`plot_mismatch` side by side.
+    """Both panels of :func:`plot_mismatch` side by side with one legend, the observers', below
+    them (in the notch panel each observer's curves darken with the frequency, as its title
+    says).
 
     Parameters
     ----------
@@ -250,10 +252,17 @@ def mismatch_figure(study: MismatchStudy) -> Figure:
     -------
     matplotlib.figure.Figure
     """
-    fig = Figure(figsize=(11.0, 4.2), layout="constrained")
+    fig = Figure(figsize=(11.0, 4.6), layout="constrained")
     left, right = fig.subplots(1, 2)
     plot_mismatch(study, left, "notch")
     plot_mismatch(study, right, "error")
+    for ax in (left, right):
+        ax.get_legend().remove()  # one legend for the figure, below the panels
+    frequencies = ", ".join(f"{w:g}" for w in study.frequencies)
+    left.set_title(f"notch depth; lighter to darker: ω_k = {frequencies} rad/s", fontsize=9)
+    right.set_title("simulated steady-state error", fontsize=9)
+    handles, labels = right.get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncols=len(labels), **LEGEND)
     s = study.settings
     fig.suptitle(
         f"Frequency mismatch at {s.sample_rate:g} Hz ({s.method}): σ = {study.sigma:.3g}",

@@ -77,6 +77,31 @@ def _tidy_log(ax) -> None:
     ax.grid(True, which="major", alpha=0.3)
 
 
+#: Where the symmetric-log axis of :func:`inertia_scale` turns linear [1/s]: the poles about
+#: the imaginary axis, where the scale becomes inadmissible, stay apart from zero.
+SYMLOG_LINEAR = 0.1
+
+
+def _symlog_decades(ax, values: np.ndarray) -> None:
+    """A symmetric-log y axis with a labelled tick at 0 and at every decade from
+    :data:`SYMLOG_LINEAR` out to the decade beyond the data, on each side that has data, so
+    every value lies between two labelled ticks; the labels are plain numbers."""
+    lin = SYMLOG_LINEAR
+
+    def outer(x: float) -> float:
+        return 10.0 ** np.ceil(np.log10(max(x, lin)))
+
+    low = -outer(-float(values.min())) if values.min() < 0 else -lin
+    high = outer(float(values.max())) if values.max() > 0 else lin
+    decades = lin * 10.0 ** np.arange(round(np.log10(max(-low, high) / lin)) + 1)
+    ticks = [*(-decades[::-1]), 0.0, *decades]
+    ax.set_yscale("symlog", linthresh=lin)
+    ax.set_ylim(low, high)
+    ax.set_yticks([t for t in ticks if low <= t <= high])
+    ax.yaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x:g}"))
+    ax.yaxis.set_minor_locator(NullLocator())
+
+
 #: Most joints drawn as one column of panels; more go into a grid (:func:`joint_axes`).
 COLUMN_JOINTS = 3
 
@@ -427,7 +452,7 @@ def inertia_scale(scale: InertiaScale, ax: Axes | None = None) -> Figure:
     s, v = (np.array(x) for x in zip(*scale.tested, strict=True))
     ax.plot(s[v < 0], v[v < 0], "o", color="C0", ms=4, label="all poles in Re < 0")
     ax.plot(s[v >= 0], v[v >= 0], "x", color="C3", ms=6, label="a pole in Re ≥ 0")
-    ax.set_yscale("symlog", linthresh=1.0)
+    _symlog_decades(ax, v)
     ax.axhline(0.0, color="0.4", lw=0.8)
     ax.axvline(1.0, color="0.6", lw=0.8, ls=":", label="actual arm (s = 1)")
     if scale.admissible is not None:

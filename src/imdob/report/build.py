@@ -34,6 +34,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from matplotlib.figure import Figure
+
 from imdob._io import Terminated, signals_deferred, signals_held, sigterm_raises
 from imdob._json import to_jsonable
 from imdob._version import __version__
@@ -51,6 +53,7 @@ from imdob.report.document import (
     to_markdown,
 )
 from imdob.report.sections import SECTIONS, SectionOutput
+from imdob.report.summary import SUMMARY_HEADING, report_summary
 from imdob.scenario.model import Scenario
 from imdob.simulation.integrators import DEFAULT_MAX_SECONDS
 from imdob.simulation.simulate import check_resolution
@@ -77,11 +80,13 @@ _MARKER_HEAD = (
 
 @dataclass(frozen=True)
 class ReportResult:
-    """Where the report was written and how long each stage took."""
+    """Where the report was written, how long each stage took, and the figures it saved (by
+    file stem, as drawn: for checking them; not in :meth:`to_dict`)."""
 
     out_dir: Path
     files: tuple[str, ...]
     stage_seconds: dict[str, float] = field(default_factory=dict)
+    figures: dict[str, Figure] = field(default_factory=dict, repr=False, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary."""
@@ -177,7 +182,10 @@ def _build(
         with signals_held():  # a signal right after the folder exists still finds ``tmp`` set
             tmp = _temporary_folder(target, parents)
         (tmp / "figures").mkdir()
-        blocks, results, seconds = _run_stages(scenario, tmp, progress, simulate_options)
+        blocks, results, seconds, figures = _run_stages(scenario, tmp, progress, simulate_options)
+        summary_blocks, lines = report_summary(scenario, results)
+        blocks[2:2] = [Heading(SUMMARY_HEADING, 2), *summary_blocks]
+        results = {"summary": [line.to_dict() for line in lines], **results}
         started = time.perf_counter()
         blocks += _reproducibility(command_line, seconds)
         results["reproducibility"] = {
@@ -205,7 +213,7 @@ def _build(
                 with contextlib.suppress(OSError):
                     folder.rmdir()  # only if still empty
         raise
-    return ReportResult(target, files, seconds)
+    return ReportResult(target, files, seconds, figures)
 
 
 def check_replaceable(target: Path) -> None:
@@ -264,7 +272,7 @@ def _run_stages(
     tmp: Path,
     progress: ProgressCallback | None,
     simulate_options: dict[str, Any],
-) -> tuple[list[Block], dict[str, Any], dict[str, float]]:
+) -> tuple[list[Block], dict[str, Any], dict[str, float], dict[str, Figure]]:
     blocks: list[Block] = [
         Heading(f"Design report: {scenario.name}", 1),
         Paragraph(
@@ -275,6 +283,7 @@ def _run_stages(
     ]
     results: dict[str, Any] = {"scenario": scenario.to_dict()}
     seconds: dict[str, float] = {}
+    figures: dict[str, Figure] = {}
     context: dict[str, Any] = {"simulate_options": simulate_options}
     t0 = time.perf_counter()
     for key, title, build in SECTIONS:
@@ -290,6 +299,7 @@ def _run_stages(
             blocks.append(block)
         for name, figure in section.figures.items():
             figure.savefig(tmp / "figures" / f"{name}.png", dpi=110)
+            figures[name] = figure
         if key != "scenario":
             results[key] = section.data
         seconds[key] = time.perf_counter() - started
@@ -298,7 +308,7 @@ def _run_stages(
     missing = [b.path for b in blocks if isinstance(b, Image) and not (tmp / b.path).is_file()]
     if missing:
         raise ReportError("figures", f"referenced but not written: {', '.join(missing)}")
-    return blocks, results, seconds
+    return blocks, results, seconds, figures
 
 
 def _reproducibility(command_line: str, seconds: dict[str, float]) -> list[Block]:

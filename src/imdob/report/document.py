@@ -2,9 +2,12 @@
 
 The design report is built once as a list of blocks (:class:`Heading`, :class:`Paragraph`,
 :class:`Table`, :class:`Image`, :class:`Math`, :class:`Code`) and rendered twice, so the
-Markdown and the HTML always say the same thing. Inline text may use ``**bold**`` and
-```code``` only; everything else is escaped. Formulas are LaTeX in the Markdown and MathML in
-the HTML, which browsers draw natively: the page loads no script and no font.
+Markdown and the HTML always say the same thing. Inline text may use ``**bold**``,
+```code``` and links to a heading of the same document, ``[text](#Heading text)`` (the target
+is the heading's exact text; the link points to that heading's anchor in each rendering, and a
+target that is no heading is refused); everything else is escaped. Formulas are LaTeX in the
+Markdown and MathML in the HTML, which browsers draw natively: the page loads no script and no
+font.
 """
 
 from __future__ import annotations
@@ -12,11 +15,12 @@ from __future__ import annotations
 import base64
 import html
 import re
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-_INLINE = re.compile(r"(\*\*[^*]+\*\*|`[^`]+`)")
+_INLINE = re.compile(r"(\*\*[^*]+\*\*|`[^`]+`|\[[^\]]+\]\(#[^)]+\))")
+_LINK = re.compile(r"\[([^\]]+)\]\(#([^)]+)\)")
 
 
 @dataclass(frozen=True)
@@ -80,20 +84,31 @@ Block = Heading | Paragraph | BulletList | Table | Image | Math | Code
 
 
 def to_markdown(blocks: Sequence[Block]) -> str:
-    """Render blocks as GitHub-flavoured Markdown with relative image links."""
+    """Render blocks as GitHub-flavoured Markdown with relative image links.
+
+    Raises
+    ------
+    ValueError
+        An inline link whose target is no heading of ``blocks``.
+    """
+    slugs = _first_anchors(_heading_anchors(blocks, _github_slug, 1))
+
+    def text(t: str) -> str:
+        return _LINK.sub(lambda m: f"[{m[1]}](#{_target(slugs, m[2])})", t)
+
     out: list[str] = []
     for b in blocks:
         if isinstance(b, Heading):
             out.append(f"{'#' * b.level} {b.text}")
         elif isinstance(b, Paragraph):
-            out.append(b.text)
+            out.append(text(b.text))
         elif isinstance(b, BulletList):
-            out.append("\n".join(f"- {item}" for item in b.items))
+            out.append("\n".join(f"- {text(item)}" for item in b.items))
         elif isinstance(b, Table):
             lines = [_md_row(b.header), "|" + "---|" * len(b.header)]
-            lines += [_md_row(r) for r in b.rows]
+            lines += [_md_row(tuple(text(c) for c in r)) for r in b.rows]
             if b.caption:
-                lines.insert(0, f"*{b.caption}*\n")
+                lines.insert(0, f"*{text(b.caption)}*\n")
             out.append("\n".join(lines))
         elif isinstance(b, Image):
             out.append(f"![{b.caption}]({b.path})\n\n*{b.caption}*")
@@ -109,33 +124,44 @@ def to_html(blocks: Sequence[Block], root: Path, title: str) -> str:
 
     The page has no external reference of any kind (no scripts, fonts or links out), so it
     opens offline in any browser.
+
+    Raises
+    ------
+    ValueError
+        An inline link whose target is no heading of ``blocks``.
     """
+    pairs = _heading_anchors(blocks, _anchor, 2)
+    links = _first_anchors(pairs)
+    anchors = iter(anchor for _, anchor in pairs)
     body: list[str] = []
     toc: list[str] = []
-    ids: set[str] = set()
+
+    def inline(text: str) -> str:
+        return _inline_html(text, links)
+
     for b in blocks:
         if isinstance(b, Heading):
             if b.level == 1:
-                body.append(f"<h1>{_inline(b.text)}</h1>")
+                body.append(f"<h1>{inline(b.text)}</h1>")
                 continue
-            anchor = _anchor(b.text, ids)
+            anchor = next(anchors)
             if b.level == 2:
-                toc.append(f'<li><a href="#{anchor}">{_inline(b.text)}</a></li>')
+                toc.append(f'<li><a href="#{anchor}">{inline(b.text)}</a></li>')
                 if len(toc) == 1:
                     body.append(_TOC_MARK)
-            body.append(f'<h{b.level} id="{anchor}">{_inline(b.text)}</h{b.level}>')
+            body.append(f'<h{b.level} id="{anchor}">{inline(b.text)}</h{b.level}>')
         elif isinstance(b, Paragraph):
-            body.append(f"<p>{_inline(b.text)}</p>")
+            body.append(f"<p>{inline(b.text)}</p>")
         elif isinstance(b, BulletList):
-            items = "".join(f"<li>{_inline(i)}</li>" for i in b.items)
+            items = "".join(f"<li>{inline(i)}</li>" for i in b.items)
             body.append(f"<ul>{items}</ul>")
         elif isinstance(b, Table):
-            body.append(_html_table(b))
+            body.append(_html_table(b, links))
         elif isinstance(b, Image):
             data = base64.b64encode((root / b.path).read_bytes()).decode("ascii")
             body.append(
                 f'<figure><img alt="{html.escape(b.caption)}" src="data:image/png;base64,{data}">'
-                f"<figcaption>{_inline(b.caption)}</figcaption></figure>"
+                f"<figcaption>{inline(b.caption)}</figcaption></figure>"
             )
         elif isinstance(b, Math):
             body.append(f'<div class="math">{b.mathml}</div>')
@@ -172,7 +198,46 @@ def _anchor(text: str, taken: set[str]) -> str:
     return anchor
 
 
-def _html_table(t: Table) -> str:
+def _heading_anchors(
+    blocks: Sequence[Block], slug: Callable[[str, set[str]], str], min_level: int
+) -> list[tuple[str, str]]:
+    """``(text, anchor)`` of every heading from ``min_level`` down, in order; ``slug(text,
+    taken)`` makes an anchor not in ``taken`` and adds it."""
+    taken: set[str] = set()
+    return [
+        (b.text, slug(b.text, taken))
+        for b in blocks
+        if isinstance(b, Heading) and b.level >= min_level
+    ]
+
+
+def _first_anchors(pairs: list[tuple[str, str]]) -> dict[str, str]:
+    """Heading text -> the anchor of its first heading (what a link to that text reaches)."""
+    out: dict[str, str] = {}
+    for text, anchor in pairs:
+        out.setdefault(text, anchor)
+    return out
+
+
+def _github_slug(text: str, taken: set[str]) -> str:
+    """The anchor GitHub gives a Markdown heading: lower case, punctuation dropped, spaces as
+    hyphens, ``-1``, ``-2``, ... after a repeated one."""
+    base = re.sub(r"[^\w\- ]", "", text.lower()).replace(" ", "-")
+    anchor, n = base, 1
+    while anchor in taken:
+        anchor, n = f"{base}-{n}", n + 1
+    taken.add(anchor)
+    return anchor
+
+
+def _target(links: dict[str, str], heading: str) -> str:
+    """The anchor a link to ``heading`` points to; ``ValueError`` if there is no such heading."""
+    if heading not in links:
+        raise ValueError(f"link target must be a heading of the document, got {heading!r}")
+    return links[heading]
+
+
+def _html_table(t: Table, links: dict[str, str]) -> str:
     """A table in a horizontal-scroll wrapper; all-numeric columns are right-aligned, and
     columns with long text keep a minimum width, so a narrow screen scrolls the table instead
     of folding such a column one word per line."""
@@ -188,7 +253,7 @@ def _html_table(t: Table) -> str:
 
     def cell(tag: str, i: int, text: str) -> str:
         cls = classes[i] if i < len(classes) else ""
-        return f"<{tag}{cls}>{_inline(text)}</{tag}>"
+        return f"<{tag}{cls}>{_inline_html(text, links)}</{tag}>"
 
     head = "".join(cell("th", i, h) for i, h in enumerate(t.header))
     rows = "".join(
@@ -196,7 +261,7 @@ def _html_table(t: Table) -> str:
     )
     # The caption sits outside the scroll box, so it keeps the text width on narrow tables
     # and stays put while a wide table scrolls sideways.
-    caption = f"<figcaption>{_inline(t.caption)}</figcaption>" if t.caption else ""
+    caption = f"<figcaption>{_inline_html(t.caption, links)}</figcaption>" if t.caption else ""
     return (
         f'<figure class="tbl">{caption}<div class="table-wrap"><table><thead><tr>{head}</tr>'
         f"</thead><tbody>{rows}</tbody></table></div></figure>"
@@ -207,10 +272,14 @@ def _md_row(cells: Sequence[str]) -> str:
     return "| " + " | ".join(c.replace("|", "\\|") for c in cells) + " |"
 
 
-def _inline(text: str) -> str:
+def _inline_html(text: str, links: dict[str, str]) -> str:
+    """Inline text as HTML: bold, code and links to a heading (``links``: text -> anchor)."""
     parts = []
     for piece in _INLINE.split(text):
-        if piece.startswith("**") and piece.endswith("**") and len(piece) > 4:
+        link = _LINK.fullmatch(piece)
+        if link:
+            parts.append(f'<a href="#{_target(links, link[2])}">{html.escape(link[1])}</a>')
+        elif piece.startswith("**") and piece.endswith("**") and len(piece) > 4:
             parts.append(f"<strong>{html.escape(piece[2:-2])}</strong>")
         elif piece.startswith("`") and piece.endswith("`") and len(piece) > 2:
             parts.append(f"<code>{html.escape(piece[1:-1])}</code>")

@@ -190,6 +190,8 @@ def chen_comparison(rep: PaperReproduction) -> Figure:
     Returns
     -------
     matplotlib.figure.Figure
+        One legend, on the top panel: the bottom panel's curves have their controller's
+        colour.
     """
     fig = Figure(figsize=(7.0, 6.4), layout="constrained")
     top, bottom = fig.subplots(2, 1, sharex=True)
@@ -197,20 +199,19 @@ def chen_comparison(rep: PaperReproduction) -> Figure:
     main = rep.proposed[rep.main_sigma]
     for r, name, colour in ((main, proposed, "C0"), (rep.chen, "Chen's controller", "C3")):
         if not r.success:
-            for ax in (top, bottom):
-                ax.plot([], [], " ", label=f"{name}: {r.summary}")
+            top.plot([], [], " ", label=f"{name}: {r.summary}")
             continue
         for i in range(r.e.shape[0]):
             top.plot(r.t, r.e[i], ("-", "--", ":")[i % 3], color=colour, label=f"e{i + 1} {name}")
-        bottom.semilogy(r.t, np.max(np.abs(r.e), axis=0), color=colour, label=name)
+        bottom.semilogy(r.t, np.max(np.abs(r.e), axis=0), color=colour)
     top.set_ylim(-5e-3, 5e-3)
     top.yaxis.set_major_formatter(_scaled(1e3))
     top.set_ylabel("Tracking Error [10⁻³ rad]")
     top.set_title("Tracking error qd − q, proposed against Chen's controller")
     top.legend(loc="upper right", ncols=2, fontsize=8.5, framealpha=0.92)
     bottom.set_ylabel("max over joints |e| [rad]")
+    bottom.set_title("max over joints |e|, colour as above", fontsize=9)
     bottom.set_xlabel("Time [s]")
-    bottom.legend(loc="upper right", fontsize=8.5, framealpha=0.92)
     _horizon(rep, top, bottom)
     return fig
 
