@@ -9,15 +9,15 @@ from __future__ import annotations
 
 import re
 import textwrap
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
-from matplotlib.ticker import FuncFormatter, Locator, NullLocator
+from matplotlib.ticker import FuncFormatter, Locator, MultipleLocator, NullLocator
 
-from imdob._style import LEGEND, positive
+from imdob._style import LEGEND, OKABE_ITO, positive
 from imdob.observer import OBSERVERS
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -327,6 +327,156 @@ def nyquist(
     return fig
 
 
+#: Colours of the loops of :func:`bode_margins` (the Okabe-Ito palette without its yellow).
+_LOOP_COLOURS = tuple(c for name, c in OKABE_ITO.items() if name != "yellow")
+#: Decades of :func:`bode_margins` beyond its crossovers, each side.
+_BODE_DECADES = 1.0
+
+
+def _loop_name(label: str) -> str:
+    """``loop 1 at a time`` or ``joint 1 (diagonal, SISO)`` from a :class:`Margins` label."""
+    return label.rsplit(", ", 1)[-1].split(": ", 1)[-1]
+
+
+def _axis_response(m: Margins) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(w, |L| [dB], arg L [deg])`` at the stored Nyquist points on the positive imaginary
+    axis (detours left out: gaps at the poles on the axis), the phase unwrapped and shifted by
+    a multiple of 360 deg so that it starts in (-360, 0]."""
+    s, L = np.asarray(m.nyquist.s), np.asarray(m.nyquist.response)
+    keep = (s.real == 0) & (s.imag > 0) & np.isfinite(L) & (L != 0)
+    w, L = s.imag[keep], L[keep]
+    order = np.argsort(w)
+    w, L = w[order], L[order]
+    phase = np.degrees(np.unwrap(np.angle(L)))
+    if phase.size:
+        phase -= 360.0 * np.ceil(phase[0] / 360.0)
+    return w, 20 * np.log10(np.abs(L)), phase
+
+
+def bode_margins(loops: Mapping[str, Sequence[Margins]], *, title: str = "") -> Figure:
+    """Bode plots of loop functions with their gain and phase margins marked, in python-control's
+    ``bode_plot`` conventions: magnitude in dB, phase in degrees, frequency in rad/s on a log
+    axis.
+
+    Each entry of ``loops`` is a magnitude panel above a phase panel with one curve per
+    :class:`~imdob.loop.margins.Margins` (the loops at a time of one loop function). As
+    ``bode_plot(display_margins=True)`` draws them: a line at 0 dB and at the -180 deg (+ k 360)
+    the phase margin is measured from; at each phase crossover a dashed vertical line and a
+    solid segment from ``|L|`` to 0 dB (the gain margin); at each gain crossover a dashed
+    vertical line and a segment from the -180 deg line to the phase (the phase margin). The
+    margins drawn are the stored ones (``gain_margin`` at ``phase_crossover``,
+    ``phase_margin`` at ``gain_crossover``); an infinite or undetermined margin is not drawn.
+    The segments carry the ``gid`` ``"gain_margin"`` and ``"phase_margin"`` (for tests).
+
+    Parameters
+    ----------
+    loops : mapping of str to sequence of Margins
+        Panel title -> the loops drawn there (the same number in every entry: one legend).
+    title : str
+        The figure's title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    k = len(loops)
+    cols = min(k, 2)
+    rows = int(np.ceil(k / cols))
+    fig = Figure(figsize=(5.4 * cols, 4.8 * rows + 0.6), layout="constrained")
+    grid = fig.add_gridspec(2 * rows, cols)
+    handles: list = []
+    for n, (name, rows_l) in enumerate(loops.items()):
+        r, c = divmod(n, cols)
+        mag = fig.add_subplot(grid[2 * r, c])
+        phase = fig.add_subplot(grid[2 * r + 1, c], sharex=mag)
+        handles = _bode_panel(mag, phase, rows_l)
+        mag.set_title(f"{name}\n{_margin_text(rows_l)}", fontsize=8.5)
+        mag.tick_params(labelbottom=False)
+        phase.set_xlabel("frequency [rad/s]")
+    mag.figure.legend(
+        handles=handles, loc="outside lower center", ncols=min(len(handles), 4), **LEGEND
+    )
+    if title:
+        fig.suptitle(title, fontsize=10)
+    return fig
+
+
+def _margin_text(rows: Sequence[Margins]) -> str:
+    """The tightest margins of the loops: the gain margin nearest to 0 dB, the smallest phase
+    margin, each with its loop and frequency (``-`` where none is finite)."""
+    gms = [m for m in rows if np.isfinite(m.gain_margin_db)]
+    pms = [m for m in rows if np.isfinite(m.phase_margin)]
+    gm = min(gms, key=lambda m: abs(m.gain_margin_db), default=None)
+    pm = min(pms, key=lambda m: m.phase_margin, default=None)
+    many = len(rows) > 1
+    g = (
+        "Gm -"
+        if gm is None
+        else f"Gm {gm.gain_margin_db:.3g} dB at {gm.phase_crossover:.3g} rad/s"
+        + (f" ({_loop_name(gm.label)})" if many else "")
+    )
+    p = (
+        "Pm -"
+        if pm is None
+        else f"Pm {pm.phase_margin:.3g}° at {pm.gain_crossover:.3g} rad/s"
+        + (f" ({_loop_name(pm.label)})" if many else "")
+    )
+    return f"{g}\n{p}"
+
+
+def _bode_panel(mag: Axes, phase: Axes, rows: Sequence[Margins]) -> list[Line2D]:
+    """One loop function's curves and margins on ``mag`` and ``phase`` (see
+    :func:`bode_margins`); returns the legend handles, one per loop."""
+    handles, marks = [], []
+    for m, colour in zip(rows, _LOOP_COLOURS * len(rows), strict=False):
+        w, db, deg = _axis_response(m)
+        (line,) = mag.semilogx(w, db, color=colour, lw=1.2, label=_loop_name(m.label))
+        phase.semilogx(w, deg, color=colour, lw=1.2)
+        handles.append(line)
+        if np.isfinite(m.gain_margin) and np.isfinite(m.phase_crossover):
+            wpc = m.phase_crossover
+            marks.append(wpc)
+            for ax in (mag, phase):
+                ax.axvline(wpc, color=colour, lw=0.8, ls="--")
+            mag.plot([wpc, wpc], [-m.gain_margin_db, 0.0], color=colour, lw=2.2,
+                     gid="gain_margin")  # fmt: skip
+        if np.isfinite(m.phase_margin) and np.isfinite(m.gain_crossover):
+            wgc = m.gain_crossover
+            marks.append(wgc)
+            at = float(np.interp(np.log(wgc), np.log(w), deg))
+            base = 180.0 + 360.0 * np.round((at - m.phase_margin - 180.0) / 360.0)
+            for ax in (mag, phase):
+                ax.axvline(wgc, color=colour, lw=0.8, ls="--")
+            phase.axhline(base, color="0.35", lw=0.8)
+            phase.plot([wgc, wgc], [base, base + m.phase_margin], color=colour, lw=2.2,
+                       gid="phase_margin")  # fmt: skip
+    mag.axhline(0.0, color="0.35", lw=0.8)
+    if marks:
+        low, high = min(marks), max(marks)
+        mag.set_xlim(low / 10**_BODE_DECADES, high * 10**_BODE_DECADES)
+    _view(mag, phase)
+    mag.set_ylabel("magnitude [dB]")
+    phase.set_ylabel("phase [deg]")
+    for ax in (mag, phase):
+        ax.grid(True, which="major", alpha=0.3)
+    phase.yaxis.set_major_locator(MultipleLocator(90.0))
+    return handles
+
+
+def _view(mag: Axes, phase: Axes) -> None:
+    """The y ranges of the curves inside the x range (plus the reference lines), padded."""
+    low, high = mag.get_xlim()
+    for ax, refs in ((mag, [0.0]), (phase, [])):
+        values = list(refs)
+        for line in ax.get_lines():
+            x, y = (np.asarray(v, dtype=float) for v in line.get_data())
+            if line.get_transform() is ax.transData and x.size > 2:
+                values += y[(x >= low) & (x <= high) & np.isfinite(y)].tolist()
+        lo, hi = min(values), max(values)
+        pad = 0.06 * (hi - lo or 1.0)
+        ax.set_ylim(lo - pad, hi + pad)
+
+
 def nyquist_panels(margins: Sequence[Margins], loop_label: str = "") -> Figure:
     """:func:`nyquist` of each loop on one scale, in a grid of panels.
 
@@ -573,6 +723,16 @@ def loop_figures(analysis: LoopAnalysis) -> dict[str, Figure]:
         "loop_singular_values": singular_values(analysis.responses),
         "loop_inertia_ratio": inertia_ratio_curve(analysis.curve),
         "loop_admissible_scale": inertia_scale(analysis.scale["proposed"]),
+        "loop_bode_margins": bode_margins(
+            {
+                f"{_label('proposed')}, L (τ_r frozen)": analysis.loop_rows("proposed L"),
+                **{
+                    f"{_label(o.name)}, L_full": analysis.loop_rows(f"{o.name} L_full")
+                    for o in analysis.loop.observers
+                },
+            },
+            title=f"Loop functions at the plant input, {analysis.loop.label}",
+        ),
     }
     if analysis.time_responses is not None:
         figures["loop_time_error"] = time_error(*analysis.time_responses.values())
@@ -581,6 +741,7 @@ def loop_figures(analysis: LoopAnalysis) -> dict[str, Figure]:
 
 __all__ = [
     "bode_error",
+    "bode_margins",
     "bode_q",
     "inertia_ratio_curve",
     "inertia_scale",

@@ -134,6 +134,13 @@ def frequency_section(scenario: Scenario, context: dict[str, Any]) -> SectionOut
             "tolerates that factor of gain reduction, i.e. a larger actual inertia); the verdict "
             "is from the poles of the loop each row closes",
         ),
+        Image(
+            "figures/loop_bode_margins.png",
+            "Bode plots of the loop functions in the table (the coupled loop's rows; magnitude "
+            "in dB, phase in degrees, python-control's bode_plot conventions) with the gain "
+            "margin (segment to 0 dB at the phase crossover) and the phase margin (segment "
+            "from -180 deg at the gain crossover) marked",
+        ),
         Image("figures/loop_nyquist.png", "Nyquist plot of the loop at the plant input"),
         Table(
             (
