@@ -96,7 +96,9 @@ def report_summary(
     blocks: tuple[Block, ...] = (
         Paragraph(
             "Each verdict below is the one its section computes (the same values, also in "
-            "`results.json` under `summary`); the last column links to the evidence."
+            "`results.json` under `summary`); the last column links to the evidence. The "
+            "steady-state error is max |qd - q| over the second half of the nonlinear run, the "
+            "largest over the joints."
         ),
         Table(("question", "verdict", "evidence"), rows, caption="Summary"),
     )
@@ -228,7 +230,7 @@ def _steady_state(scenario: Scenario, data: dict[str, Any] | None) -> list[Summa
     return [
         SummaryLine(
             f"steady_state.{name}",
-            f"Steady-state error (max |qd - q|, second half), {label}",
+            f"Steady-state error, {label}",
             f"{opt(data[name]['ss_max_error'])} rad"
             if data[name]["ss_max_error"] is not None
             else f"**{data[name]['run']}**",
