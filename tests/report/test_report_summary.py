@@ -134,7 +134,7 @@ def test_summary_text_agrees_with_the_sections_text(report) -> None:
     labels = {row[0]: row for row in _summary_rows(md)}
     for o in results["frequency_domain"]["verdict"]:
         verdict = lines[f"loop_stable.{o}"]["verdict"]
-        said = verdict.split(";")[0]  # "stable (largest pole real part -4.998 1/s)"
+        said = verdict.split(";")[0].removesuffix(")")  # "stable (largest ... -4.998 1/s"
         label = lines[f"loop_stable.{o}"]["question"].removeprefix("Continuous coupled loop, ")
         assert f"With {label}: the coupled linear loop is {said}" in loop
         assert label in labels[lines[f"loop_stable.{o}"]["question"]][0]

@@ -799,8 +799,8 @@ def robust_analysis(
         if not verification.holds and refine:
             deadline = None if time_limit is None else searched_from + time_limit
             searched, search, P, verification, refinement = _refine(
-                uncertainty, dense_set, search, verification, alpha_t, mu_f, reserve, deadline,
-                progress,
+                uncertainty, dense_set, search, P, verification, alpha_t, mu_f, reserve,
+                deadline, progress,
             )  # fmt: skip
             uncertainty = searched
         if verification is not None and _sampled_arm(dense_set):
@@ -823,6 +823,7 @@ def _refine(
     searched: UncertaintySet,
     dense: UncertaintySet,
     search: CommonLyapunovResult,
+    P: np.ndarray | None,
     verification: Verification,
     alpha: tuple[float, ...],
     mu: float,
@@ -831,12 +832,14 @@ def _refine(
     progress: Callable[[SearchProgress], None] | None,
 ) -> tuple[UncertaintySet, CommonLyapunovResult, np.ndarray | None, Verification | None,
            Refinement]:  # fmt: skip
-    """:class:`Refinement`: add the dense samples the ``P`` violates, search again, repeat."""
+    """:class:`Refinement`: add the dense samples the ``P`` violates, search again, repeat.
+
+    ``P`` is the certificate ``verification`` checked; a deadline already passed returns both
+    as they are (no round run)."""
     start = time.perf_counter()
     batch = max(8, searched.n_samples // 4)
     added: list[int] = []
     violations = [int(np.count_nonzero(verification.lmi > 0))]
-    P: np.ndarray | None = None
     extended, rounds, stopped = searched, 0, "rounds"
     while rounds < REFINE_ROUNDS:
         if deadline is not None and time.perf_counter() >= deadline:
