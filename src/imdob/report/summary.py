@@ -10,7 +10,7 @@ section key and the values it quotes.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any
 
 from imdob.digital.controller import CT
@@ -53,13 +53,7 @@ class SummaryLine:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready: every field."""
-        return {
-            "key": self.key,
-            "question": self.question,
-            "verdict": self.verdict,
-            "section": self.section,
-            "values": dict(self.values),
-        }
+        return asdict(self)
 
 
 def report_summary(
@@ -105,6 +99,11 @@ def report_summary(
     return blocks, lines
 
 
+def _pick(data: dict[str, Any], *keys: str) -> dict[str, Any]:
+    """The values of ``keys`` in a section's data, as it stored them."""
+    return {key: data[key] for key in keys}
+
+
 def _poles(data: dict[str, Any] | None) -> list[SummaryLine]:
     if data is None:
         return []
@@ -145,11 +144,8 @@ def _loop(scenario: Scenario, data: dict[str, Any] | None) -> list[SummaryLine]:
                 f"{state} (largest pole real part {fmt(verdict['max_real_pole'])} 1/s); {reach}",
                 "frequency_domain",
                 {
-                    "stable": verdict["stable"],
-                    "max_real_pole": verdict["max_real_pole"],
-                    "admissible": scale["admissible"],
-                    "inadmissible": scale["inadmissible"],
-                    "actual_stable": scale["actual_stable"],
+                    **_pick(verdict, "stable", "max_real_pole"),
+                    **_pick(scale, "admissible", "inadmissible", "actual_stable"),
                 },
             )
         )
@@ -182,12 +178,7 @@ def _condition_15(data: dict[str, Any] | None) -> list[SummaryLine]:
                 f"Condition (15), {name} set",
                 verdict,
                 "robustness",
-                {
-                    "outcome": outcome,
-                    "verified": r["verified"],
-                    "hurwitz": r["hurwitz"],
-                    "status": r["status"],
-                },
+                {"outcome": outcome, **_pick(r, "verified", "hurwitz", "status")},
             )
         )
     return lines
@@ -213,12 +204,7 @@ def _digital(data: dict[str, Any] | None) -> list[SummaryLine]:
             f"{fmt(sigma)}",
             f"{state}; {which}",
             "digital",
-            {
-                "sample_rate": rate,
-                "stable": a["stable"],
-                "sample_period_limit": limit,
-                "sigma_min": smallest,
-            },
+            _pick(a, "sample_rate", "stable", "sample_period_limit", "sigma_min"),
         )
     ]
 
@@ -235,7 +221,7 @@ def _steady_state(scenario: Scenario, data: dict[str, Any] | None) -> list[Summa
             if data[name]["ss_max_error"] is not None
             else f"**{data[name]['run']}**",
             "observers",
-            {"ss_max_error": data[name]["ss_max_error"], "run": data[name]["run"]},
+            _pick(data[name], "ss_max_error", "run"),
         )
         for name, label in labels
     ]
