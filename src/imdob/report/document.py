@@ -19,8 +19,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-_INLINE = re.compile(r"(\*\*[^*]+\*\*|`[^`]+`|\[[^\]]+\]\(#[^)]+\))")
-_LINK = re.compile(r"\[([^\]]+)\]\(#([^)]+)\)")
+#: A link's target: a heading's text (parentheses in it one deep).
+_TARGET = r"(?:[^()]|\([^()]*\))+"
+_INLINE = re.compile(rf"(\*\*[^*]+\*\*|`[^`]+`|\[[^\]]+\]\(#{_TARGET}\))")
+_LINK = re.compile(rf"\[([^\]]+)\]\(#({_TARGET})\)")
 
 
 @dataclass(frozen=True)
@@ -241,7 +243,9 @@ def _html_table(t: Table, links: dict[str, str]) -> str:
     """A table in a horizontal-scroll wrapper; all-numeric columns are right-aligned, and
     columns with long text keep a minimum width, so a narrow screen scrolls the table instead
     of folding such a column one word per line."""
-    columns = [[r[i].strip() for r in t.rows if i < len(r)] for i in range(len(t.header))]
+    columns = [  # the text as shown: a link counts by its label
+        [_LINK.sub(r"\1", r[i]).strip() for r in t.rows if i < len(r)] for i in range(len(t.header))
+    ]
     classes = []
     for head, cells in zip(t.header, columns, strict=True):
         numeric = any(_NUMERIC.fullmatch(c) for c in cells) and all(

@@ -94,7 +94,7 @@ def report_summary(
             "steady-state error is max |qd - q| over the second half of the nonlinear run, the "
             "largest over the joints."
         ),
-        Table(("question", "verdict", "evidence"), rows, caption="Summary"),
+        Table(("question", "verdict", "evidence"), rows),
     )
     return blocks, lines
 
