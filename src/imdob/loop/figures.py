@@ -601,14 +601,18 @@ def inertia_scale(scale: InertiaScale, ax: Axes | None = None) -> Figure:
     fig, ax = _axes(ax, (7.0, 3.8))
     s, v = (np.array(x) for x in zip(*scale.tested, strict=True))
     ax.plot(s[v < 0], v[v < 0], "o", color="C0", ms=4, label="all poles in Re < 0")
-    ax.plot(s[v >= 0], v[v >= 0], "x", color="C3", ms=6, label="a pole in Re ≥ 0")
+    if np.any(v >= 0):
+        ax.plot(s[v >= 0], v[v >= 0], "x", color="C3", ms=6, label="a pole in Re ≥ 0")
     _symlog_decades(ax, v)
     ax.axhline(0.0, color="0.4", lw=0.8)
     ax.axvline(1.0, color="0.6", lw=0.8, ls=":", label="actual arm (s = 1)")
     if scale.admissible is not None:
-        ax.axvline(
-            scale.admissible, color="C0", lw=0.9, label=f"admissible s = {scale.admissible:.4g}"
+        label = (
+            f"admissible s < {scale.admissible:.4g}"
+            if scale.inadmissible is not None
+            else f"every tested s stable (up to {scale.s_max:.4g})"
         )
+        ax.axvline(scale.admissible, color="C0", lw=0.9, label=label)
     ax.set_xlabel("scale s of the inertia error (0 = nominal, 1 = actual arm)")
     ax.set_ylabel("max Re of the closed-loop poles [1/s]")
     ax.set_title(f"Coupled linear loop with the {_label(scale.observer)} observer along M_s")
