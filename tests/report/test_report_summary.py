@@ -17,6 +17,8 @@ from typing import Any
 
 import pytest
 from figure_checks import figure_problems
+from matplotlib.figure import Figure
+from matplotlib.text import Text
 
 from imdob.report.build import ReportResult, build_report
 from imdob.scenario.model import load_scenario, robot_scenario
@@ -194,9 +196,31 @@ def test_paper_summary_says_what_the_issue_found(paper) -> None:
     assert lines["condition_15.configuration"]["values"]["outcome"] == "found"
 
 
+def _cut_texts(fig: Figure) -> list[str]:
+    """Texts drawn partly outside the figure (a title too long for it: the ur5 report's
+    singular-value title lost its end). Call after :func:`figure_problems`, which draws."""
+    renderer = fig.canvas.get_renderer()  # type: ignore[attr-defined]
+    inside = fig.bbox.padded(1.0)  # a pixel of anti-aliasing at the edge
+    texts: list[Text] = [*fig.texts, *(t for leg in fig.legends for t in leg.get_texts())]
+    for ax in fig.axes:  # titles, axis labels, notes, legend entries (not tick labels: those
+        # of ticks outside the view are placed outside and never drawn)
+        texts += [ax.title, ax._left_title, ax._right_title, ax.xaxis.label, ax.yaxis.label]
+        texts += [*ax.texts, *(ax.get_legend().get_texts() if ax.get_legend() else [])]
+    if fig._suptitle is not None:
+        texts.append(fig._suptitle)
+    cut = []
+    for t in texts:
+        if not t.get_visible() or not t.get_text().strip():
+            continue
+        box = t.get_window_extent(renderer)
+        if not (inside.contains(box.x0, box.y0) and inside.contains(box.x1, box.y1)):
+            cut.append(f"text {t.get_text()!r} runs outside the figure")
+    return cut
+
+
 def test_every_figure_reads(report) -> None:
     result, _, _, _ = report
     saved = {p.stem for p in (result.out_dir / "figures").glob("*.png")}
     assert saved == set(result.figures)  # every figure of the report is checked
-    problems = {name: figure_problems(fig) for name, fig in result.figures.items()}
+    problems = {n: figure_problems(fig) + _cut_texts(fig) for n, fig in result.figures.items()}
     assert not {name: p for name, p in problems.items() if p}

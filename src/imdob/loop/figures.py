@@ -248,7 +248,7 @@ def singular_values(r: FrequencyResponses) -> Figure:
                 )
         ax.set_ylabel(f"singular values\nof {label}")
         _tidy_log(ax)
-    axes[0].set_title(f"MIMO singular values, {r.label}")
+    axes[0].set_title(_wrap(f"MIMO singular values, {r.label}", 60))  # a long q* wraps
     axes[-1].set_xlabel("frequency ω [rad/s]")
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncols=2, frameon=False, fontsize=8.5)
