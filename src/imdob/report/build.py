@@ -3,7 +3,8 @@
 
 Each stage calls one capability's public function, keeps its result object, and turns it
 into document blocks (:mod:`imdob.report.document`), JSON data and figures; nothing is recomputed
-for presentation.
+for presentation. The summary at the top (:mod:`imdob.report.summary`) is made last, from the
+sections' JSON data, and placed before section 1.
 
 Writing never loses a user's file. The report replaces only a folder it wrote itself: the
 target must be new, empty, or a folder an earlier report wrote, marked by the file
