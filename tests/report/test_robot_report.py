@@ -4,7 +4,6 @@ for the robot (joints, no paper comparison, robustness as a sampled check), in t
 from __future__ import annotations
 
 import json
-import time
 from pathlib import Path
 
 import pytest
@@ -21,7 +20,7 @@ PAYLOAD = "[[plant.actual.payload]]\nmass = 1.0\ncom = [0.0, 0.0, 0.05]\n"
 
 
 @pytest.fixture(scope="module")
-def report(tmp_path_factory) -> tuple[Path, float]:
+def report(tmp_path_factory) -> Path:
     """The report of a 1 s Panda scenario whose actual arm carries 1 kg on the flange."""
     folder = tmp_path_factory.mktemp("report")
     scenario = robot_scenario_file(
@@ -31,15 +30,14 @@ def report(tmp_path_factory) -> tuple[Path, float]:
             "\n# Reference per joint", PAYLOAD + "\n# Reference per joint", 1
         ),
     )
-    start = time.perf_counter()
     assert (
         main(["report", "--scenario", str(scenario), "--out", str(folder / "out"), "--quiet"]) == 0
     )
-    return folder / "out", time.perf_counter() - start
+    return folder / "out"  # its time is the benchmark's (section robot), not a test
 
 
 def test_report_sections_for_a_robot(report, capsys) -> None:
-    out, seconds = report
+    out = report
     capsys.readouterr()
     text = (out / "report.md").read_text()
     assert "Arm `panda` from `panda`: 7 joints" in text
@@ -74,4 +72,3 @@ def test_report_sections_for_a_robot(report, capsys) -> None:
     assert {"time_error.png", "time_diff_nominal.png", "time_torque.png", "loop_nyquist.png"} <= {
         p.name for p in (out / "figures").iterdir()
     }
-    assert seconds < 60  # measured 30-40 s on 2 shared cores (section 4: the P_psi search)
