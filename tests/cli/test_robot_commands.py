@@ -1,7 +1,7 @@
 """Issue 10's "done when": ``imdob poles|loop|lmi|simulate|digital`` run on the UR5 and on a
 user's URDF (the 3-link planar arm of tests/data), each answering for that arm (its number of
 joints) with the verdicts the method predicts; ``report`` on a URDF arm is
-tests/test_robot_report.py."""
+tests/report/test_robot_report.py."""
 
 from __future__ import annotations
 

@@ -476,7 +476,7 @@ def _inverse_2x2(m: np.ndarray) -> np.ndarray:
 #: or None for computed torque)`` -> a loop class with :class:`FusedClosedLoop`'s signature,
 #: used when the controller's model is of the plant's type too; every other pair runs on
 #: :class:`~imdob.simulation.generic_loop.GenericClosedLoop`. Each entry is tested against
-#: the generic loop (``tests/test_generic_loop.py``).
+#: the generic loop (``tests/simulation/test_generic_loop.py``).
 FAST_PATHS: Mapping[tuple[type, str | None], type[FusedClosedLoop]] = MappingProxyType(
     {
         (TwoLinkArm, None): FusedClosedLoop,
