@@ -93,6 +93,7 @@ def test_an_interrupted_campaign_resumes_where_it_stopped(tmp_path, cluster, ref
     assert without_timings((out / RESULTS).read_text()) == reference
 
 
+@pytest.mark.slow  # a campaign and two reports of it: about 15 s
 def test_command_line_on_a_running_scheduler(tmp_path, cluster, capsys, reference):
     path = write_campaign(tmp_path, MEDIUM)
     out = tmp_path / "out"

@@ -53,6 +53,7 @@ def test_loop_robot_panda(capsys) -> None:
     assert any("no inertia error" in note for note in data["notes"])  # the template: M = M-bar
 
 
+@pytest.mark.slow  # the 3-link loop with its figures: about 12 s
 def test_loop_three_link_scenario_and_figures(capsys, three_link: Path, tmp_path) -> None:
     out = tmp_path / "loop"
     data = cli_json(capsys, "loop", "--scenario", str(three_link), "--out", str(out))
