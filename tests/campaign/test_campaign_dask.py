@@ -40,7 +40,13 @@ def cluster():
 def reference(cluster, tmp_path_factory) -> list[list[str]]:
     """The table of one uninterrupted run of MEDIUM."""
     folder = tmp_path_factory.mktemp("reference")
-    result = _run(load_campaign(write_campaign(folder, MEDIUM)), folder / "out", cluster)
+    campaign = load_campaign(write_campaign(folder, MEDIUM))
+    state = inspect_folder(
+        folder / "out", campaign.fingerprint, runner.columns(campaign), resume=False
+    )
+    # batches of about 60 s at the mean case time: cases of 0.06-0.7 s (the wall time of a
+    # loaded machine) are batched whatever the load
+    result = execute.run_campaign(campaign, state, cluster, task_seconds=60.0)
     assert result.complete and result.ran == 24 and result.status_counts == {"ok": 24}
     assert result.tasks < 24  # short cases are batched
     return without_timings((folder / "out" / RESULTS).read_text())
