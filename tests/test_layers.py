@@ -2,8 +2,8 @@
 
 The layers, bottom to top (a module may import its own layer's modules and any lower layer's)::
 
-    0  helpers      imdob.errors, imdob._io, imdob._json, imdob._registry, imdob._style,
-                    imdob._version
+    0  helpers      imdob.errors, imdob._display, imdob._io, imdob._json, imdob._registry,
+                    imdob._style, imdob._version
     1  models       imdob.observer, imdob.plant
     2  scenario     imdob.scenario
     3  exact        imdob.exact
@@ -32,6 +32,7 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "imdob"
 
 LAYERS: dict[str, int] = {
     "imdob.errors": 0,
+    "imdob._display": 0,
     "imdob._io": 0,
     "imdob._json": 0,
     "imdob._registry": 0,

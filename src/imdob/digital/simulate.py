@@ -59,6 +59,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from imdob._display import Display
 from imdob.digital import figures
 from imdob.digital.controller import (
     CT,
@@ -105,7 +106,7 @@ DIVERGENCE_FACTOR = 100.0
 LEGACY_KEYS: dict[str, tuple[str, str]] = {"sigma": ("proposed", "sigma"), "chen_c": ("chen", "c")}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class DigitalRun(RunStatus):
     """One sampled-data run. Arrays are ``(n, K)`` (joint, sample) on ``t_k = k Ts``.
 
@@ -194,6 +195,14 @@ class DigitalRun(RunStatus):
             "path": self.path,
             "wall_seconds": self.wall_seconds,
         }
+
+    #: The ``(n, K)`` arrays of :meth:`to_pandas`: the continuous run's and ``u``, the torque
+    #: applied over each sample interval.
+    TRAJECTORIES = ("q", "dq", "qd", "e", "tau", "u", "tau_d")
+
+    def _display(self) -> Display:
+        rate = f"{self.settings.sample_rate:g} Hz, {self.settings.method}"
+        return f"{self.controller} sampled-data run at {rate}", self._run_rows()
 
     def plot(self, kind: str = "error", *, ax: Axes | None = None) -> Figure:
         """:func:`imdob.digital.figures.plot_run`: tracking error or applied torque."""

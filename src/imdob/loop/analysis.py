@@ -36,6 +36,7 @@ import control
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from imdob._display import Display, Displayed, data_frame
 from imdob._json import finite_or_none
 from imdob.errors import InputError, require_positive
 from imdob.loop import figures
@@ -68,6 +69,7 @@ from imdob.observer.internal_model import InternalModelObserver
 from imdob.scenario.resolution import check_resolution
 
 if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
     from matplotlib.figure import Figure
 
     from imdob.scenario.model import Scenario
@@ -107,8 +109,8 @@ def default_omega(observer: InternalModelObserver, points: int = 600) -> np.ndar
     return grid[~np.isin(grid, w)]
 
 
-@dataclass(frozen=True, eq=False)
-class FrequencyResponses:
+@dataclass(frozen=True, eq=False, repr=False)
+class FrequencyResponses(Displayed):
     """Every map of :data:`imdob.loop.linear.MAPS` for each observer on one grid (structured).
 
     Attributes
@@ -201,6 +203,40 @@ class FrequencyResponses:
             },
         }
 
+    def to_pandas(self) -> pd.DataFrame:
+        """Every map on the grid as one complex column per entry: index ``omega`` [rad/s],
+        columns ``(observer, map, output, input)`` (1-based joints; ``observer`` is ``ct``
+        for :attr:`computed_torque`, whose map is ``e/tau_d``).
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed.
+        """
+        maps = {**self.data, "ct": {"e/tau_d": self.computed_torque}}
+        columns = {
+            (obs, name, i + 1, j + 1): values[:, i, j]
+            for obs, by_name in maps.items()
+            for name, values in by_name.items()
+            for i in range(self.n)
+            for j in range(self.n)
+        }
+        return data_frame(columns, self.omega, "omega [rad/s]", ("observer", "map", "out", "in"))
+
+    def _display(self) -> Display:
+        return f"frequency responses of {self.label}", [
+            ("observers", tuple(self.data)),
+            (
+                "grid",
+                f"{self.omega.size} points, {self.omega[0]:.3g} to {self.omega[-1]:.3g} rad/s",
+            ),
+            ("maps", tuple(next(iter(self.data.values()), {}))),
+        ]
+
 
 @dataclass(frozen=True, eq=False)
 class JointInertia:
@@ -243,8 +279,8 @@ class JointInertia:
         }
 
 
-@dataclass(frozen=True, eq=False)
-class LoopAnalysis:
+@dataclass(frozen=True, eq=False, repr=False)
+class LoopAnalysis(Displayed):
     """Everything :func:`loop_analysis` computed; :meth:`plot` draws, :meth:`to_dict` saves.
 
     Attributes
@@ -408,6 +444,24 @@ class LoopAnalysis:
             "notes": list(self.notes),
             "seconds": self.seconds,
         }
+
+    def to_pandas(self) -> pd.DataFrame:
+        """The frequency responses of every map: :meth:`FrequencyResponses.to_pandas`."""
+        return self.responses.to_pandas()
+
+    def _display(self) -> Display:
+        verdict = ", ".join(
+            f"{obs} {'stable' if p.stable else 'UNSTABLE'}" for obs, p in self.poles.items()
+        )
+        return f"{self.mode} loop of {self.scenario_name}, {self.loop.label}", [
+            ("verdict (closed-loop poles)", verdict),
+            ("max Re pole [1/s]", self.closed_loop_max_real),
+            ("admissible inertia scale", {k: r.admissible for k, r in self.scale.items()}),
+            ("gain margin (proposed L)", f"{self.gain_margin:.4g}"),
+            ("phase margin (proposed L) [deg]", self.phase_margin),
+            ("inertia ratio limit (per joint)", self.inertia_ratio_limit),
+            ("seconds", self.seconds),
+        ]
 
     def systems(self) -> dict[str, Any]:
         """The python-control models behind the numbers, by name.

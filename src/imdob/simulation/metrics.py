@@ -12,25 +12,34 @@ torque limit.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
+from imdob._display import Display, Displayed, data_frame, per_joint
 from imdob.errors import InputError, SimulationError
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 #: ``status`` -> outcome (SciPy's convention: 0 finished, negative failed).
 STATUSES: dict[int, str] = {0: "finished", -1: "failed", -2: "diverged", -3: "stopped"}
 FINISHED, FAILED, DIVERGED, STOPPED = 0, -1, -2, -3
 
 
-class RunStatus:
-    """``success``, ``outcome``, ``summary`` and :meth:`raise_for_status` of a run with the
-    attributes ``controller``, ``status``, ``message`` and ``t_failure``."""
+class RunStatus(Displayed):
+    """``success``, ``outcome``, ``summary``, :meth:`raise_for_status`, :meth:`to_pandas` and
+    the short repr of a run with the attributes ``controller``, ``status``, ``message``,
+    ``t_failure``, the sample times ``t`` and the ``(n, K)`` arrays of :attr:`TRAJECTORIES`."""
 
     controller: str
     status: int
     message: str
     t_failure: float | None
+    t: np.ndarray
+
+    #: The ``(n, K)`` arrays of :meth:`to_pandas`, in column order.
+    TRAJECTORIES: ClassVar[tuple[str, ...]] = ("q", "dq", "qd", "e", "tau", "tau_d")
 
     @property
     def success(self) -> bool:
@@ -64,6 +73,41 @@ class RunStatus:
             assert self.t_failure is not None
             raise SimulationError(self.t_failure, f"the {self.controller} run {self.message}")
         return self
+
+    def metrics(self) -> TrackingMetrics:
+        """The tracking metrics of the finished run (each kind of run computes its own)."""
+        raise NotImplementedError
+
+    def to_pandas(self) -> pd.DataFrame:
+        """The trajectories: index ``t`` [s], one column per array of :attr:`TRAJECTORIES`
+        and joint (``q1``, ``q2``, ..., the names of the trajectory CSV).
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed.
+        """
+        arrays = {name: getattr(self, name) for name in self.TRAJECTORIES}
+        return data_frame(per_joint(arrays), self.t, "t [s]")
+
+    def _run_rows(self) -> list[tuple[str, Any]]:
+        """The rows of the short repr: outcome first, then the metrics of a finished run."""
+        rows: list[tuple[str, Any]] = [("outcome", self.summary)]
+        if self.success:
+            m = self.metrics()
+            rows += [
+                ("ss max |e| [rad]", m.ss_max_error),
+                ("rms e [rad]", m.rms_error),
+                ("peak |tau| [N m]", m.peak_torque),
+            ]
+        return [*rows, ("samples", self.t.size)]
+
+    def _display(self) -> Display:
+        return f"{self.controller} run", self._run_rows()
 
 
 @dataclass(frozen=True)

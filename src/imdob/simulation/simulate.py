@@ -91,6 +91,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from imdob._display import Display
 from imdob._io import write_text_atomic
 from imdob.controllers import CONTROLLERS, Run
 from imdob.errors import InputError, require_positive
@@ -190,7 +191,7 @@ class TorqueUse:
         }
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class SimulationResult(RunStatus):
     """One closed-loop run sampled on the scenario grid. Arrays are ``(n, K)`` (joint, sample).
 
@@ -355,6 +356,10 @@ class SimulationResult(RunStatus):
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         return write_text_atomic(path, self.trajectory_csv())
+
+    def _display(self) -> Display:
+        sigma = "" if self.sigma is None else f", sigma = {self.sigma:g}"
+        return f"{self.controller} run of {self.scenario.name}{sigma}", self._run_rows()
 
     def plot(
         self, kind: str = "angles", *, ax: Axes | None = None, labels: Sequence[str] | None = None

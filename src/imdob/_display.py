@@ -1,0 +1,166 @@
+"""How results show in a terminal and a notebook: a short repr, an HTML table, pandas tables.
+
+A result class derives from :class:`Displayed` (and its dataclass decorator says
+``repr=False``, so that the generated field-by-field repr, 900 000 characters for a loop
+analysis, does not replace this one) and defines :meth:`Displayed._display`: a title (what
+the result is) and its rows ``(label, value)``, the verdict first. Then ``repr(result)`` is a
+few lines and a notebook shows a small HTML table with the verdict in bold.
+
+Time and frequency data leave as :class:`pandas.DataFrame` through :func:`data_frame` (pandas
+is optional: it is imported there, and its absence is a one-line :class:`ImportError`);
+:func:`per_joint` names the rows of ``(n, K)`` arrays as the trajectory CSV does (``q1``,
+``q2``, ...).
+
+Examples
+--------
+>>> class Answer(Displayed):
+...     def _display(self):
+...         return "the question", [("verdict", "42"), ("seconds", 7.5e6)]
+>>> print(repr(Answer()))
+<Answer: the question>
+  verdict: 42
+  seconds: 7.5e+06
+"""
+
+from __future__ import annotations
+
+import html
+import numbers
+from collections.abc import Hashable, Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+#: ``(title, rows)`` of :meth:`Displayed._display`; the first row is the verdict.
+Display = tuple[str, Sequence[tuple[str, Any]]]
+
+#: Rows shown at most, and the width of a shown value (characters).
+MAX_ROWS = 10
+WIDTH = 88
+
+
+class Displayed:
+    """A short :func:`repr` and a notebook HTML table from :meth:`_display`."""
+
+    def _display(self) -> Display:
+        """``(title, rows)``: what the result is, then ``(label, value)`` rows, verdict first."""
+        raise NotImplementedError
+
+    def __repr__(self) -> str:
+        title, rows = self._display()
+        lines = [f"<{type(self).__name__}: {shorten(title)}>"]
+        lines += [f"  {label}: {text(value)}" for label, value in rows[:MAX_ROWS]]
+        if len(rows) > MAX_ROWS:
+            lines.append(f"  ... {len(rows) - MAX_ROWS} more (to_dict() has everything)")
+        return "\n".join(lines)
+
+    def _repr_html_(self) -> str:
+        title, rows = self._display()
+        cells = []
+        for k, (label, value) in enumerate(rows[:MAX_ROWS]):
+            shown = html.escape(text(value))
+            cells.append(
+                f'<tr><th style="text-align:left">{html.escape(label)}</th>'
+                f'<td style="text-align:left">{f"<b>{shown}</b>" if k == 0 else shown}</td></tr>'
+            )
+        caption = f"<b>{html.escape(type(self).__name__)}</b>: {html.escape(shorten(title))}"
+        return (
+            f'<table><caption style="text-align:left">{caption}</caption>'
+            + "".join(cells)
+            + "</table>"
+        )
+
+
+def shorten(value: str, width: int = WIDTH) -> str:
+    """``value`` on one line, cut to ``width`` characters (``...`` marks a cut)."""
+    value = " ".join(value.split())
+    return value if len(value) <= width else value[: width - 3] + "..."
+
+
+def text(value: Any) -> str:
+    """A value as one short line: numbers to 4 significant digits, ``yes``/``no``, ``-`` for
+    ``None``, sequences and mappings element by element, arrays by shape past 6 entries.
+
+    Examples
+    --------
+    >>> text({"proposed": True, "chen": None}), text((0.0123456, 2)), text(np.zeros((2, 50)))
+    ('proposed yes, chen -', '(0.01235, 2)', 'array of shape (2, 50)')
+    """
+    if value is None:
+        out = "-"
+    elif isinstance(value, str):
+        out = value
+    elif isinstance(value, bool | np.bool_):
+        out = "yes" if value else "no"
+    elif isinstance(value, numbers.Integral):
+        out = str(int(value))
+    elif isinstance(value, numbers.Real):
+        out = f"{float(value):.4g}"
+    elif isinstance(value, numbers.Complex):
+        out = f"{complex(value):.4g}"
+    elif isinstance(value, np.ndarray) and value.size > 6:
+        out = f"array of shape {value.shape}"
+    elif isinstance(value, np.ndarray):
+        out = text(tuple(value.tolist()))
+    elif isinstance(value, Mapping):
+        out = ", ".join(f"{k} {text(v)}" for k, v in value.items())
+    elif isinstance(value, list | tuple):
+        out = "(" + ", ".join(text(v) for v in value) + ")"
+    else:
+        out = str(value)
+    return shorten(out)
+
+
+def per_joint(arrays: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """Columns ``{name}{i + 1}`` from the rows of ``(n, K)`` arrays, in the given order.
+
+    Examples
+    --------
+    >>> list(per_joint({"q": np.zeros((2, 3)), "e": np.ones((2, 3))}))
+    ['q1', 'q2', 'e1', 'e2']
+    """
+    return {f"{name}{i + 1}": row for name, array in arrays.items() for i, row in enumerate(array)}
+
+
+def data_frame(
+    columns: Mapping[Hashable, Any],
+    index: Any,
+    index_name: str,
+    column_names: Sequence[str] | None = None,
+) -> pd.DataFrame:
+    """A :class:`pandas.DataFrame` of ``columns`` on ``index`` (pandas imported here).
+
+    Parameters
+    ----------
+    columns : mapping
+        Column label -> values (tuples as labels make a :class:`pandas.MultiIndex`).
+    index : array_like
+        The rows (time [s] or frequency [rad/s]).
+    index_name : str
+        The name of the index, with its unit.
+    column_names : sequence of str, optional
+        The names of the column levels.
+
+    Returns
+    -------
+    pandas.DataFrame
+
+    Raises
+    ------
+    ImportError
+        pandas is not installed (one line: how to install it).
+    """
+    try:
+        import pandas as pd
+    except ImportError as error:  # an optional dependency: say how to get it
+        raise ImportError("to_pandas needs pandas: pip install pandas") from error
+    frame = pd.DataFrame(
+        {key: np.asarray(value) for key, value in columns.items()},
+        index=pd.Index(np.asarray(index), name=index_name),
+    )
+    if column_names is not None:
+        frame.columns.names = list(column_names)
+    return frame
