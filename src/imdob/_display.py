@@ -37,9 +37,10 @@ if TYPE_CHECKING:
 #: ``(title, rows)`` of :meth:`Displayed._display`; the first row is the verdict.
 Display = tuple[str, Sequence[tuple[str, Any]]]
 
-#: Rows shown at most, and the width of a shown value (characters).
+#: Rows shown at most, and the width of a shown value and of the verdict (characters).
 MAX_ROWS = 10
 WIDTH = 88
+VERDICT_WIDTH = 200
 
 
 class Displayed:
@@ -52,7 +53,9 @@ class Displayed:
     def __repr__(self) -> str:
         title, rows = self._display()
         lines = [f"<{type(self).__name__}: {shorten(title)}>"]
-        lines += [f"  {label}: {text(value)}" for label, value in rows[:MAX_ROWS]]
+        lines += [
+            f"  {label}: {text(value, k)}" for k, (label, value) in enumerate(rows[:MAX_ROWS])
+        ]
         if len(rows) > MAX_ROWS:
             lines.append(f"  ... {len(rows) - MAX_ROWS} more (to_dict() has everything)")
         return "\n".join(lines)
@@ -61,7 +64,7 @@ class Displayed:
         title, rows = self._display()
         cells = []
         for k, (label, value) in enumerate(rows[:MAX_ROWS]):
-            shown = html.escape(text(value))
+            shown = html.escape(text(value, k))
             cells.append(
                 f'<tr><th style="text-align:left">{html.escape(label)}</th>'
                 f'<td style="text-align:left">{f"<b>{shown}</b>" if k == 0 else shown}</td></tr>'
@@ -80,9 +83,10 @@ def shorten(value: str, width: int = WIDTH) -> str:
     return value if len(value) <= width else value[: width - 3] + "..."
 
 
-def text(value: Any) -> str:
+def text(value: Any, row: int = 1) -> str:
     """A value as one short line: numbers to 4 significant digits, ``yes``/``no``, ``-`` for
-    ``None``, sequences and mappings element by element, arrays by shape past 6 entries.
+    ``None``, sequences and mappings element by element, arrays by shape past 6 entries (cut
+    to :data:`WIDTH` characters, :data:`VERDICT_WIDTH` for the verdict, ``row`` 0).
 
     Examples
     --------
@@ -111,7 +115,7 @@ def text(value: Any) -> str:
         out = "(" + ", ".join(text(v) for v in value) + ")"
     else:
         out = str(value)
-    return shorten(out)
+    return shorten(out, VERDICT_WIDTH if row == 0 else WIDTH)
 
 
 def per_joint(arrays: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
@@ -128,7 +132,7 @@ def per_joint(arrays: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
 def data_frame(
     columns: Mapping[Hashable, Any],
     index: Any,
-    index_name: str,
+    index_name: str | tuple[str, ...],
     column_names: Sequence[str] | None = None,
 ) -> pd.DataFrame:
     """A :class:`pandas.DataFrame` of ``columns`` on ``index`` (pandas imported here).
@@ -137,10 +141,11 @@ def data_frame(
     ----------
     columns : mapping
         Column label -> values (tuples as labels make a :class:`pandas.MultiIndex`).
-    index : array_like
-        The rows (time [s] or frequency [rad/s]).
-    index_name : str
-        The name of the index, with its unit.
+    index : array_like or sequence of array_like
+        The rows (time [s] or frequency [rad/s]); one array per level when ``index_name`` is
+        a tuple.
+    index_name : str or tuple of str
+        The name of the index, with its unit (a tuple: the names of its levels).
     column_names : sequence of str, optional
         The names of the column levels.
 
@@ -157,10 +162,11 @@ def data_frame(
         import pandas as pd
     except ImportError as error:  # an optional dependency: say how to get it
         raise ImportError("to_pandas needs pandas: pip install pandas") from error
-    frame = pd.DataFrame(
-        {key: np.asarray(value) for key, value in columns.items()},
-        index=pd.Index(np.asarray(index), name=index_name),
-    )
+    if isinstance(index_name, tuple):
+        rows = pd.MultiIndex.from_arrays([np.asarray(level) for level in index], names=index_name)
+    else:
+        rows = pd.Index(np.asarray(index), name=index_name)
+    frame = pd.DataFrame({key: np.asarray(value) for key, value in columns.items()}, index=rows)
     if column_names is not None:
         frame.columns.names = list(column_names)
     return frame

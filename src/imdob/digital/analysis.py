@@ -26,12 +26,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from imdob._display import Display, Displayed, data_frame
 from imdob.digital import figures
 from imdob.digital.controller import CT
 from imdob.digital.linear import (
@@ -50,6 +51,9 @@ from imdob.loop.linear import LinearLoop
 from imdob.observer import Observer
 from imdob.scenario.digital import DEFAULT_SAMPLE_RATE, DigitalSettings
 from imdob.scenario.model import Scenario
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 #: ``sigma`` grid of :func:`limit_curves` by default: 9 points, 1e-4 to 0.5.
 DEFAULT_SIGMAS: tuple[float, ...] = tuple(float(x) for x in np.geomspace(1e-4, 0.5, 9))
@@ -78,8 +82,8 @@ def scenario_settings(scenario: Scenario) -> tuple[DigitalSettings, tuple[str, .
     )
 
 
-@dataclass(frozen=True)
-class LimitCurves:
+@dataclass(frozen=True, repr=False)
+class LimitCurves(Displayed):
     """``sample_period_limit`` of the proposed loop over ``sigma``, per method and delay.
 
     Attributes
@@ -115,6 +119,33 @@ class LimitCurves:
             "chen_limit": self.limits.get("chen"),
             "limits": dict(self.limits),
         }
+
+    def to_pandas(self) -> pd.DataFrame:
+        """The curves: index ``sigma``, one column ``"<method> delay <d>"`` of limits [s] per
+        curve (NaN where the scan found none).
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed.
+        """
+        columns = {
+            f"{method} delay {delay}": [np.nan if v is None else v for v in values]
+            for method, delay, values in self.curves
+        }
+        return data_frame(columns, self.sigmas, "sigma")
+
+    def _display(self) -> Display:
+        return f"sample-period limit over sigma, {self.label}", [
+            ("sample period [s]", self.sample_period),
+            ("curves", tuple(f"{method} delay {delay}" for method, delay, _ in self.curves)),
+            ("sigmas", f"{len(self.sigmas)}, {self.sigmas[0]:.3g} to {self.sigmas[-1]:.3g}"),
+            ("other observers' limits [s]", self.limits),
+        ]
 
     def plot(self, ax: Axes | None = None) -> Figure:
         """:func:`imdob.digital.figures.plot_limit_curves`: the rate each ``sigma`` needs."""
@@ -193,8 +224,8 @@ class Notch:
         return {"frequency": self.frequency, "continuous": self.continuous, **self.digital}
 
 
-@dataclass(frozen=True)
-class DigitalAnalysis:
+@dataclass(frozen=True, repr=False)
+class DigitalAnalysis(Displayed):
     """The linear digital study of one scenario (module docstring). Build with
     :func:`digital_analysis`.
 
@@ -307,6 +338,17 @@ class DigitalAnalysis:
             "settings": s.to_dict(),
             "notes": list(self.notes),
         }
+
+    def _display(self) -> Display:
+        s = self.settings
+        return f"digital loop of {self.scenario} at {s.sample_rate:g} Hz, {self.label}", [
+            ("verdict", self.verdict()),
+            ("stable", {k: self.stable(k) for k in self.spectral_radius}),
+            ("spectral radius", self.spectral_radius),
+            ("sample period limit [s]", {k: b.value for k, b in self.limits.items()}),
+            ("sigma_min", self.sigma_min.value),
+            ("method, delay", f"{s.method}, {s.delay}"),
+        ]
 
     def plot(self, ax: Axes | None = None) -> Figure:
         """:meth:`LimitCurves.plot` of :attr:`curves`."""

@@ -23,12 +23,13 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from imdob._display import Display, Displayed, data_frame
 from imdob.digital import figures
 from imdob.digital.linear import (
     Boundary,
@@ -43,6 +44,9 @@ from imdob.loop.linear import LinearLoop
 from imdob.observer import ChenObserver, InternalModelObserver, Observer
 from imdob.scenario.digital import DigitalSettings
 from imdob.scenario.model import Scenario
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 
 @dataclass(frozen=True)
@@ -156,8 +160,8 @@ class SweepPoint:
         return dataclasses.asdict(self)
 
 
-@dataclass(frozen=True)
-class SigmaSweep:
+@dataclass(frozen=True, repr=False)
+class SigmaSweep(Displayed):
     """The trade-off over ``sigma`` (module docstring). Build with :func:`sigma_sweep`.
 
     Attributes
@@ -198,6 +202,48 @@ class SigmaSweep:
             "points": [p.to_dict() for p in self.points],
             "boundaries": {k: b.to_dict() for k, b in self.boundaries.items()},
         }
+
+    def to_pandas(self) -> pd.DataFrame:
+        """One row per run: index ``(observer, sigma)``, columns ``chen_c``,
+        ``predicted_stable``, ``outcome``, ``saturated_share`` and the per-joint metrics
+        ``ss_max_error1``, ``rms_torque1``, ... (NaN for a diverged run).
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed.
+        """
+        points = self.points
+        n = max((len(p.ss_max_error) for p in points if p.ss_max_error is not None), default=0)
+        columns: dict[str, list[Any]] = {
+            "chen_c": [p.chen_c for p in points],
+            "predicted_stable": [p.predicted_stable for p in points],
+            "outcome": [p.outcome for p in points],
+            "saturated_share": [p.saturated_share for p in points],
+        }
+        for name in ("ss_max_error", "rms_torque", "peak_torque", "rms_torque_noise"):
+            for j in range(n):
+                values = [getattr(p, name) for p in points]
+                columns[f"{name}{j + 1}"] = [np.nan if v is None else v[j] for v in values]
+        index = ([p.observer for p in points], [p.sigma for p in points])
+        return data_frame(columns, index, ("observer", "sigma"))
+
+    def _display(self) -> Display:
+        interval = {
+            k: "none" if b.value is None else f"[{b.value:.4g}, {b.upper or 0.999:.4g}]"
+            for k, b in self.boundaries.items()
+        }
+        diverged = sum(p.outcome != "finished" for p in self.points)
+        return f"sigma sweep at {self.settings.sample_rate:g} Hz", [
+            ("stable sigma interval", interval),
+            ("runs not finished", f"{diverged} of {len(self.points)}"),
+            ("observers", self.observers),
+            ("sigmas", f"{len(self.sigmas)}, {self.sigmas[0]:.3g} to {self.sigmas[-1]:.3g}"),
+        ]
 
     def plot(self, ax: Axes | None = None, kind: str = "ss_max_error") -> Figure:
         """One panel of :func:`imdob.digital.figures.plot_sweep` (``kind``: a point metric)."""
@@ -303,8 +349,8 @@ def sweep_sigmas(boundary: Boundary, points: int = 7, top: float = 0.5) -> tuple
     return tuple(float(s) for s in np.geomspace(min(low, top / 2), top, points))
 
 
-@dataclass(frozen=True)
-class MismatchStudy:
+@dataclass(frozen=True, repr=False)
+class MismatchStudy(Displayed):
     """Notch depth and simulated error against frequency mismatch. Build with
     :func:`mismatch_study`.
 
@@ -352,6 +398,33 @@ class MismatchStudy:
             "ss_max_error": {k: list(v) for k, v in self.error.items()},
             "window": "second half of the horizon",
         }
+
+    def to_pandas(self) -> pd.DataFrame:
+        """The simulated steady-state error [rad]: index the relative mismatch, one column per
+        observer (NaN for a diverged run).
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed.
+        """
+        columns = {k: [np.nan if v is None else v for v in e] for k, e in self.error.items()}
+        return data_frame(columns, self.mismatches, "mismatch")
+
+    def _display(self) -> Display:
+        worst = {
+            k: "diverged" if None in e else f"{max(v for v in e if v is not None):.3g}"
+            for k, e in self.error.items()
+        }
+        return f"frequency mismatch at sigma = {self.sigma:g}", [
+            ("worst ss error [rad]", worst),
+            ("mismatches", self.mismatches),
+            ("frequencies [rad/s]", self.frequencies),
+        ]
 
     def plot(self, ax: Axes | None = None, kind: str = "notch") -> Figure:
         """:func:`imdob.digital.figures.plot_mismatch` (``kind``: ``"notch"`` or ``"error"``)."""

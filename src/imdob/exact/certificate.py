@@ -38,10 +38,11 @@ import numpy as np
 import sympy as sp
 from matplotlib.figure import Figure
 
+from imdob._display import Display, Displayed
 from imdob.errors import InputError
 from imdob.exact.figures import pole_map
 from imdob.exact.numbers import exact_complex, exact_number
-from imdob.exact.pole_check import Pole, PoleCheck, check_poles
+from imdob.exact.pole_check import Pole, PoleCheck, check_poles, pole_text
 from imdob.exact.polynomials import (
     SIGMA,
     alpha_symbols,
@@ -62,8 +63,8 @@ from imdob.observer.filter import (
 from imdob.scenario.model import load_scenario
 
 
-@dataclass(frozen=True)
-class SymbolicCertificate:
+@dataclass(frozen=True, repr=False)
+class SymbolicCertificate(Displayed):
     """Exact ``Q_chi``, ``1 - Q_chi``, ``1/(1 - Q_chi)`` of eq. (11) and the pole certificate.
 
     Built by :func:`certify_poles`. ``verified`` is true only if every check in ``checks``
@@ -138,6 +139,20 @@ class SymbolicCertificate:
             "inverse_one_minus_Q": sp.latex(1 / self.one_minus_q_factored),
             "poles": r"\{" + poles + r"\}",
         }
+
+    def _display(self) -> Display:
+        frequencies = ", ".join(sp.sstr(w) for w in self.frequencies)
+        verdict = "verified" if self.verified else "NOT verified"
+        if self.verified and self.assumptions:
+            verdict += f" under {len(self.assumptions)} assumption(s)"
+        return f"pole certificate of 1/(1 - Q_chi), frequencies {frequencies}", [
+            ("verdict", f"{verdict}: poles {pole_text(self.poles)}"),
+            ("sigma", sp.sstr(self.sigma)),
+            ("alpha", tuple(sp.sstr(a) for a in self.alpha)),
+            ("max |1 - Q_chi(j w_k)| (floats)", self.max_abs_one_minus_q_at_frequencies),
+            ("assumptions", self.assumptions),
+            ("seconds", self.seconds),
+        ]
 
     def plot(self) -> Figure:
         """Pole map: the exact poles against the expected ones, and the filter's zeros.

@@ -13,14 +13,15 @@ from typing import Any
 
 import sympy as sp
 
+from imdob._display import Display, Displayed
 from imdob.exact.polynomials import s
 
 #: A pole and its multiplicity.
 Pole = tuple[sp.Expr, int]
 
 
-@dataclass(frozen=True)
-class PoleCheck:
+@dataclass(frozen=True, repr=False)
+class PoleCheck(Displayed):
     """Exact comparison of the poles of ``1/(1 - Q) = denominator / numerator`` with ``expected``.
 
     Attributes
@@ -53,6 +54,27 @@ class PoleCheck:
     def verified(self) -> bool:
         """All roots found, none cancelled, and the multiset equals ``expected``."""
         return self.resolved and self.coprime is not False and self.matches
+
+    def _display(self) -> Display:
+        return "exact pole check of 1/(1 - Q)", [
+            ("verified", self.verified),
+            ("poles", pole_text(self.poles)),
+            ("expected", pole_text(self.expected)),
+            ("all roots found", self.resolved),
+            ("coprime", self.coprime),
+            ("cancelled", tuple(str(r) for r in self.cancelled)),
+        ]
+
+
+def pole_text(poles: Sequence[Pole]) -> str:
+    """Poles as one line, ``^(m)`` after a pole of multiplicity ``m > 1``.
+
+    Examples
+    --------
+    >>> pole_text([(sp.Integer(0), 1), (2 * sp.I, 2)])
+    '0, 2*I^(2)'
+    """
+    return ", ".join(sp.sstr(r) + (f"^({m})" if m > 1 else "") for r, m in poles)
 
 
 def check_poles(numerator: sp.Poly, denominator: sp.Poly, expected: Sequence[Pole]) -> PoleCheck:

@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
+from imdob._display import Display, Displayed
 from imdob._io import write_npz_atomic
 from imdob.errors import InputError, require_positive
 from imdob.observer.fast_matrix import A_psi
@@ -467,8 +468,8 @@ class Refinement:
 REFINE_ROUNDS = 6
 
 
-@dataclass(frozen=True)
-class RobustResult:
+@dataclass(frozen=True, repr=False)
+class RobustResult(Displayed):
     """Everything :func:`robust_analysis` found for one uncertainty set.
 
     Attributes
@@ -535,6 +536,28 @@ class RobustResult:
             return None
         A = A_psi(self.uncertainty.M, self.uncertainty.M_bar, self.alpha, self.mu)
         return float(lmi_eigenvalues(self.P, A).max() + 1.0)
+
+    def _display(self) -> Display:
+        search = self.search
+        if self.verified:
+            verdict = f"certified: a common P_psi holds on the {self.dense.n_samples} dense samples"
+        elif search.status == "infeasible":
+            verdict = f"infeasible: no common P_psi (proof: {search.proof})"
+        elif self.feasible:
+            verdict = "a P_psi holds on the searched samples, not on the dense set"
+        else:
+            verdict = f"inconclusive: {search.reason or search.message}"
+        rows: list[tuple[str, Any]] = [
+            ("verdict (condition (15))", verdict),
+            ("A_psi Hurwitz on the set", self.hurwitz.hurwitz),
+            ("max Re eig(A_psi) [1/s]", self.hurwitz.value),
+            ("worst LMI eigenvalue", self.worst_lmi_eig),
+        ]
+        if self.scale is not None:
+            rows.append(("admissible scale", self.scale.summary()))
+        rows.append(("seconds", self.seconds))
+        title = f"robust analysis on {self.uncertainty.name}, {self.uncertainty.n_samples} samples"
+        return title, rows
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary: the keys of ``imdob lmi --json``."""

@@ -79,6 +79,7 @@ try:
 except ImportError:  # optional: without it BLAS keeps its threads (slower on a loaded machine)
     threadpool_limits = None
 
+from imdob._display import Display, Displayed
 from imdob._json import finite_or_none
 from imdob.robust.certificate import exact_columns, witness_holds
 from imdob.robust.evp import EVPSolution, max_margin, symmetrise
@@ -323,8 +324,8 @@ class SearchProgress:
     seconds: float
 
 
-@dataclass(frozen=True)
-class CommonLyapunovResult:
+@dataclass(frozen=True, repr=False)
+class CommonLyapunovResult(Displayed):
     """Outcome of :func:`common_lyapunov`.
 
     Attributes
@@ -414,6 +415,16 @@ class CommonLyapunovResult:
     def worst(self) -> int:
         """The sample that decides: least stable if one is not Hurwitz, else smallest margin."""
         return self.least_stable if self.unstable else int(np.argmin(self.margins))
+
+    def _display(self) -> Display:
+        proof = f" (proof: {self.proof})" if self.proof else ""
+        return f"common Lyapunov search on {self.margins.size} samples", [
+            ("status", self.status + proof),
+            ("smallest margin rho", self.rho),
+            ("message", self.message or self.reason),
+            ("iterations, rounds", (self.iterations, self.rounds)),
+            ("seconds", self.seconds),
+        ]
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary (no matrices)."""

@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
+from imdob._display import Display, Displayed
 from imdob.errors import InputError
 from imdob.observer.fast_matrix import A_psi
 from imdob.robust.lyapunov import SearchProgress, common_lyapunov
@@ -38,8 +39,8 @@ _PROOFS = {
 }
 
 
-@dataclass(frozen=True)
-class ScaleResult:
+@dataclass(frozen=True, repr=False)
+class ScaleResult(Displayed):
     """The boundary of condition (15) along the geodesic scale ``s`` of a set.
 
     Attributes
@@ -109,6 +110,16 @@ class ScaleResult:
         if self.stopped:
             text += f"; {self.stopped}"
         return text
+
+    def _display(self) -> Display:
+        return "admissible scale of condition (15)", [
+            ("verdict", self.summary()),
+            ("admissible", self.admissible),
+            ("proved inadmissible", self.proved_inadmissible),
+            ("Hurwitz limit", self.hurwitz_limit),
+            ("scales tested", len(self.tested)),
+            ("seconds", self.seconds),
+        ]
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary."""
