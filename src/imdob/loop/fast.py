@@ -35,6 +35,7 @@ import control
 import numpy as np
 from scipy.optimize import brentq
 
+from imdob._display import Display, Displayed, data_frame
 from imdob._json import finite_or_none
 from imdob.errors import InputError, require_positive
 from imdob.loop import figures
@@ -46,6 +47,7 @@ from imdob.observer.filter import output_row, shift_matrix, signal_names, valida
 from imdob.observer.internal_model import InternalModelObserver
 
 if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
@@ -386,8 +388,8 @@ def _first_instability(mu_over_m_bar: float, alpha: Sequence[float], xtol: float
     )
 
 
-@dataclass(frozen=True)
-class InertiaRatioCurve:
+@dataclass(frozen=True, repr=False)
+class InertiaRatioCurve(Displayed):
     """``inertia_ratio_limit`` against ``mu / m-bar`` (a designer's trade-off chart)."""
 
     mu_over_m_bar: np.ndarray
@@ -409,6 +411,29 @@ class InertiaRatioCurve:
             "limit_eig_A_psi": [finite_or_none(x) for x in self.limit_eig],
             "marks": [{"label": a, "mu_over_m_bar": b, "ratio": c} for a, b, c in self.marks],
         }
+
+    def to_pandas(self) -> pd.DataFrame:
+        """The curve: index ``mu / m-bar``, columns ``limit`` (Nyquist) and ``limit_eig``
+        (``eig(A_psi)``).
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed.
+        """
+        columns = {"limit": self.limit, "limit_eig": self.limit_eig}
+        return data_frame(columns, self.mu_over_m_bar, "mu / m_bar")
+
+    def _display(self) -> Display:
+        x = self.mu_over_m_bar
+        return "admissible inertia ratio against mu / m-bar", [
+            ("points", f"{x.size}, mu / m-bar {x[0]:.3g} to {x[-1]:.3g}"),
+            ("marks (label, mu / m-bar, m / m-bar)", self.marks),
+        ]
 
     def plot(self, ax: Axes | None = None) -> Figure:
         """The limit against ``mu / m-bar``: :func:`imdob.loop.figures.inertia_ratio_curve`.

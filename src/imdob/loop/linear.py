@@ -58,6 +58,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from imdob._display import Display, Displayed
 from imdob.errors import InputError, require_finite, require_positive
 from imdob.observer import OBSERVERS, ChenObserver, InternalModelObserver, Observer
 
@@ -158,8 +159,8 @@ def _matrix(name: str, value: object, n: int | None = None) -> np.ndarray:
     return a
 
 
-@dataclass(frozen=True, eq=False)
-class LinearLoop:
+@dataclass(frozen=True, eq=False, repr=False)
+class LinearLoop(Displayed):
     """The loop linearised at ``q*``: actual ``M``, model ``M-bar``, gains and the observers.
 
     Parameters
@@ -491,6 +492,14 @@ class LinearLoop:
         LinearLoop
         """
         return replace(self, M=M, label=label)
+
+    def _display(self) -> Display:
+        return f"linear loop, {self.label}", [
+            ("joints", self.n),
+            ("observers", tuple(o.name for o in self.observers)),
+            ("kp, kd", (self.kp, self.kd)),
+            ("eig(M-bar^-1 M)", tuple(np.linalg.eigvals(np.linalg.solve(self.M_bar, self.M)).real)),
+        ]
 
     def to_dict(self) -> dict[str, Any]:
         """The loop's data, JSON-ready: ``M``, ``M_bar``, gains and ``observers`` (each

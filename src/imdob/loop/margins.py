@@ -50,6 +50,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from scipy.optimize import brentq
 
+from imdob._display import Display, Displayed
 from imdob._json import finite_or_none
 from imdob.errors import InputError
 from imdob.loop import figures
@@ -372,8 +373,8 @@ def _count(contour: _Contour) -> int | None:
     return -round(half_turns)
 
 
-@dataclass(frozen=True, eq=False)
-class Margins:
+@dataclass(frozen=True, eq=False, repr=False)
+class Margins(Displayed):
     """Margins, Nyquist count and verdict of one SISO loop (python-control's conventions).
 
     ``gain_margin`` is the factor by which the loop gain can be multiplied before the Nyquist
@@ -432,6 +433,17 @@ class Margins:
         if self.closed_loop_rhp_poles is None:
             return None
         return self.closed_loop_rhp_poles == self.unstable_poles
+
+    def _display(self) -> Display:
+        verdict = "stable" if self.stable else f"UNSTABLE ({self.unstable_poles} poles Re >= 0)"
+        return f"margins of {self.label}", [
+            ("verdict (closed-loop poles)", verdict),
+            ("gain margin", f"{self.gain_margin:.4g} ({self.gain_margin_db:.3g} dB)"),
+            ("phase margin [deg]", self.phase_margin),
+            ("stability margin", self.stability_margin),
+            ("Nyquist Z = N + P", self.closed_loop_rhp_poles),
+            ("closes", self.closed_loop),
+        ]
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready numbers (``None`` for an infinite margin or an undetermined count).

@@ -51,6 +51,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from imdob._display import Display, Displayed
 from imdob._json import finite_or_none
 from imdob.errors import InputError
 from imdob.loop import figures
@@ -159,8 +160,8 @@ def rest_state(system: LinearObserver) -> np.ndarray:
     return V
 
 
-@dataclass(frozen=True)
-class ClosedLoopPoles:
+@dataclass(frozen=True, repr=False)
+class ClosedLoopPoles(Displayed):
     """The poles of one closed loop [1/s] and how they were computed.
 
     Attributes
@@ -188,6 +189,14 @@ class ClosedLoopPoles:
     def unstable(self) -> int:
         """Number of poles with ``Re >= 0``."""
         return int(np.count_nonzero(self.poles.real >= 0))
+
+    def _display(self) -> Display:
+        verdict = "stable" if self.stable else f"UNSTABLE ({self.unstable} poles Re >= 0)"
+        return f"{self.poles.size} closed-loop poles", [
+            ("verdict", verdict),
+            ("max Re pole [1/s]", self.max_real),
+            ("method", self.method),
+        ]
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary (not the poles themselves).
@@ -274,8 +283,8 @@ def _fast_manifold(
     return manifold if np.isfinite(scale) and residual <= 1e-12 * scale else None
 
 
-@dataclass(frozen=True)
-class InertiaScale:
+@dataclass(frozen=True, repr=False)
+class InertiaScale(Displayed):
     """How far the actual inertia may move from ``M-bar`` along the geodesic (module docstring)
     before the closed loop (one observer) has a pole in the closed right half-plane.
 
@@ -306,6 +315,15 @@ class InertiaScale:
     actual_stable: bool
     tested: tuple[tuple[float, float], ...]
     rtol: float
+
+    def _display(self) -> Display:
+        return f"admissible inertia scale, {self.observer} loop", [
+            ("admissible s", self.admissible),
+            ("inadmissible s", self.inadmissible),
+            ("actual arm (s = 1) stable", self.actual_stable),
+            ("scan end s_max", self.s_max),
+            ("evaluations", len(self.tested)),
+        ]
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary.

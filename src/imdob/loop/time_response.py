@@ -32,6 +32,7 @@ import control
 import numpy as np
 from scipy.linalg import expm
 
+from imdob._display import Display, Displayed, data_frame, per_joint
 from imdob.loop import figures
 from imdob.loop.blocks import closed_loop_system
 from imdob.loop.linear import LinearLoop
@@ -39,6 +40,7 @@ from imdob.loop.poles import rest_state
 from imdob.scenario.resolution import check_resolution
 
 if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
@@ -46,8 +48,8 @@ if TYPE_CHECKING:  # pragma: no cover
     from imdob.scenario.model import Scenario
 
 
-@dataclass(frozen=True, eq=False)
-class LinearTimeResponse:
+@dataclass(frozen=True, eq=False, repr=False)
+class LinearTimeResponse(Displayed):
     """Tracking error of the linear loop on the scenario's sample grid.
 
     ``observer`` is the observer's name, ``parameters`` its table
@@ -95,6 +97,28 @@ class LinearTimeResponse:
             "rms_diff_nominal": self.rms_diff_nominal.tolist(),
             "wall_seconds": self.wall_seconds,
         }
+
+    def to_pandas(self) -> pd.DataFrame:
+        """The errors: index ``t`` [s], columns ``e1``, ... and ``e_nominal1``, ...
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed.
+        """
+        columns = per_joint({"e": self.e, "e_nominal": self.e_nominal})
+        return data_frame(columns, self.t, "t [s]")
+
+    def _display(self) -> Display:
+        return f"linear time response, {self.observer}", [
+            ("ss max |e| [rad]", tuple(self.ss_max_error)),
+            ("rms e [rad]", tuple(self.rms_error)),
+            ("samples", self.t.size),
+        ]
 
     def plot(self, *others: LinearTimeResponse, ax: Sequence[Axes] | None = None) -> Figure:
         """``e(t)`` and ``max |e|`` against time: :func:`imdob.loop.figures.time_error`.
