@@ -41,6 +41,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from imdob._display import Display, Displayed
 from imdob.campaign import runner
 from imdob.campaign.spec import Campaign
 from imdob.campaign.store import (
@@ -292,8 +293,8 @@ def _duration(seconds: float) -> str:
 
 
 # ---------------------------------------------------------------------------- running
-@dataclass(frozen=True)
-class ExecutionResult:
+@dataclass(frozen=True, repr=False)
+class ExecutionResult(Displayed):
     """What :func:`run_campaign` did.
 
     ``seconds`` runs from the first task submitted to the last row written; ``case_seconds``
@@ -322,6 +323,17 @@ class ExecutionResult:
         """Share of the workers' time spent running cases (``None`` if none ran)."""
         busy = self.seconds * self.workers
         return self.case_seconds / busy if self.ran and busy > 0 else None
+
+    def _display(self) -> Display:
+        done = f"{self.done} of {self.total} cases" + ("" if self.complete else " (incomplete)")
+        return f"campaign run into {self.out_dir}", [
+            ("done", done),
+            ("status", self.status_counts),
+            ("ran now", self.ran),
+            ("seconds", self.seconds),
+            ("workers, efficiency", (self.workers, self.efficiency)),
+            ("cluster", self.cluster),
+        ]
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready."""

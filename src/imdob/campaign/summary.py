@@ -24,17 +24,21 @@ import shlex
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from matplotlib.figure import Figure
 
+from imdob._display import Display, Displayed, data_frame
 from imdob._json import finite_or_none
 from imdob.campaign import figures
 from imdob.campaign.keys import cell_text
 from imdob.campaign.runner import STATUSES
 from imdob.campaign.spec import Campaign
 from imdob.campaign.store import Table
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 #: A time in a failure reason (left out when reasons are counted).
 _TIME = re.compile(r"\bt = [-+0-9.e]+ s\b")
@@ -70,8 +74,8 @@ _CHECKS: dict[str, tuple[str, str | None]] = {
 }
 
 
-@dataclass(frozen=True, eq=False)
-class GridMap:
+@dataclass(frozen=True, eq=False, repr=False)
+class GridMap(Displayed):
     """A statistic over the first two grid axes for one controller.
 
     Attributes
@@ -127,6 +131,33 @@ class GridMap:
             "values": [[finite_or_none(v) for v in row] for row in self.values],
             "counts": self.counts.astype(int).tolist(),
         }
+
+    def to_pandas(self) -> pd.DataFrame:
+        """The map: index the second grid axis' values (one row ``""`` with one axis),
+        columns the first's; NaN where no case has a value.
+
+        Returns
+        -------
+        pandas.DataFrame
+
+        Raises
+        ------
+        ImportError
+            pandas is not installed.
+        """
+        columns = {x: self.values[:, i] for i, x in enumerate(self.x_labels)}
+        rows = self.y_labels if self.y_key is not None else ("",)
+        frame = data_frame(columns, rows, self.y_key or "")
+        frame.columns.name = self.x_key
+        return frame
+
+    def _display(self) -> Display:
+        axes = self.x_key if self.y_key is None else f"{self.x_key} x {self.y_key}"
+        return f"{self.title}, {self.controller}, over {axes}", [
+            ("statistic", self.statistic),
+            ("cells", self.values.shape),
+            ("cases", int(self.counts.sum())),
+        ]
 
     def plot(self, ax: Any = None) -> Figure:
         """The map as a heat map (:func:`imdob.campaign.figures.grid_map`)."""
@@ -186,8 +217,8 @@ class WorstCase:
         return dict(self.__dict__)
 
 
-@dataclass(frozen=True, eq=False)
-class CampaignSummary:
+@dataclass(frozen=True, eq=False, repr=False)
+class CampaignSummary(Displayed):
     """Everything the campaign report shows; see the module docstring."""
 
     name: str
@@ -199,6 +230,19 @@ class CampaignSummary:
     stability: tuple[GridMap, ...]
     distributions: tuple[Distribution, ...]
     worst: tuple[WorstCase, ...]
+
+    def _display(self) -> Display:
+        worst = self.worst[0] if self.worst else None
+        return f"campaign {self.name}", [
+            ("status", self.status_counts),
+            ("done", f"{self.done} of {self.total} cases"),
+            ("most frequent failure", self.reasons[0][0] if self.reasons else None),
+            ("worst case", None if worst is None else f"case {worst.case}, {worst.controller}"),
+            (
+                "maps, stability maps, distributions",
+                (len(self.maps), len(self.stability), len(self.distributions)),
+            ),
+        ]
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready (``summary.json``)."""

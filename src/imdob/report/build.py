@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from imdob._display import Display, Displayed
 from imdob._io import Terminated, signals_deferred, signals_held, sigterm_raises
 from imdob._json import to_jsonable
 from imdob._version import __version__
@@ -75,13 +76,20 @@ _MARKER_HEAD = (
 )
 
 
-@dataclass(frozen=True)
-class ReportResult:
+@dataclass(frozen=True, repr=False)
+class ReportResult(Displayed):
     """Where the report was written and how long each stage took."""
 
     out_dir: Path
     files: tuple[str, ...]
     stage_seconds: dict[str, float] = field(default_factory=dict)
+
+    def _display(self) -> Display:
+        return f"report in {self.out_dir}", [
+            ("report", self.out_dir / "report.html"),
+            ("files", len(self.files)),
+            ("seconds per stage", self.stage_seconds),
+        ]
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary."""

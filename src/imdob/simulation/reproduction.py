@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
+from imdob._display import Display, Displayed, text
 from imdob.scenario.model import Scenario, load_scenario
 from imdob.simulation import figures
 from imdob.simulation.simulate import SimulationResult, simulate
@@ -68,8 +69,8 @@ def default_study(scenario: Scenario) -> tuple[tuple[float, ...], tuple[float, .
     return tuple(s for s in (scenario.sigma, 10 * scenario.sigma) if s < 1), ()
 
 
-@dataclass(frozen=True)
-class PaperReproduction:
+@dataclass(frozen=True, repr=False)
+class PaperReproduction(Displayed):
     """The runs of Section V and what the paper reports about them.
 
     Attributes
@@ -170,6 +171,22 @@ class PaperReproduction:
             "rms": windows["rms"],
             "steady_state": f"max over joints of |qd - q| over the {windows['ss_max']}",
         }
+
+    def _display(self) -> Display:
+        failed = ", ".join(self.failures) or "none"
+        main = self.proposed[self.main_sigma]
+        return f"Section V runs on {self.scenario.name}", [
+            ("runs not finished", failed),
+            (f"ss error proposed, sigma = {self.main_sigma:g} [rad]", self.steady_state(main)),
+            ("ss error chen [rad]", self.steady_state(self.chen)),
+            ("chen / proposed", f"{text(self.ratio(main))} (paper {self.paper_ratio():g})"),
+            (
+                "slope of rms(q1 - q-bar1) in sigma",
+                f"{text(self.slope())} (paper {self.paper_slope():.3g})",
+            ),
+            ("runs", len(self.runs)),
+            ("wall seconds", self.wall_seconds),
+        ]
 
     def to_dict(self) -> dict[str, Any]:
         """Every number of the table, JSON-ready; a run that did not finish has ``None`` for its
