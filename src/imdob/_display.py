@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import html
 import numbers
-from collections.abc import Hashable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -130,7 +130,7 @@ def per_joint(arrays: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
 
 
 def data_frame(
-    columns: Mapping[Hashable, Any],
+    columns: Mapping[Any, Any],
     index: Any,
     index_name: str | tuple[str, ...],
     column_names: Sequence[str] | None = None,

@@ -41,7 +41,7 @@ class Terminated(KeyboardInterrupt):
 
 def write_atomic(
     path: str | Path,
-    write: Callable[[IO[Any]], None],
+    write: Callable[[IO[Any]], object],
     *,
     binary: bool,
     may_replace: Callable[[Path], bool] | None = None,

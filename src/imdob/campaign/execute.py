@@ -56,7 +56,8 @@ from imdob.errors import InputError
 try:
     import distributed
 except ImportError:  # the optional extra ``campaign`` is not installed
-    distributed = None
+    # mypy types the name as the module; None is how this module knows the extra is absent
+    distributed = None  # type: ignore[assignment]
 
 #: Seconds to wait for a scheduler to answer.
 CONNECT_TIMEOUT = 5.0

@@ -115,12 +115,12 @@ def write_report(
         title = f"imdob campaign report: {campaign.name}"
         written.append(_write_text(out, "report.md", to_markdown(blocks), mine))
         written.append(_write_text(out, "report.html", to_html(blocks, out, title), mine))
-        data = {
+        record = {
             "campaign": campaign.to_dict(),
             "execution": execution.to_dict(),
             **summary.to_dict(),
         }
-        text = json.dumps(to_jsonable(data), indent=1, allow_nan=False) + "\n"
+        text = json.dumps(to_jsonable(record), indent=1, allow_nan=False) + "\n"
         written.append(_write_text(out, "summary.json", text, mine))
     except FileExistsError as exc:  # a user's file that appeared meanwhile is kept
         update_manifest(out, files=sorted({MANIFEST, RESULTS, *previous, *written}))

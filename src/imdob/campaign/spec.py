@@ -411,6 +411,7 @@ def _axes(table: Any, section: str, leaf_keys: tuple[str, ...]) -> dict[str, Any
 def _grid_axis(key: str, spec: Any, mapping: dict[str, Any], keys: dict[str, str]) -> GridAxis:
     kind = keys[key]
     label = f"grid.{key}"
+    checked: tuple[Any, ...]
     if isinstance(spec, Mapping):
         if kind != "number":
             raise InputError.rule(label, "be a list of values (a range needs a number key)", spec)
@@ -510,6 +511,8 @@ def _random_axes(
     relative = spec.get("relative", False)
     if not isinstance(relative, bool):
         raise InputError.rule(f"{label}.relative", "be true or false", relative)
+    low: float
+    high: float
     if distribution == "integers":
         low, high = (parse_integer(f"{label}.{k}", spec[k]) for k in ("low", "high"))
         if relative:

@@ -408,7 +408,7 @@ def sort_results(path: Path, columns: Sequence[Column]) -> None:
     every line as it was."""
     with open(path, encoding="utf-8", newline="") as stream:
         header = stream.readline()
-        lines = {}
+        lines: dict[int, str] = {}
         for line in stream:
             lines.setdefault(int(line.split(",", 1)[0]), line)  # ``case`` comes first
     write_text_atomic(path, header + "".join(lines[k] for k in sorted(lines)))

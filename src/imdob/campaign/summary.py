@@ -359,8 +359,8 @@ def _grid_map(
     keep = rows & np.isfinite(values)
     order = np.lexsort((values[keep], cell[keep]))  # by cell, then by value
     cell, v = cell[keep][order], values[keep][order]
-    counts = np.bincount(cell, minlength=nx * ny)
-    cells = np.full(nx * ny, np.nan)
+    counts: np.ndarray = np.bincount(cell, minlength=nx * ny)
+    cells: np.ndarray = np.full(nx * ny, np.nan)
     filled = counts > 0
     if share:
         cells[filled] = np.bincount(cell, weights=v, minlength=nx * ny)[filled] / counts[filled]

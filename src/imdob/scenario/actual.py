@@ -23,7 +23,7 @@ the actual arm has no friction. The model (``M-bar``) never has friction or lag.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping
 from typing import Any
 
 from imdob.errors import InputError
@@ -61,7 +61,7 @@ def _numbers(value: Any, key: str, n: int) -> tuple[float, ...]:
 
 
 def friction_from_mapping(
-    table: Any, n: int, viscous: Sequence[float], coulomb: Sequence[float]
+    table: Any, n: int, viscous: Iterable[float], coulomb: Iterable[float]
 ) -> JointFriction:
     """Parse ``[plant.actual.friction]``; ``viscous``, ``coulomb`` are the URDF's defaults.
 
@@ -71,7 +71,7 @@ def friction_from_mapping(
         The table (keys :data:`FRICTION_KEYS`).
     n : int
         Number of joints.
-    viscous, coulomb : sequence of float
+    viscous, coulomb : iterable of float
         Per joint, for the keys the table leaves out.
 
     Returns

@@ -232,7 +232,8 @@ class Scenario:
 
     def _check_joint_limits(self) -> None:
         """The reference and the initial angles stay inside the URDF's joint limits."""
-        arm = self.arm("nominal")
+        assert self.robot is not None  # called for a URDF arm only
+        arm = self.robot.arm("nominal")
         found = reference_limit_violation(arm, self.reference, self.time_grid)
         if found is not None:
             joint, t, value = found
@@ -311,10 +312,13 @@ class Scenario:
         """
         if which not in ("nominal", "actual"):
             raise InputError.rule("which", "be 'nominal' or 'actual'", which)
+        arm: Manipulator
         if self.robot is not None:
             arm = self.robot.arm(which)
         else:
-            arm = TwoLinkArm(getattr(self, which), self.gravity, self.inertia_model)
+            # inertia_model is one of INERTIA_MODELS (__post_init__), a str to the type checker
+            links, model = getattr(self, which), self.inertia_model
+            arm = TwoLinkArm(links, self.gravity, model)  # type: ignore[arg-type]
         if which == "actual" and self.friction is not None:
             return FrictionArm(arm, self.friction)
         return arm
@@ -340,9 +344,14 @@ class Scenario:
             raise InputError.rule(
                 "plant.actual.engine", "be 'mujoco' for a MuJoCo arm", self.engine
             )
-        options = {"friction": self.friction, "timestep": timestep, "integrator": integrator}
+        options: dict[str, Any] = {
+            "friction": self.friction,
+            "timestep": timestep,
+            "integrator": integrator,
+        }
         if self.robot is not None:
             return self.robot.mujoco_arm(**options)
+        assert self.actual is not None  # a 2-link scenario has both link sets (__post_init__)
         return MujocoArm.from_urdf(
             two_link_urdf(self.actual), gravity=two_link_gravity(self.gravity), **options
         )
@@ -541,7 +550,7 @@ def scenario_from_mapping(data: Mapping[str, Any], base: Path | None = None) -> 
     context = _observer_context(reference, disturbance)
     # the internal-model observer and Chen's are read by their plug-ins, from their tables or
     # from the older [controller] keys
-    legacy = {table: {} for table, _ in LEGACY_OBSERVER_KEYS.values()}
+    legacy: dict[str, dict[str, Any]] = {table: {} for table, _ in LEGACY_OBSERVER_KEYS.values()}
     for old, (table, key) in LEGACY_OBSERVER_KEYS.items():
         if old in ctrl:
             legacy[table][key] = ctrl[old]

@@ -41,7 +41,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeGuard
 
 import numpy as np
 
@@ -169,7 +169,7 @@ def _build_arm(plant: RobotPlant, which: str) -> UrdfArm:
     return load_arm(source, gravity=plant.gravity, changes=changes, key=key)
 
 
-def is_robot_plant(plant: Any) -> bool:
+def is_robot_plant(plant: Any) -> TypeGuard[Mapping[str, Any]]:
     """Whether a ``[plant]`` table describes a URDF arm (it has ``robot``)."""
     return isinstance(plant, Mapping) and "robot" in plant
 

@@ -37,6 +37,7 @@ import numpy as np
 
 from imdob.errors import InputError, require_positive
 from imdob.observer import OBSERVERS, ChenObserver, InternalModelObserver, Observer
+from imdob.plant.base import Manipulator
 from imdob.plant.two_link import TwoLinkArm
 from imdob.scenario.model import Signal
 
@@ -175,13 +176,14 @@ class FusedClosedLoop:
 
     Parameters
     ----------
-    plant : TwoLinkArm
-        The arm the torque acts on (``actual``, or ``nominal`` for the paper's ``q-bar`` run).
+    plant : Manipulator
+        The arm the torque acts on (``actual``, or ``nominal`` for the paper's ``q-bar`` run):
+        a :class:`TwoLinkArm` (another arm is a one-line :class:`InputError`).
     observer : InternalModelObserver or ChenObserver or None
         The paper's observer, Chen's, or ``None`` for computed torque alone; any other
         observer has no fused path (one-line :class:`InputError`: use the generic loop).
-    model : TwoLinkArm
-        The controller's nominal arm (``M-bar``, ``N-bar``).
+    model : Manipulator
+        The controller's nominal arm (``M-bar``, ``N-bar``), a :class:`TwoLinkArm`.
     kp, kd : float
         Gains of the outer loop (eq. 4).
     reference : sequence of Signal
@@ -205,9 +207,9 @@ class FusedClosedLoop:
 
     def __init__(
         self,
-        plant: TwoLinkArm,
+        plant: Manipulator,
         observer: Observer | None,
-        model: TwoLinkArm,
+        model: Manipulator,
         kp: float,
         kd: float,
         reference: Sequence[Signal],

@@ -123,8 +123,8 @@ class PaperReproduction(Displayed):
     def slope(self) -> float | None:
         """Least-squares slope of ``log10 rms(q1 - q-bar1)`` against ``log10 sigma``, over the
         runs that finished (``None`` with fewer than two)."""
-        finished = {s: self.rms_diff(r) for s, r in self.proposed.items()}
-        finished = {s: v for s, v in finished.items() if v is not None}
+        diffs = {s: self.rms_diff(r) for s, r in self.proposed.items()}
+        finished = {s: v for s, v in diffs.items() if v is not None}
         if len(finished) < 2:
             return None
         return float(np.polyfit(np.log10(list(finished)), np.log10(list(finished.values())), 1)[0])
@@ -382,9 +382,9 @@ def reproduce_paper(
     ['fig2_nominal', 'fig3_disturbance']
     """
     scenario = load_scenario() if scenario is None else scenario
-    default_sigmas, default_roots = default_study(scenario)
+    default_sigmas, study_roots = default_study(scenario)
     sigmas = default_sigmas if sigmas is None else sigmas
-    alpha_roots = default_roots if alpha_roots is None else alpha_roots
+    alpha_roots = study_roots if alpha_roots is None else alpha_roots
     start = time.perf_counter()
     nu = scenario.internal_model.nu
     # q-bar is the reference of every comparison: it must finish

@@ -494,13 +494,19 @@ def simulate(
         scenario = scenario.replace(**changes)
     name, run_choice, observer = resolve_controller(scenario, controller)
     if realization is not None:
-        if observer is None or "realization" not in {f.name for f in dataclasses.fields(observer)}:
+        # every observer is a frozen dataclass of its parameters (Observer's contract)
+        params = (
+            {f.name for f in dataclasses.fields(observer)}
+            if dataclasses.is_dataclass(observer)
+            else ()
+        )
+        if observer is None or "realization" not in params:
             raise InputError.rule(
                 "realization",
                 f"be given for an observer with that parameter, not {name}",
                 realization,
             )
-        observer = observer.replace(realization=realization)  # type: ignore[union-attr]
+        observer = observer.replace(realization=realization)
     integrate = INTEGRATORS.choose(method)
     rtol = scenario.rtol if rtol is None else rtol
     atol = scenario.atol if atol is None else atol
@@ -580,7 +586,12 @@ def simulate(
         name,
         scenario,
         t,
-        *(data[k] for k in keys),
+        q=data["q"],
+        dq=data["dq"],
+        qd=data["qd"],
+        e=data["e"],
+        tau=data["tau"],
+        tau_d=data["tau_d"],
         states=states,
         solver=stats,
         status=status,
