@@ -377,10 +377,7 @@ def _phi12(x: complex) -> tuple[complex, complex]:
 def internal_model_observer(loop: LinearLoop) -> InternalModelObserver:
     """The loop's internal-model observer (``"proposed"``): the one whose ``sigma`` the
     functions of ``sigma`` here vary (one line if the loop has none)."""
-    observer = loop.observer(InternalModelObserver.name)
-    if not isinstance(observer, InternalModelObserver):  # pragma: no cover (registry checks)
-        raise InputError.rule("observer", "be an InternalModelObserver", type(observer).__name__)
-    return observer
+    return loop.internal_model_observer(InternalModelObserver.name)
 
 
 def with_sigma(loop: LinearLoop, sigma: float) -> LinearLoop:

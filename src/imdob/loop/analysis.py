@@ -484,11 +484,12 @@ class LoopAnalysis(Displayed):
             out[f"L {obs.name}"] = loop_at_input_system(loop, obs)
             out[f"L_full {obs.name}"] = loop_at_input_system(loop, obs, outer=True)
             exact = isinstance(obs, EXACT)  # transfer functions: n <= 2, exact formulas
-            joints = {1: [None], 2: [0, 1]}.get(loop.n, []) if exact else []
+            pairs: dict[int, list[int | None]] = {1: [None], 2: [0, 1]}
+            joints = pairs.get(loop.n, []) if exact else []
             for j in joints:
                 name = "SISO" if j is None else f"loop {j + 1} at a time"
                 out[f"L(p) {obs.name} {name}"] = loop_transfer_function(loop, obs, joint=j)
-        out["fast_loop"] = FastLoop.from_loop(loop, loop.observer("proposed")).closed_loop()
+        out["fast_loop"] = FastLoop.from_loop(loop, loop.internal_model_observer()).closed_loop()
         return out
 
     def plot(self) -> dict[str, Figure]:
@@ -566,6 +567,8 @@ def loop_analysis(
         raise InputError.rule("joint", f"be in 1..{scenario.n}", joint)
     if m_bar is None and m is not None:
         raise InputError.rule("m", "be given only together with m_bar", m)
+    joint_loops: tuple[LinearLoop, ...]
+    channels: tuple[int, ...]
     if m_bar is not None:
         m_bar = require_positive("m_bar", m_bar)
         j = joint - 1
@@ -585,7 +588,7 @@ def loop_analysis(
         loop, mode = coupled, "coupled"
         joint_loops = tuple(coupled.joint(i) for i in range(coupled.n))
         channels = tuple(range(coupled.n))
-    proposed = loop.observer("proposed")
+    proposed = loop.internal_model_observer()
     im = proposed.internal_model
     grid = default_omega(proposed) if omega is None else validate_omega(omega, nu=im.nu)
     s = 1j * grid
@@ -689,7 +692,7 @@ def loop_analysis(
 
 def fast_pole_error(
     loop: LinearLoop,
-    observer: str | Observer = "proposed",
+    observer: str | InternalModelObserver = "proposed",
     poles: ClosedLoopPoles | None = None,
 ) -> float:
     """``max |sigma lambda_fast - eig(A_psi)|`` after optimal matching (``O(sigma)``).
@@ -698,8 +701,9 @@ def fast_pole_error(
     ----------
     loop : LinearLoop
         The linearised loop.
-    observer : str or Observer
-        The internal-model observer (:meth:`LinearLoop.observer`; the fast loop is its limit).
+    observer : str or InternalModelObserver
+        The internal-model observer (:meth:`LinearLoop.internal_model_observer`; the fast loop
+        is its limit).
     poles : ClosedLoopPoles, optional
         The loop's poles with that observer (default: computed).
 
@@ -709,7 +713,7 @@ def fast_pole_error(
         ``lambda_fast`` are the ``n (nu + 1)`` largest closed-loop poles of the exact linear
         loop (physical time).
     """
-    obs = loop.observer(observer)
+    obs = loop.internal_model_observer(observer)
     ref = FastLoop.from_loop(loop, obs).poles().poles
     found = closed_loop_poles(loop, obs) if poles is None else poles
     scaled = found.poles * obs.sigma

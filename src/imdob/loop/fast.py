@@ -451,7 +451,7 @@ class InertiaRatioCurve(Displayed):
 
 
 def inertia_ratio_curve(
-    mu_over_m_bar: Sequence[float],
+    mu_over_m_bar: Sequence[float] | np.ndarray,
     alpha: Sequence[float],
     marks: Sequence[tuple[str, float, float]] = (),
 ) -> InertiaRatioCurve:
@@ -459,7 +459,7 @@ def inertia_ratio_curve(
 
     Parameters
     ----------
-    mu_over_m_bar : sequence of float
+    mu_over_m_bar : sequence of float or ndarray
         The grid [1/s].
     alpha : sequence of float
         ``(alpha_1, ..., alpha_nu)``.

@@ -249,8 +249,8 @@ class LinearLoop(Displayed):
         m = require_positive("m", m)
         m_bar = require_positive("m_bar", m_bar)
         return cls(
-            [[m]],
-            [[m_bar]],
+            np.array([[m]]),
+            np.array([[m_bar]]),
             kp,
             kd,
             tuple(observers),
@@ -314,8 +314,8 @@ class LinearLoop(Displayed):
         if not 0 <= i < self.n:
             raise InputError.rule("joint", f"be in 1..{self.n}", i + 1)
         return LinearLoop(
-            [[self.M[i, i]]],
-            [[self.M_bar[i, i]]],
+            np.array([[self.M[i, i]]]),
+            np.array([[self.M_bar[i, i]]]),
             self.kp,
             self.kd,
             self.observers,
@@ -349,6 +349,24 @@ class LinearLoop(Displayed):
             names = ", ".join(o.name for o in self.observers) or "none"
             raise InputError.rule("observer", f"be one of the loop's observers ({names})", which)
         return OBSERVERS.check_instance(which)
+
+    def internal_model_observer(self, which: str | Observer = "proposed") -> InternalModelObserver:
+        """:meth:`observer`, which must be an internal-model observer (the paper's, whose fast
+        loop and ``sigma`` the analyses follow; one line for another observer).
+
+        Parameters
+        ----------
+        which : str or Observer
+            As for :meth:`observer`.
+
+        Returns
+        -------
+        InternalModelObserver
+        """
+        observer = self.observer(which)
+        if not isinstance(observer, InternalModelObserver):
+            raise InputError.rule("observer", "be an InternalModelObserver", observer.name)
+        return observer
 
     def with_observer(self, observer: Observer) -> LinearLoop:
         """The same loop with ``observer`` in place of the one of the same name (or added).

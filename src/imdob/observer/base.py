@@ -52,7 +52,7 @@ from imdob._registry import Registry
 from imdob.errors import InputError
 
 #: A joint vector of floats: a tuple on a float fast path, an ndarray on the generic one.
-Vector = Sequence[float]
+Vector = Sequence[float] | np.ndarray
 #: ``law(k, q_k, q'_k) -> (tau_k, sat(tau_k))`` from the measured angles and rates.
 Law = Callable[[int, Vector, Vector], tuple[Vector, Vector]]
 

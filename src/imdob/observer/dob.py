@@ -120,7 +120,8 @@ class AccelerationObserver(Observer):
         defaults, name = cls().to_table(), cls.bandwidth
         omega = context.number(f"{key}.{name}", table.get(name, defaults[name]))
         order = table.get("order", defaults["order"])
-        return cls(
+        # cls is a subclass, a dataclass of (bandwidth, order); this base declares no __init__
+        return cls(  # type: ignore[call-arg]
             require_positive(f"{key}.{name}", omega),
             context.integer(f"{key}.order", order, 1, cls.max_order),
         )
@@ -170,7 +171,7 @@ class AccelerationObserver(Observer):
         names = tuple(f"{label}[{i}]" for i in range(loop.n) for label in labels)
         return LinearObserver(A=A, B=B, C=C, D=D, state_names=names)
 
-    def _block(self, M_bar: np.ndarray) -> tuple[np.ndarray, ...]:
+    def _block(self, M_bar: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(A, B, C, D)`` of every joint from ``(q', tau)`` to ``d-hat`` at a fixed ``M-bar``."""
         chain = self.chain()
         n = M_bar.shape[0]

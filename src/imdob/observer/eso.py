@@ -115,7 +115,7 @@ class ExtendedStateObserver(AccelerationObserver):
         w, r = self.omega_o, self.order
         R = r + 2
         p, c = w / (s + w), s / (s + w)
-        q = sum(comb(R, k) * p**k * c ** (R - k) for k in range(3, R + 1))
+        q = sum((comb(R, k) * p**k * c ** (R - k) for k in range(3, R + 1)), np.zeros_like(s))
         return q, c**r * (c * c + R * p * c + comb(R, 2) * p * p)
 
     def chain(self) -> JointChain:

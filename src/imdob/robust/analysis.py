@@ -612,7 +612,8 @@ class RobustResult(Displayed):
 
         Without a certificate only the Hurwitz scan is drawn, with the reason in the title.
         """
-        certified = self.P is not None and self.verification is not None
+        P, v = self.P, self.verification
+        certified = P is not None and v is not None
         fig = Figure(figsize=(7.0, 6.0 if certified else 4.0), layout="constrained")
         axes = fig.subplots(2 if certified else 1, 1, sharex=True, squeeze=False)[:, 0]
         key = self.uncertainty.axis
@@ -631,16 +632,16 @@ class RobustResult(Displayed):
         if certified:
             if self.verified:
                 title = "common P_ψ found and verified on the dense grid"
-            elif self.verification.holds:
+            elif v is not None and v.holds:
                 title = "P_ψ holds on the dense grid, fails where the local search looked"
             else:
                 title = "P_ψ of the searched samples fails on the dense grid: not certified"
             ax.set_title(f"{name}: {title}", fontsize=10)
+            assert P is not None and v is not None  # certified
             lmi = axes[1]
-            v = self.verification
             lmi.plot(x, v.lmi, ".", color="C0", ms=2.5, alpha=0.6)
             A = A_psi(self.uncertainty.M, self.uncertainty.M_bar, self.alpha, self.mu)
-            searched = lmi_eigenvalues(self.P, A) + 1.0
+            searched = lmi_eigenvalues(P, A) + 1.0
             lmi.plot(
                 self.uncertainty.where[key],
                 searched,
@@ -815,7 +816,10 @@ def robust_analysis(
     search = common_lyapunov(
         A, time_limit=time_limit, progress=progress, **search_evidence(uncertainty, alpha_t, mu_f)
     )
-    P = verification = refinement = lmi_local = None
+    P: np.ndarray | None = None
+    verification: Verification | None = None
+    refinement: Refinement | None = None
+    lmi_local: LocalSearch | None = None
     if search.found:
         P = search.P * (1.0 + reserve) / float(search.margins.min())
         verification = verify_certificate(P, dense_set, alpha_t, mu_f)
@@ -826,7 +830,7 @@ def robust_analysis(
                 progress,
             )  # fmt: skip
             uncertainty = searched
-        if verification is not None and _sampled_arm(dense_set):
+        if P is not None and verification is not None and _sampled_arm(dense_set):
             lmi_local = local_lmi_search(scenario, P, verification, dense_set, alpha_t, mu_f)
     seconds = time.perf_counter() - start
     scale_result = None
@@ -860,6 +864,7 @@ def _refine(
     added: list[int] = []
     violations = [int(np.count_nonzero(verification.lmi > 0))]
     P: np.ndarray | None = None
+    found = True  # False once a search finds no P (then there is no verification either)
     extended, rounds, stopped = searched, 0, "rounds"
     while rounds < REFINE_ROUNDS:
         if deadline is not None and time.perf_counter() >= deadline:
@@ -877,7 +882,7 @@ def _refine(
             **search_evidence(extended, alpha, mu),
         )  # fmt: skip
         if not search.found:
-            P = verification = None
+            P, found = None, False
             stopped = search.status  # "infeasible" (a proof for the enlarged set) or not
             break
         P = search.P * (1.0 + reserve) / float(search.margins.min())
@@ -889,7 +894,7 @@ def _refine(
     refinement = Refinement(
         rounds, tuple(added), tuple(violations), time.perf_counter() - start, stopped
     )
-    return extended, search, P, verification, refinement
+    return extended, search, P, verification if found else None, refinement
 
 
 def _sampled_arm(uncertainty: UncertaintySet) -> bool:
