@@ -133,8 +133,8 @@ class GridMap(Displayed):
         }
 
     def to_pandas(self) -> pd.DataFrame:
-        """The map: index the second grid axis' values (one row ``""`` with one axis),
-        columns the first's; NaN where no case has a value.
+        """The map: index the second grid axis' values (one row, named after the map, with one
+        axis), columns the first's; NaN where no case has a value.
 
         Returns
         -------
@@ -146,7 +146,7 @@ class GridMap(Displayed):
             pandas is not installed.
         """
         columns = {x: self.values[:, i] for i, x in enumerate(self.x_labels)}
-        rows = self.y_labels if self.y_key is not None else ("",)
+        rows = self.y_labels if self.y_key is not None else (self.name,)
         frame = data_frame(columns, rows, self.y_key or "")
         frame.columns.name = self.x_key
         return frame

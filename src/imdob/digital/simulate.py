@@ -201,7 +201,10 @@ class DigitalRun(RunStatus):
     TRAJECTORIES = ("q", "dq", "qd", "e", "tau", "u", "tau_d")
 
     def _display(self) -> Display:
+        sigma = getattr(self.observer, "sigma", None)  # the internal-model observer's
         rate = f"{self.settings.sample_rate:g} Hz, {self.settings.method}"
+        if sigma is not None:
+            rate += f", sigma = {sigma:g}"
         return f"{self.controller} sampled-data run at {rate}", self._run_rows()
 
     def plot(self, kind: str = "error", *, ax: Axes | None = None) -> Figure:
