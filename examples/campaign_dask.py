@@ -25,7 +25,6 @@ from imdob.campaign.summary import summarize
 CAMPAIGN = """
 name = "sigma_payload"
 scenario = "short.toml"
-seed = 2026
 samples = 3
 outputs = ["simulation"]
 [grid]
