@@ -22,7 +22,8 @@ from imdob.digital.simulate import simulate_digital
 from imdob.scenario.digital import DigitalSettings
 
 
-def main(out: Path) -> None:
+def main(out: Path | None = None) -> None:
+    out = Path(tempfile.mkdtemp(prefix="imdob-paper-")) if out is None else out
     scenario = imdob.load_scenario()  # the paper's Section V scenario
     certificate = imdob.certify_poles(scenario.frequencies)
     loop = imdob.loop_analysis(scenario)
@@ -40,13 +41,13 @@ def main(out: Path) -> None:
         **loop.plot(),
     }
     out.mkdir(parents=True, exist_ok=True)
-    for name, figure in figures.items():
-        figure.savefig(out / f"{name}.png", dpi=100)
-    print(f"{len(figures)} figures in {out}")
+    paths = [out / f"{name}.png" for name in figures]
+    for path, figure in zip(paths, figures.values(), strict=True):
+        figure.savefig(path, dpi=100)
+    print(f"{len(paths)} figures in {out}")
 
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, help="folder of the figures (default: temporary)")
-    args = parser.parse_args()
-    main(args.out or Path(tempfile.mkdtemp(prefix="imdob-paper-")))
+    main(parser.parse_args().out)

@@ -37,13 +37,12 @@ def main(out: Path) -> None:
     robust = imdob.robust_analysis(scenario, samples=24, dense=256, scale=False, time_limit=10)
     loop = imdob.loop_analysis(scenario)
     run = imdob.simulate(scenario.replace(t_final=2.0, samples=2001), "proposed")
-    for result in (robust, loop, run):
-        print(result, end="\n\n")
-    figures = {"condition_15": robust.plot(), "tracking_error": run.plot("error")}
-    figures.update(loop.plot())
-    for name, figure in figures.items():
+    print(robust, loop, run, sep="\n\n")
+    robust.plot().savefig(out / "condition_15.png", dpi=100)
+    run.plot("error").savefig(out / "tracking_error.png", dpi=100)
+    for name, figure in loop.plot().items():  # Bode, Nyquist, singular values, ...
         figure.savefig(out / f"{name}.png", dpi=100)
-    print(f"{len(figures)} figures and the scenario in {out}")
+    print(f"\nthe scenario and the figures are in {out}")
 
 
 if __name__ == "__main__":

@@ -133,17 +133,8 @@ class GridMap(Displayed):
         }
 
     def to_pandas(self) -> pd.DataFrame:
-        """The map: index the second grid axis' values (one row, named after the map, with one
-        axis), columns the first's; NaN where no case has a value.
-
-        Returns
-        -------
-        pandas.DataFrame
-
-        Raises
-        ------
-        ImportError
-            pandas is not installed.
+        """The map as a :class:`pandas.DataFrame`: index the second grid axis' values (one row,
+        named after the map, with one axis), columns the first's; NaN where no case has a value.
         """
         columns = {x: self.values[:, i] for i, x in enumerate(self.x_labels)}
         rows = self.y_labels if self.y_key is not None else (self.name,)

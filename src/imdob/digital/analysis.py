@@ -121,17 +121,8 @@ class LimitCurves(Displayed):
         }
 
     def to_pandas(self) -> pd.DataFrame:
-        """The curves: index ``sigma``, one column ``"<method> delay <d>"`` of limits [s] per
-        curve (NaN where the scan found none).
-
-        Returns
-        -------
-        pandas.DataFrame
-
-        Raises
-        ------
-        ImportError
-            pandas is not installed.
+        """The curves as a :class:`pandas.DataFrame`: index ``sigma``, one column
+        ``"<method> delay <d>"`` of limits [s] per curve (NaN where the scan found none).
         """
         columns = {
             f"{method} delay {delay}": [np.nan if v is None else v for v in values]

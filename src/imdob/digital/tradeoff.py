@@ -204,18 +204,9 @@ class SigmaSweep(Displayed):
         }
 
     def to_pandas(self) -> pd.DataFrame:
-        """One row per run: index ``(observer, sigma)``, columns ``chen_c``,
-        ``predicted_stable``, ``outcome``, ``saturated_share`` and the per-joint metrics
-        ``ss_max_error1``, ``rms_torque1``, ... (NaN for a diverged run).
-
-        Returns
-        -------
-        pandas.DataFrame
-
-        Raises
-        ------
-        ImportError
-            pandas is not installed.
+        """One row per run as a :class:`pandas.DataFrame`: index ``(observer, sigma)``, columns
+        ``chen_c``, ``predicted_stable``, ``outcome``, ``saturated_share`` and the per-joint
+        metrics ``ss_max_error1``, ``rms_torque1``, ... (NaN for a diverged run).
         """
         points = self.points
         n = max((len(p.ss_max_error) for p in points if p.ss_max_error is not None), default=0)
@@ -400,17 +391,8 @@ class MismatchStudy(Displayed):
         }
 
     def to_pandas(self) -> pd.DataFrame:
-        """The simulated steady-state error [rad]: index the relative mismatch, one column per
-        observer (NaN for a diverged run).
-
-        Returns
-        -------
-        pandas.DataFrame
-
-        Raises
-        ------
-        ImportError
-            pandas is not installed.
+        """The simulated steady-state error [rad] as a :class:`pandas.DataFrame`: index the
+        relative mismatch, one column per observer (NaN for a diverged run).
         """
         columns = {k: [np.nan if v is None else v for v in e] for k, e in self.error.items()}
         return data_frame(columns, self.mismatches, "mismatch")

@@ -204,18 +204,9 @@ class FrequencyResponses(Displayed):
         }
 
     def to_pandas(self) -> pd.DataFrame:
-        """Every map on the grid as one complex column per entry: index ``omega`` [rad/s],
-        columns ``(observer, map, output, input)`` (1-based joints; ``observer`` is ``ct``
-        for :attr:`computed_torque`, whose map is ``e/tau_d``).
-
-        Returns
-        -------
-        pandas.DataFrame
-
-        Raises
-        ------
-        ImportError
-            pandas is not installed.
+        """Every map on the grid as a :class:`pandas.DataFrame`, one complex column per entry:
+        index ``omega`` [rad/s], columns ``(observer, map, output, input)`` (1-based joints;
+        ``observer`` is ``ct`` for :attr:`computed_torque`, whose map is ``e/tau_d``).
         """
         maps = {**self.data, "ct": {"e/tau_d": self.computed_torque}}
         columns = {

@@ -413,17 +413,8 @@ class InertiaRatioCurve(Displayed):
         }
 
     def to_pandas(self) -> pd.DataFrame:
-        """The curve: index ``mu / m-bar``, columns ``limit`` (Nyquist) and ``limit_eig``
-        (``eig(A_psi)``).
-
-        Returns
-        -------
-        pandas.DataFrame
-
-        Raises
-        ------
-        ImportError
-            pandas is not installed.
+        """The curve as a :class:`pandas.DataFrame`: index ``mu / m-bar``, columns ``limit``
+        (Nyquist) and ``limit_eig`` (``eig(A_psi)``).
         """
         columns = {"limit": self.limit, "limit_eig": self.limit_eig}
         return data_frame(columns, self.mu_over_m_bar, "mu / m_bar")

@@ -99,16 +99,8 @@ class LinearTimeResponse(Displayed):
         }
 
     def to_pandas(self) -> pd.DataFrame:
-        """The errors: index ``t`` [s], columns ``e1``, ... and ``e_nominal1``, ...
-
-        Returns
-        -------
-        pandas.DataFrame
-
-        Raises
-        ------
-        ImportError
-            pandas is not installed.
+        """The errors as a :class:`pandas.DataFrame`: index ``t`` [s], columns ``e1``, ... and
+        ``e_nominal1``, ...
         """
         columns = per_joint({"e": self.e, "e_nominal": self.e_nominal})
         return data_frame(columns, self.t, "t [s]")

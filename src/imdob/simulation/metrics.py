@@ -79,17 +79,9 @@ class RunStatus(Displayed):
         raise NotImplementedError
 
     def to_pandas(self) -> pd.DataFrame:
-        """The trajectories: index ``t`` [s], one column per array of :attr:`TRAJECTORIES`
-        and joint (``q1``, ``q2``, ..., the names of the trajectory CSV).
-
-        Returns
-        -------
-        pandas.DataFrame
-
-        Raises
-        ------
-        ImportError
-            pandas is not installed.
+        """The trajectories as a :class:`pandas.DataFrame`: index ``t`` [s], one column per array
+        of :attr:`TRAJECTORIES` and joint (``q1``, ``q2``, ..., as in the trajectory CSV);
+        pandas is imported here (a one-line :class:`ImportError` without it).
         """
         arrays = {name: getattr(self, name) for name in self.TRAJECTORIES}
         return data_frame(per_joint(arrays), self.t, "t [s]")
