@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from imdob._display import Display, Displayed
 from imdob.campaign.keys import (
     DERIVED,
     base_value,
@@ -166,8 +167,8 @@ class RandomAxis:
         return text + (f" x {self.base:g} (the scenario's value)" if self.relative else "")
 
 
-@dataclass(frozen=True)
-class Campaign:
+@dataclass(frozen=True, repr=False)
+class Campaign(Displayed):
     """A parsed, checked campaign file. Build with :func:`load_campaign`.
 
     Attributes
@@ -241,6 +242,20 @@ class Campaign:
         """SHA-256 of :meth:`definition`: equal fingerprints, equal cases."""
         text = json.dumps(self.definition(), sort_keys=True, default=cell_text)
         return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+    def _display(self) -> Display:
+        return f"campaign {self.name} on {self.scenario.name}", [
+            (
+                "cases",
+                f"{self.cases} ({self.grid_points} grid points x {self.samples} samples x "
+                f"{len(self.controllers)} controllers)",
+            ),
+            ("grid", {a.key: len(a.values) for a in self.grid}),
+            ("random", tuple(a.key for a in self.random)),
+            ("controllers", self.controllers),
+            ("outputs", self.outputs),
+            ("seed", self.seed),
+        ]
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary."""

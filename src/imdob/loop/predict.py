@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from imdob._display import Display, Displayed
 from imdob.errors import InputError
 from imdob.loop.linear import LinearLoop
 from imdob.observer import Observer
@@ -56,8 +57,8 @@ class NotchDepth:
         }
 
 
-@dataclass(frozen=True, eq=False)
-class SteadyStatePrediction:
+@dataclass(frozen=True, eq=False, repr=False)
+class SteadyStatePrediction(Displayed):
     """Linear steady-state tracking error ``e = G(j w) d_w`` for each frequency of a signal set.
 
     ``components`` rows: ``source`` (``"disturbance"`` or ``"reference"``), ``frequency``,
@@ -71,6 +72,14 @@ class SteadyStatePrediction:
     peak_with_reference: np.ndarray
     window: tuple[float, float]
     joints: tuple[int, ...]
+
+    def _display(self) -> Display:
+        return f"predicted steady-state error, {self.observer}", [
+            ("peak |e| from tau_d [rad]", self.peak),
+            ("with the reference [rad]", self.peak_with_reference),
+            ("window [s]", self.window),
+            ("joints", tuple(j + 1 for j in self.joints)),
+        ]
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready.
