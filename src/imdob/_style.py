@@ -19,6 +19,7 @@ OKABE_ITO: dict[str, str] = {
 #: Keyword arguments of every ``Axes.legend`` call.
 LEGEND: dict[str, float] = {"fontsize": 8.5, "framealpha": 0.92}
 
+
 def positive(x: np.ndarray) -> np.ndarray:
     """Magnitudes for log axes: exact zeros and infinities become gaps (NaN)."""
     x = np.abs(np.asarray(x, dtype=complex)).astype(float)

@@ -187,7 +187,7 @@ def limit_curves(
                     start=guess,
                 )
                 values.append(b.value if b.status == "found" else None)
-                if b.status == "found" and k + 1 < len(sigmas):
+                if b.status == "found" and b.value is not None and k + 1 < len(sigmas):
                     guess = 0.8 * b.value * sigmas[k + 1] / sigma
             curves.append((method, int(delay), tuple(values)))
     proposed = internal_model_observer(loop).name

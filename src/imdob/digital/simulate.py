@@ -50,7 +50,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from operator import add, sub
 from typing import Any
@@ -461,15 +461,15 @@ def _run(
     references: np.ndarray,
     count: int,
     limits: RunLimits,
-) -> tuple[tuple[np.ndarray, ...], str, str, float | None]:
+) -> tuple[tuple[np.ndarray, ...], int, str, float | None]:
     """The sample loop of both paths: sensors, law, delay, record, divergence check, step.
 
     Vectors are tuples of floats on the 2-link path and ``(n,)`` arrays on the generic one.
     """
     T, n = settings.sample_period, scenario.n
     measure = None if settings.exact_sensors else _sensors(settings, n, count)
-    q = tuple(float(x) for x in scenario.q0)
-    w = tuple(float(x) for x in scenario.dq0)
+    q: Vector = tuple(float(x) for x in scenario.q0)
+    w: Vector = tuple(float(x) for x in scenario.dq0)
     held: Vector = (0.0,) * n
     delay = settings.delay
     out: list[tuple[float, ...]] = []
@@ -529,9 +529,7 @@ def _two_link_within(references: np.ndarray, limits: RunLimits) -> Within:
     return within
 
 
-def _violation(
-    e: Sequence[float], de: Sequence[float], tau: Sequence[float], limits: RunLimits
-) -> str:
+def _violation(e: Vector, de: Vector, tau: Vector, limits: RunLimits) -> str:
     """What left its bound first: angle error, rate error, torque (lowest joint first)."""
     for label, values, bound, unit in (
         ("|qd{i} - q{i}|", e, limits.angle_error, "rad"),
@@ -552,21 +550,21 @@ def _rk4_step(arm: Manipulator, disturbance: np.ndarray, T: float, substeps: int
     acc = arm.acceleration
 
     def step(k: int, q: Vector, w: Vector, u: Vector) -> tuple[np.ndarray, np.ndarray]:
-        q, w, u = (np.asarray(x, dtype=float) for x in (q, w, u))
+        x, y, held = (np.asarray(z, dtype=float) for z in (q, w, u))  # q, q', u as arrays
         j = 2 * substeps * k
         for _ in range(substeps):
-            a = acc(q, w, u + dist[j])
-            f = u + dist[j + 1]
-            v = w + half * a
-            b = acc(q + half * w, v, f)
-            p = w + half * b
-            c = acc(q + half * v, p, f)
-            r = w + h * c
-            g = acc(q + h * p, r, u + dist[j + 2])
-            q = q + sixth * (w + 2 * v + 2 * p + r)
-            w = w + sixth * (a + 2 * b + 2 * c + g)
+            a = acc(x, y, held + dist[j])
+            f = held + dist[j + 1]
+            v = y + half * a
+            b = acc(x + half * y, v, f)
+            p = y + half * b
+            c = acc(x + half * v, p, f)
+            r = y + h * c
+            g = acc(x + h * p, r, held + dist[j + 2])
+            x = x + sixth * (y + 2 * v + 2 * p + r)
+            y = y + sixth * (a + 2 * b + 2 * c + g)
             j += 2
-        return q, w
+        return x, y
 
     return step
 
