@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from imdob._display import Display, Displayed
 from imdob.campaign.keys import (
     DERIVED,
     base_value,
@@ -166,8 +167,8 @@ class RandomAxis:
         return text + (f" x {self.base:g} (the scenario's value)" if self.relative else "")
 
 
-@dataclass(frozen=True)
-class Campaign:
+@dataclass(frozen=True, repr=False)
+class Campaign(Displayed):
     """A parsed, checked campaign file. Build with :func:`load_campaign`.
 
     Attributes
@@ -241,6 +242,20 @@ class Campaign:
         """SHA-256 of :meth:`definition`: equal fingerprints, equal cases."""
         text = json.dumps(self.definition(), sort_keys=True, default=cell_text)
         return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+    def _display(self) -> Display:
+        return f"campaign {self.name} on {self.scenario.name}", [
+            (
+                "cases",
+                f"{self.cases} ({self.grid_points} grid points x {self.samples} samples x "
+                f"{len(self.controllers)} controllers)",
+            ),
+            ("grid", {a.key: len(a.values) for a in self.grid}),
+            ("random", tuple(a.key for a in self.random)),
+            ("controllers", self.controllers),
+            ("outputs", self.outputs),
+            ("seed", self.seed),
+        ]
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary."""
@@ -411,6 +426,7 @@ def _axes(table: Any, section: str, leaf_keys: tuple[str, ...]) -> dict[str, Any
 def _grid_axis(key: str, spec: Any, mapping: dict[str, Any], keys: dict[str, str]) -> GridAxis:
     kind = keys[key]
     label = f"grid.{key}"
+    checked: tuple[Any, ...]
     if isinstance(spec, Mapping):
         if kind != "number":
             raise InputError.rule(label, "be a list of values (a range needs a number key)", spec)
@@ -510,6 +526,8 @@ def _random_axes(
     relative = spec.get("relative", False)
     if not isinstance(relative, bool):
         raise InputError.rule(f"{label}.relative", "be true or false", relative)
+    low: float
+    high: float
     if distribution == "integers":
         low, high = (parse_integer(f"{label}.{k}", spec[k]) for k in ("low", "high"))
         if relative:

@@ -67,7 +67,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from operator import add, sub
 from typing import Any
@@ -76,6 +76,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from imdob._display import Display
 from imdob.digital import figures
 from imdob.digital.controller import (
     CT,
@@ -124,7 +125,7 @@ DIVERGENCE_FACTOR = 100.0
 LEGACY_KEYS: dict[str, tuple[str, str]] = {"sigma": ("proposed", "sigma"), "chen_c": ("chen", "c")}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class DigitalRun(RunStatus):
     """One sampled-data run. Arrays are ``(n, K)`` (joint, sample) on ``t_k = k Ts``.
 
@@ -218,6 +219,17 @@ class DigitalRun(RunStatus):
             **({} if self.engine is None else {"engine": self.engine}),
             "wall_seconds": self.wall_seconds,
         }
+
+    #: The ``(n, K)`` arrays of :meth:`to_pandas`: the continuous run's and ``u``, the torque
+    #: applied over each sample interval.
+    TRAJECTORIES = ("q", "dq", "qd", "e", "tau", "u", "tau_d")
+
+    def _display(self) -> Display:
+        sigma = getattr(self.observer, "sigma", None)  # the internal-model observer's
+        rate = f"{self.settings.sample_rate:g} Hz, {self.settings.method}"
+        if sigma is not None:
+            rate += f", sigma = {sigma:g}"
+        return f"{self.controller} sampled-data run at {rate}", self._run_rows()
 
     def plot(self, kind: str = "error", *, ax: Axes | None = None) -> Figure:
         """:func:`imdob.digital.figures.plot_run`: tracking error or applied torque."""
@@ -496,15 +508,15 @@ def _run(
     references: np.ndarray,
     count: int,
     limits: RunLimits,
-) -> tuple[tuple[np.ndarray, ...], str, str, float | None]:
+) -> tuple[tuple[np.ndarray, ...], int, str, float | None]:
     """The sample loop of both paths: sensors, law, delay, record, divergence check, step.
 
     Vectors are tuples of floats on the 2-link path and ``(n,)`` arrays on the generic one.
     """
     T, n = settings.sample_period, scenario.n
     measure = None if settings.exact_sensors else _sensors(settings, n, count)
-    q = tuple(float(x) for x in scenario.q0)
-    w = tuple(float(x) for x in scenario.dq0)
+    q: Vector = tuple(float(x) for x in scenario.q0)
+    w: Vector = tuple(float(x) for x in scenario.dq0)
     held: Vector = (0.0,) * n
     delay = settings.delay
     out: list[tuple[float, ...]] = []
@@ -564,9 +576,7 @@ def _two_link_within(references: np.ndarray, limits: RunLimits) -> Within:
     return within
 
 
-def _violation(
-    e: Sequence[float], de: Sequence[float], tau: Sequence[float], limits: RunLimits
-) -> str:
+def _violation(e: Vector, de: Vector, tau: Vector, limits: RunLimits) -> str:
     """What left its bound first: angle error, rate error, torque (lowest joint first)."""
     for label, values, bound, unit in (
         ("|qd{i} - q{i}|", e, limits.angle_error, "rad"),

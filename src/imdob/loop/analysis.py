@@ -36,6 +36,7 @@ import control
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from imdob._display import Display, Displayed, data_frame
 from imdob._json import finite_or_none
 from imdob.errors import InputError, require_positive
 from imdob.loop import figures
@@ -68,6 +69,7 @@ from imdob.observer.internal_model import InternalModelObserver
 from imdob.scenario.resolution import check_resolution
 
 if TYPE_CHECKING:  # pragma: no cover
+    import pandas as pd
     from matplotlib.figure import Figure
 
     from imdob.scenario.model import Scenario
@@ -107,8 +109,8 @@ def default_omega(observer: InternalModelObserver, points: int = 600) -> np.ndar
     return grid[~np.isin(grid, w)]
 
 
-@dataclass(frozen=True, eq=False)
-class FrequencyResponses:
+@dataclass(frozen=True, eq=False, repr=False)
+class FrequencyResponses(Displayed):
     """Every map of :data:`imdob.loop.linear.MAPS` for each observer on one grid (structured).
 
     Attributes
@@ -201,6 +203,31 @@ class FrequencyResponses:
             },
         }
 
+    def to_pandas(self) -> pd.DataFrame:
+        """Every map on the grid as a :class:`pandas.DataFrame`, one complex column per entry:
+        index ``omega`` [rad/s], columns ``(observer, map, output, input)`` (1-based joints;
+        ``observer`` is ``ct`` for :attr:`computed_torque`, whose map is ``e/tau_d``).
+        """
+        maps = {**self.data, "ct": {"e/tau_d": self.computed_torque}}
+        columns = {
+            (obs, name, i + 1, j + 1): values[:, i, j]
+            for obs, by_name in maps.items()
+            for name, values in by_name.items()
+            for i in range(self.n)
+            for j in range(self.n)
+        }
+        return data_frame(columns, self.omega, "omega [rad/s]", ("observer", "map", "out", "in"))
+
+    def _display(self) -> Display:
+        return f"frequency responses of {self.label}", [
+            ("observers", tuple(self.data)),
+            (
+                "grid",
+                f"{self.omega.size} points, {self.omega[0]:.3g} to {self.omega[-1]:.3g} rad/s",
+            ),
+            ("maps", tuple(next(iter(self.data.values()), {}))),
+        ]
+
 
 @dataclass(frozen=True, eq=False)
 class JointInertia:
@@ -243,8 +270,8 @@ class JointInertia:
         }
 
 
-@dataclass(frozen=True, eq=False)
-class LoopAnalysis:
+@dataclass(frozen=True, eq=False, repr=False)
+class LoopAnalysis(Displayed):
     """Everything :func:`loop_analysis` computed; :meth:`plot` draws, :meth:`to_dict` saves.
 
     Attributes
@@ -409,6 +436,24 @@ class LoopAnalysis:
             "seconds": self.seconds,
         }
 
+    def to_pandas(self) -> pd.DataFrame:
+        """The frequency responses of every map: :meth:`FrequencyResponses.to_pandas`."""
+        return self.responses.to_pandas()
+
+    def _display(self) -> Display:
+        verdict = ", ".join(
+            f"{obs} {'stable' if p.stable else 'UNSTABLE'}" for obs, p in self.poles.items()
+        )
+        return f"{self.mode} loop of {self.scenario_name}, {self.loop.label}", [
+            ("verdict (closed-loop poles)", verdict),
+            ("max Re pole [1/s]", self.closed_loop_max_real),
+            ("admissible inertia scale", {k: r.admissible for k, r in self.scale.items()}),
+            ("gain margin (proposed L)", f"{self.gain_margin:.4g}"),
+            ("phase margin (proposed L) [deg]", self.phase_margin),
+            ("inertia ratio limit (per joint)", self.inertia_ratio_limit),
+            ("seconds", self.seconds),
+        ]
+
     def systems(self) -> dict[str, Any]:
         """The python-control models behind the numbers, by name.
 
@@ -430,11 +475,12 @@ class LoopAnalysis:
             out[f"L {obs.name}"] = loop_at_input_system(loop, obs)
             out[f"L_full {obs.name}"] = loop_at_input_system(loop, obs, outer=True)
             exact = isinstance(obs, EXACT)  # transfer functions: n <= 2, exact formulas
-            joints = {1: [None], 2: [0, 1]}.get(loop.n, []) if exact else []
+            pairs: dict[int, list[int | None]] = {1: [None], 2: [0, 1]}
+            joints = pairs.get(loop.n, []) if exact else []
             for j in joints:
                 name = "SISO" if j is None else f"loop {j + 1} at a time"
                 out[f"L(p) {obs.name} {name}"] = loop_transfer_function(loop, obs, joint=j)
-        out["fast_loop"] = FastLoop.from_loop(loop, loop.observer("proposed")).closed_loop()
+        out["fast_loop"] = FastLoop.from_loop(loop, loop.internal_model_observer()).closed_loop()
         return out
 
     def plot(self) -> dict[str, Figure]:
@@ -512,6 +558,8 @@ def loop_analysis(
         raise InputError.rule("joint", f"be in 1..{scenario.n}", joint)
     if m_bar is None and m is not None:
         raise InputError.rule("m", "be given only together with m_bar", m)
+    joint_loops: tuple[LinearLoop, ...]
+    channels: tuple[int, ...]
     if m_bar is not None:
         m_bar = require_positive("m_bar", m_bar)
         j = joint - 1
@@ -531,7 +579,7 @@ def loop_analysis(
         loop, mode = coupled, "coupled"
         joint_loops = tuple(coupled.joint(i) for i in range(coupled.n))
         channels = tuple(range(coupled.n))
-    proposed = loop.observer("proposed")
+    proposed = loop.internal_model_observer()
     im = proposed.internal_model
     grid = default_omega(proposed) if omega is None else validate_omega(omega, nu=im.nu)
     s = 1j * grid
@@ -635,7 +683,7 @@ def loop_analysis(
 
 def fast_pole_error(
     loop: LinearLoop,
-    observer: str | Observer = "proposed",
+    observer: str | InternalModelObserver = "proposed",
     poles: ClosedLoopPoles | None = None,
 ) -> float:
     """``max |sigma lambda_fast - eig(A_psi)|`` after optimal matching (``O(sigma)``).
@@ -644,8 +692,9 @@ def fast_pole_error(
     ----------
     loop : LinearLoop
         The linearised loop.
-    observer : str or Observer
-        The internal-model observer (:meth:`LinearLoop.observer`; the fast loop is its limit).
+    observer : str or InternalModelObserver
+        The internal-model observer (:meth:`LinearLoop.internal_model_observer`; the fast loop
+        is its limit).
     poles : ClosedLoopPoles, optional
         The loop's poles with that observer (default: computed).
 
@@ -655,7 +704,7 @@ def fast_pole_error(
         ``lambda_fast`` are the ``n (nu + 1)`` largest closed-loop poles of the exact linear
         loop (physical time).
     """
-    obs = loop.observer(observer)
+    obs = loop.internal_model_observer(observer)
     ref = FastLoop.from_loop(loop, obs).poles().poles
     found = closed_loop_poles(loop, obs) if poles is None else poles
     scaled = found.poles * obs.sigma

@@ -58,6 +58,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from imdob._display import Display, Displayed
 from imdob.errors import InputError, require_finite, require_positive
 from imdob.observer import OBSERVERS, ChenObserver, InternalModelObserver, Observer
 
@@ -158,8 +159,8 @@ def _matrix(name: str, value: object, n: int | None = None) -> np.ndarray:
     return a
 
 
-@dataclass(frozen=True, eq=False)
-class LinearLoop:
+@dataclass(frozen=True, eq=False, repr=False)
+class LinearLoop(Displayed):
     """The loop linearised at ``q*``: actual ``M``, model ``M-bar``, gains and the observers.
 
     Parameters
@@ -261,8 +262,8 @@ class LinearLoop:
         m = require_positive("m", m)
         m_bar = require_positive("m_bar", m_bar)
         return cls(
-            [[m]],
-            [[m_bar]],
+            np.array([[m]]),
+            np.array([[m_bar]]),
             kp,
             kd,
             tuple(observers),
@@ -328,8 +329,8 @@ class LinearLoop:
         if not 0 <= i < self.n:
             raise InputError.rule("joint", f"be in 1..{self.n}", i + 1)
         return LinearLoop(
-            [[self.M[i, i]]],
-            [[self.M_bar[i, i]]],
+            np.array([[self.M[i, i]]]),
+            np.array([[self.M_bar[i, i]]]),
             self.kp,
             self.kd,
             tuple(obs.for_joint(i) for obs in self.observers),
@@ -364,6 +365,24 @@ class LinearLoop:
             names = ", ".join(o.name for o in self.observers) or "none"
             raise InputError.rule("observer", f"be one of the loop's observers ({names})", which)
         return OBSERVERS.check_instance(which)
+
+    def internal_model_observer(self, which: str | Observer = "proposed") -> InternalModelObserver:
+        """:meth:`observer`, which must be an internal-model observer (the paper's, whose fast
+        loop and ``sigma`` the analyses follow; one line for another observer).
+
+        Parameters
+        ----------
+        which : str or Observer
+            As for :meth:`observer`.
+
+        Returns
+        -------
+        InternalModelObserver
+        """
+        observer = self.observer(which)
+        if not isinstance(observer, InternalModelObserver):
+            raise InputError.rule("observer", "be an InternalModelObserver", observer.name)
+        return observer
 
     def with_observer(self, observer: Observer) -> LinearLoop:
         """The same loop with ``observer`` in place of the one of the same name (or added).
@@ -524,6 +543,14 @@ class LinearLoop:
         LinearLoop
         """
         return replace(self, M=M, label=label)
+
+    def _display(self) -> Display:
+        return f"linear loop, {self.label}", [
+            ("joints", self.n),
+            ("observers", tuple(o.name for o in self.observers)),
+            ("kp, kd", (self.kp, self.kd)),
+            ("eig(M-bar^-1 M)", tuple(np.linalg.eigvals(np.linalg.solve(self.M_bar, self.M)).real)),
+        ]
 
     def to_dict(self) -> dict[str, Any]:
         """The loop's data, JSON-ready: ``M``, ``M_bar``, gains and ``observers`` (each

@@ -37,6 +37,7 @@ from typing import Any
 
 from matplotlib.figure import Figure
 
+from imdob._display import Display, Displayed
 from imdob._io import Terminated, signals_deferred, signals_held, sigterm_raises
 from imdob._json import to_jsonable
 from imdob._version import __version__
@@ -79,8 +80,8 @@ _MARKER_HEAD = (
 )
 
 
-@dataclass(frozen=True)
-class ReportResult:
+@dataclass(frozen=True, repr=False)
+class ReportResult(Displayed):
     """Where the report was written, how long each stage took, and the figures it saved (by
     file stem, as drawn: for checking them; not in :meth:`to_dict`)."""
 
@@ -88,6 +89,13 @@ class ReportResult:
     files: tuple[str, ...]
     stage_seconds: dict[str, float] = field(default_factory=dict)
     figures: dict[str, Figure] = field(default_factory=dict, repr=False, compare=False)
+
+    def _display(self) -> Display:
+        return f"report in {self.out_dir}", [
+            ("report", self.out_dir / "report.html"),
+            ("files", len(self.files)),
+            ("seconds per stage", self.stage_seconds),
+        ]
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary."""

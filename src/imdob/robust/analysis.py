@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
+from imdob._display import Display, Displayed
 from imdob._io import write_npz_atomic
 from imdob.errors import InputError, require_positive
 from imdob.observer.fast_matrix import A_psi
@@ -468,8 +469,8 @@ class Refinement:
 REFINE_ROUNDS = 6
 
 
-@dataclass(frozen=True)
-class RobustResult:
+@dataclass(frozen=True, repr=False)
+class RobustResult(Displayed):
     """Everything :func:`robust_analysis` found for one uncertainty set.
 
     Attributes
@@ -537,6 +538,28 @@ class RobustResult:
         A = A_psi(self.uncertainty.M, self.uncertainty.M_bar, self.alpha, self.mu)
         return float(lmi_eigenvalues(self.P, A).max() + 1.0)
 
+    def _display(self) -> Display:
+        search = self.search
+        if self.verified:
+            verdict = f"certified: a common P_psi holds on the {self.dense.n_samples} dense samples"
+        elif search.status == "infeasible":
+            verdict = f"infeasible: no common P_psi (proof: {search.proof})"
+        elif self.feasible:
+            verdict = "a P_psi holds on the searched samples, not on the dense set"
+        else:
+            verdict = f"inconclusive: {search.reason or search.message}"
+        rows: list[tuple[str, Any]] = [
+            ("verdict (condition (15))", verdict),
+            ("A_psi Hurwitz on the set", self.hurwitz.hurwitz),
+            ("max Re eig(A_psi) [1/s]", self.hurwitz.value),
+            ("worst LMI eigenvalue", self.worst_lmi_eig),
+        ]
+        if self.scale is not None:
+            rows.append(("admissible scale", self.scale.summary()))
+        rows.append(("seconds", self.seconds))
+        title = f"robust analysis on {self.uncertainty.name}, {self.uncertainty.n_samples} samples"
+        return title, rows
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary: the keys of ``imdob lmi --json``."""
         v = self.verification
@@ -590,7 +613,8 @@ class RobustResult:
 
         Without a certificate only the Hurwitz scan is drawn, with the reason in the title.
         """
-        certified = self.P is not None and self.verification is not None
+        P, v = self.P, self.verification
+        certified = P is not None and v is not None
         fig = Figure(figsize=(7.0, 6.0 if certified else 4.0), layout="constrained")
         axes = fig.subplots(2 if certified else 1, 1, sharex=True, squeeze=False)[:, 0]
         key = self.uncertainty.axis
@@ -609,16 +633,16 @@ class RobustResult:
         if certified:
             if self.verified:
                 title = "common P_ψ found and verified on the dense grid"
-            elif self.verification.holds:
+            elif v is not None and v.holds:
                 title = "P_ψ holds on the dense grid, fails where the local search looked"
             else:
                 title = "P_ψ of the searched samples fails on the dense grid: not certified"
             ax.set_title(f"{name}: {title}", fontsize=10)
+            assert P is not None and v is not None  # certified
             lmi = axes[1]
-            v = self.verification
             lmi.plot(x, v.lmi, ".", color="C0", ms=2.5, alpha=0.6)
             A = A_psi(self.uncertainty.M, self.uncertainty.M_bar, self.alpha, self.mu)
-            searched = lmi_eigenvalues(self.P, A) + 1.0
+            searched = lmi_eigenvalues(P, A) + 1.0
             lmi.plot(
                 self.uncertainty.where[key],
                 searched,
@@ -793,7 +817,10 @@ def robust_analysis(
     search = common_lyapunov(
         A, time_limit=time_limit, progress=progress, **search_evidence(uncertainty, alpha_t, mu_f)
     )
-    P = verification = refinement = lmi_local = None
+    P: np.ndarray | None = None
+    verification: Verification | None = None
+    refinement: Refinement | None = None
+    lmi_local: LocalSearch | None = None
     if search.found:
         P = search.P * (1.0 + reserve) / float(search.margins.min())
         verification = verify_certificate(P, dense_set, alpha_t, mu_f)
@@ -804,7 +831,7 @@ def robust_analysis(
                 deadline, progress,
             )  # fmt: skip
             uncertainty = searched
-        if verification is not None and _sampled_arm(dense_set):
+        if P is not None and verification is not None and _sampled_arm(dense_set):
             lmi_local = local_lmi_search(scenario, P, verification, dense_set, alpha_t, mu_f)
     seconds = time.perf_counter() - start
     scale_result = None
@@ -841,6 +868,7 @@ def _refine(
     batch = max(8, searched.n_samples // 4)
     added: list[int] = []
     violations = [int(np.count_nonzero(verification.lmi > 0))]
+    found = True  # False once a search finds no P (then there is no verification either)
     extended, rounds, stopped = searched, 0, "rounds"
     while rounds < REFINE_ROUNDS:
         if deadline is not None and time.perf_counter() >= deadline:
@@ -858,7 +886,7 @@ def _refine(
             **search_evidence(extended, alpha, mu),
         )  # fmt: skip
         if not search.found:
-            P = verification = None
+            P, found = None, False
             stopped = search.status  # "infeasible" (a proof for the enlarged set) or not
             break
         P = search.P * (1.0 + reserve) / float(search.margins.min())
@@ -870,7 +898,7 @@ def _refine(
     refinement = Refinement(
         rounds, tuple(added), tuple(violations), time.perf_counter() - start, stopped
     )
-    return extended, search, P, verification, refinement
+    return extended, search, P, verification if found else None, refinement
 
 
 def _sampled_arm(uncertainty: UncertaintySet) -> bool:

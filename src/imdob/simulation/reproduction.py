@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 from matplotlib.figure import Figure
 
+from imdob._display import Display, Displayed, text
 from imdob.scenario.model import Scenario, load_scenario
 from imdob.simulation import figures
 from imdob.simulation.simulate import SimulationResult, simulate
@@ -68,8 +69,8 @@ def default_study(scenario: Scenario) -> tuple[tuple[float, ...], tuple[float, .
     return tuple(s for s in (scenario.sigma, 10 * scenario.sigma) if s < 1), ()
 
 
-@dataclass(frozen=True)
-class PaperReproduction:
+@dataclass(frozen=True, repr=False)
+class PaperReproduction(Displayed):
     """The runs of Section V and what the paper reports about them.
 
     Attributes
@@ -122,8 +123,8 @@ class PaperReproduction:
     def slope(self) -> float | None:
         """Least-squares slope of ``log10 rms(q1 - q-bar1)`` against ``log10 sigma``, over the
         runs that finished (``None`` with fewer than two)."""
-        finished = {s: self.rms_diff(r) for s, r in self.proposed.items()}
-        finished = {s: v for s, v in finished.items() if v is not None}
+        diffs = {s: self.rms_diff(r) for s, r in self.proposed.items()}
+        finished = {s: v for s, v in diffs.items() if v is not None}
         if len(finished) < 2:
             return None
         return float(np.polyfit(np.log10(list(finished)), np.log10(list(finished.values())), 1)[0])
@@ -170,6 +171,22 @@ class PaperReproduction:
             "rms": windows["rms"],
             "steady_state": f"max over joints of |qd - q| over the {windows['ss_max']}",
         }
+
+    def _display(self) -> Display:
+        failed = ", ".join(self.failures) or "none"
+        main = self.proposed[self.main_sigma]
+        return f"Section V runs on {self.scenario.name}", [
+            ("runs not finished", failed),
+            (f"ss error proposed, sigma = {self.main_sigma:g} [rad]", self.steady_state(main)),
+            ("ss error chen [rad]", self.steady_state(self.chen)),
+            ("chen / proposed", f"{text(self.ratio(main))} (paper {self.paper_ratio():g})"),
+            (
+                "slope of rms(q1 - q-bar1) in sigma",
+                f"{text(self.slope())} (paper {self.paper_slope():.3g})",
+            ),
+            ("runs", len(self.runs)),
+            ("wall seconds", self.wall_seconds),
+        ]
 
     def to_dict(self) -> dict[str, Any]:
         """Every number of the table, JSON-ready; a run that did not finish has ``None`` for its
@@ -365,9 +382,9 @@ def reproduce_paper(
     ['fig2_nominal', 'fig3_disturbance']
     """
     scenario = load_scenario() if scenario is None else scenario
-    default_sigmas, default_roots = default_study(scenario)
+    default_sigmas, study_roots = default_study(scenario)
     sigmas = default_sigmas if sigmas is None else sigmas
-    alpha_roots = default_roots if alpha_roots is None else alpha_roots
+    alpha_roots = study_roots if alpha_roots is None else alpha_roots
     start = time.perf_counter()
     nu = scenario.internal_model.nu
     # q-bar is the reference of every comparison: it must finish

@@ -93,6 +93,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from imdob._display import Display
 from imdob._io import write_text_atomic
 from imdob.controllers import CONTROLLERS, Run
 from imdob.errors import InputError, require_positive
@@ -192,7 +193,7 @@ class TorqueUse:
         }
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class SimulationResult(RunStatus):
     """One closed-loop run sampled on the scenario grid. Arrays are ``(n, K)`` (joint, sample).
 
@@ -358,6 +359,10 @@ class SimulationResult(RunStatus):
         path.parent.mkdir(parents=True, exist_ok=True)
         return write_text_atomic(path, self.trajectory_csv())
 
+    def _display(self) -> Display:
+        sigma = "" if self.sigma is None else f", sigma = {self.sigma:g}"
+        return f"{self.controller} run of {self.scenario.name}{sigma}", self._run_rows()
+
     def plot(
         self, kind: str = "angles", *, ax: Axes | None = None, labels: Sequence[str] | None = None
     ) -> Figure:
@@ -491,13 +496,19 @@ def simulate(
         scenario = scenario.replace(**changes)
     name, run_choice, observer = resolve_controller(scenario, controller)
     if realization is not None:
-        if observer is None or "realization" not in {f.name for f in dataclasses.fields(observer)}:
+        # every observer is a frozen dataclass of its parameters (Observer's contract)
+        params = (
+            {f.name for f in dataclasses.fields(observer)}
+            if dataclasses.is_dataclass(observer)
+            else ()
+        )
+        if observer is None or "realization" not in params:
             raise InputError.rule(
                 "realization",
                 f"be given for an observer with that parameter, not {name}",
                 realization,
             )
-        observer = observer.replace(realization=realization)  # type: ignore[union-attr]
+        observer = observer.replace(realization=realization)
     integrate = INTEGRATORS.choose(method)
     rtol = scenario.rtol if rtol is None else rtol
     atol = scenario.atol if atol is None else atol
@@ -581,7 +592,12 @@ def simulate(
         name,
         scenario,
         t,
-        *(data[k] for k in keys),
+        q=data["q"],
+        dq=data["dq"],
+        qd=data["qd"],
+        e=data["e"],
+        tau=data["tau"],
+        tau_d=data["tau_d"],
         states=states,
         solver=stats,
         status=status,
