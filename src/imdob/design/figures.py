@@ -39,10 +39,13 @@ def design_tradeoff(result: DesignResult, ax: Axes | None = None) -> Figure:
     -------
     Figure
     """
+    ax2: Axes | None = None
     if ax is None:
         fig, (ax, ax2) = plt.subplots(1, 2, figsize=(11.0, 4.2), layout="constrained")
     else:
-        fig, ax2 = ax.figure, None
+        drawn = ax.get_figure(root=True)
+        assert isinstance(drawn, Figure)  # an Axes drawn on is in a figure
+        fig = drawn
     margin = result.requirements.radius_margin
     for design in result.observers:
         scan = _chosen_scan(design)

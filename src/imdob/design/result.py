@@ -190,7 +190,11 @@ class DesignResult:
 
     def chosen_observers(self) -> tuple[Observer, ...]:
         """The chosen designs' observers."""
-        return tuple(d.chosen.observer for d in self.observers if d.chosen is not None)
+        return tuple(
+            d.chosen.observer
+            for d in self.observers
+            if d.chosen is not None and d.chosen.observer is not None
+        )
 
     def ratio(self, name: str, to: str = "chen") -> float | None:
         """Measured steady-state error of ``to`` over that of ``name`` (both chosen)."""

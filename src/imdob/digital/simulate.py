@@ -624,23 +624,23 @@ def _rk4_step(
     acc = arm.acceleration
 
     def step(k: int, q: Vector, w: Vector, u: Vector) -> tuple[np.ndarray, np.ndarray]:
-        q, w = (np.asarray(x, dtype=float) for x in (q, w))
+        x, y = (np.asarray(z, dtype=float) for z in (q, w))  # q, q' as arrays
         torque = applied(np.asarray(u, dtype=float))
         j, i = 2 * substeps * k, 0
         for _ in range(substeps):
-            a = acc(q, w, torque[i] + dist[j])
+            a = acc(x, y, torque[i] + dist[j])
             f = torque[i + 1] + dist[j + 1]
-            v = w + half * a
-            b = acc(q + half * w, v, f)
-            p = w + half * b
-            c = acc(q + half * v, p, f)
-            r = w + h * c
-            g = acc(q + h * p, r, torque[i + 2] + dist[j + 2])
-            q = q + sixth * (w + 2 * v + 2 * p + r)
-            w = w + sixth * (a + 2 * b + 2 * c + g)
+            v = y + half * a
+            b = acc(x + half * y, v, f)
+            p = y + half * b
+            c = acc(x + half * v, p, f)
+            r = y + h * c
+            g = acc(x + h * p, r, torque[i + 2] + dist[j + 2])
+            x = x + sixth * (y + 2 * v + 2 * p + r)
+            y = y + sixth * (a + 2 * b + 2 * c + g)
             j += 2
             i += 2
-        return q, w
+        return x, y
 
     return step
 

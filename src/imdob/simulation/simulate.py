@@ -83,7 +83,7 @@ import functools
 import io
 import math
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -528,7 +528,9 @@ def simulate(
     lag = scenario.actuator if run_choice.arm == "actual" else None
     fast = FAST_PATHS.get((type(plant), None if observer is None else observer.name))
     usable = fast is not None and fast.supports(observer) and type(model) is type(plant)
-    closed_loop = fast if usable else GenericClosedLoop
+    closed_loop: Callable[..., FusedClosedLoop | GenericClosedLoop] = (
+        fast if usable and fast is not None else GenericClosedLoop
+    )
     if lag is not None:  # the fast paths have no actuator states
         closed_loop = functools.partial(GenericClosedLoop, actuator=lag)
     loop, free = (
