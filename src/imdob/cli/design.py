@@ -135,20 +135,9 @@ def _as_table(requirements: DesignRequirements) -> dict[str, Any]:
 
 
 def digital_table(settings: Any) -> dict[str, Any]:
-    """A :class:`~imdob.scenario.digital.DigitalSettings` as the ``[digital]`` keys."""
-    return {
-        "sample_period": settings.sample_period,
-        "method": settings.method,
-        "delay": settings.delay,
-        "encoder_resolution": settings.encoder_resolution,
-        "velocity": settings.velocity,
-        "velocity_cutoff": settings.velocity_cutoff,
-        "angle_noise": settings.angle_noise,
-        "velocity_noise": settings.velocity_noise,
-        "noise_seed": settings.noise_seed,
-        "torque_limits": list(settings.torque_limits or ()),
-        "frequency_mismatch": list(settings.frequency_mismatch),
-    }
+    """A :class:`~imdob.scenario.digital.DigitalSettings` as the ``[digital]`` keys (its
+    ``to_dict`` without ``sample_rate``, which excludes ``sample_period``)."""
+    return {k: v for k, v in settings.to_dict().items() if k != "sample_rate"}
 
 
 def designed_toml(scenario: Scenario, result: Any, args: argparse.Namespace) -> str:

@@ -119,14 +119,3 @@ def search_lines(scenario: Scenario, name: str, sample_period: float) -> list[Li
         shape = f"{parameter}, order {order}" if order is not None else parameter
         return [Line(name, shape, 0.5, top, lambda w: base.replace(**{parameter: w}))]
     return []
-
-
-def bandwidth_of(observer: Observer, scenario: Scenario) -> float | None:
-    """The line coordinate ``w`` of ``observer`` (module docstring), or ``None``."""
-    if isinstance(observer, InternalModelObserver):
-        return 1.0 / observer.sigma
-    if isinstance(observer, ChenObserver):
-        q = np.array(default_configuration(scenario))
-        return observer.c / float(np.diag(scenario.arm("nominal").inertia(q)).max())
-    parameter = getattr(observer, "bandwidth", None)
-    return float(getattr(observer, parameter)) if isinstance(parameter, str) else None

@@ -837,7 +837,7 @@ def robust_analysis(
     scale_result = None
     if scale:
         scale_result = admissible_scale(
-            scenario, set_name, count, alpha=alpha_t, mu=mu_f, time_limit=time_limit,
+            scenario, set_name, count, alpha=alpha, mu=mu, time_limit=time_limit,
             budget=None if time_limit is None else 10 * time_limit, progress=progress,
             candidates=(search.P,) if search.found else (), **set_options,
         )  # fmt: skip

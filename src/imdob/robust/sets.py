@@ -517,16 +517,10 @@ def alpha_and_mu(
     """``alpha`` and ``mu`` validated, defaulting to the scenario's (for per-joint gains, the
     ``mu_0 = max(mu)`` of the scaled problem that :func:`build_set` builds)."""
     a = scenario.internal_model.alpha if alpha is None else validate_alpha(alpha)
-    scaled = max(scenario.mu) if isinstance(scenario.mu, tuple) else None
     if mu is None:
-        m = scenario.mu if scaled is None else scaled
-    elif scaled is not None and mu != scaled:  # the scaled sets are built for the scenario's
-        raise InputError.rule(
-            "mu",
-            f"be left out (or be {scaled!r}, the scaled problem's) when "
-            "observer.internal_model.mu is per joint",
-            mu,
-        )
+        m = max(scenario.mu) if isinstance(scenario.mu, tuple) else scenario.mu
+    elif isinstance(scenario.mu, tuple):  # the scaled sets are built for the scenario's gains
+        raise InputError.rule("mu", "be left out when observer.internal_model.mu is per joint", mu)
     else:
         m = require_positive("mu", mu)
     return tuple(float(x) for x in a), float(m)
