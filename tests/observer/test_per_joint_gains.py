@@ -127,3 +127,24 @@ def test_scenario_reads_per_joint_mu_and_refuses_the_wrong_length(tmp_path) -> N
     path.write_text("[observer.internal_model]\nmu = [50, -1]\n")
     with pytest.raises(InputError, match=r"observer.internal_model.mu\[1\] must be > 0"):
         load_scenario(path)
+
+
+def test_the_robust_sets_of_per_joint_gains_are_the_scaled_pairs() -> None:
+    """``build_set`` scales the pairs; its Hurwitz verdict equals the direct ``A_psi`` with
+    ``K`` on the unscaled pairs (a second route), and the one-joint ratio set is refused."""
+    from imdob.robust.analysis import hurwitz_scan
+    from imdob.robust.sets import alpha_and_mu, build_set
+
+    scalar = load_scenario()
+    scenario = scalar.replace(mu=GAINS)
+    plain = build_set("configuration", scalar, 16)
+    scaled = build_set("configuration", scenario, 16)
+    alpha, mu0 = alpha_and_mu(scenario, None, None)
+    assert mu0 == max(GAINS)
+    direct = np.linalg.eigvals(A_psi(plain.M, plain.M_bar, alpha, GAINS)).real.max(axis=1)
+    scan = hurwitz_scan(scaled, alpha, mu0)
+    # the same spectra (similar matrices): max Re agrees to rounding on O(1..100) entries
+    np.testing.assert_allclose(scan.max_real, direct, rtol=1e-8, atol=1e-9)
+    assert scan.hurwitz == bool(direct.max() < 0)
+    with pytest.raises(InputError, match="the 'ratio' set has n = 1 and one mu"):
+        build_set("ratio", scenario, 8)

@@ -452,6 +452,13 @@ def build_set(
     built = kind.build(scenario, kind.samples if samples is None else samples, **options)
     if not isinstance(scenario.mu, tuple):
         return built
+    if built.n != scenario.n:  # the ratio set: one joint, one mu
+        raise InputError.rule(
+            "set",
+            f"be one of the {scenario.n}-joint sets when observer.internal_model.mu is per joint "
+            f"(the {name!r} set has n = {built.n} and one mu)",
+            name,
+        )
     M, M_bar = gain_scaled(scenario, built.M, built.M_bar)
     description = (
         f"{built.description}; scaled for the per-joint gains mu = {list(scenario.mu)} "
