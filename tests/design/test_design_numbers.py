@@ -21,6 +21,7 @@ from imdob.cli import main
 from imdob.design.evaluate import ct_radii, evaluate
 from imdob.design.samples import design_samples
 from imdob.digital.simulate import simulate_digital
+from imdob.loop.linear import default_configuration
 from imdob.scenario.design import design_from_mapping
 from imdob.scenario.model import load_scenario, signals_at
 
@@ -130,3 +131,31 @@ def test_a_restricted_search_from_the_api_and_its_figure() -> None:
     better = [p for p in feasible if p.predicted_error < chen.chosen.predicted_error]
     assert all(id(p) in tried for p in better)
     assert_readable(result.plot())
+
+
+def test_the_radius_boundary_is_where_the_sampled_data_run_diverges() -> None:
+    """Chen's observer at 1 kHz, tustin, one delay: bisect the bandwidth where the worst
+    sample's spectral radius crosses 1; 10 % below it the nonlinear run finishes, 10 % above
+    it diverges (the verdict against a second route, a simulation, near its boundary)."""
+    scenario = load_scenario()
+    req = design_from_mapping({"observers": ["chen"]}, NAMES)
+    samples = design_samples(scenario, req)
+    q_star = np.array(default_configuration(scenario))  # the families' scale of c
+    scale = float(np.diag(scenario.arm("nominal").inertia(q_star)).max())
+
+    def radius(w: float) -> float:
+        observer = scenario.observer("chen").replace(c=w * scale)
+        return evaluate(observer, w, samples, req, scenario.kp, scenario.kd).radius
+
+    lo, hi = 10.0, 1000.0
+    assert radius(lo) < 1 < radius(hi)
+    for _ in range(30):
+        mid = (lo * hi) ** 0.5
+        lo, hi = (mid, hi) if radius(mid) < 1 else (lo, mid)
+    below = simulate_digital(
+        scenario, req.digital, scenario.observer("chen").replace(c=0.9 * lo * scale)
+    )
+    above = simulate_digital(
+        scenario, req.digital, scenario.observer("chen").replace(c=1.1 * hi * scale)
+    )
+    assert below.success and not above.success
