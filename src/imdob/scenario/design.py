@@ -24,7 +24,8 @@ from imdob.scenario.expressions import parse_integer, parse_value
 #: real controller computes, and ``method = "tustin"``: the zero-order-hold equivalent of the
 #: internal-model controller ``C(s) = 1 / (1 - Q_chi)``, fed the sampled (not held)
 #: ``r = tau_r - tau_p-hat``, tracks the paper arm's reference with an error of order ``Ts``
-#: (1.9e-3 rad at 1 kHz without any disturbance, 4.2e-4 at 4 kHz) that the bilinear
+#: (1.9e-3 rad at 1 kHz with the model exact and no disturbance, 4.2e-4 at 4 kHz;
+#: tests/design/test_zoh_tracking.py) that the bilinear
 #: equivalent does not have (3.5e-5 rad at both rates, the continuous loop's);
 #: docs/theory.md, section 15).
 TOML_EXAMPLE = """\
