@@ -70,21 +70,36 @@ def three_link_loop(path: Path, sigma: float, scale: float = 1.0) -> LinearLoop:
     return loop.with_inertia(scale * loop.M_bar, f"3-link, M = {scale:g} M-bar")
 
 
-@pytest.mark.parametrize("observer", ["proposed", "chen"])
+@pytest.mark.parametrize("observer", OBSERVERS.names)
 @pytest.mark.parametrize("outer", [False, True])
 def test_loop_at_a_time_of_three_joints_equals_the_interconnection(
     three_link, observer, outer
 ) -> None:
     """L_i = (K_ii - K_ir (a I + K_rr)^-1 K_ri) / a (factored) against python-control's loop
     with joint i cut and the two others closed, evaluated from its state space (sigma = 0.1,
-    where the realization is accurate): measured <= 1.4e-9, hence 1e-8."""
+    where the realization is accurate).
+
+    The state-space reference is itself ill-conditioned at low frequency with the outer loop
+    closed for the DOB and the ESO (their 1 / (1 - Q) has a pole at s = 0): one rounding of
+    every entry of A moves G = C (sI - A)^-1 B by up to ``b = eps |C R| |A| |R B|``,
+    R = (sI - A)^-1, which is 1.7e-5 |G| at 0.05 rad/s (first-order componentwise bound; an
+    mpmath evaluation of A rounded at random by one ulp moves G by 6e-6 |G| there). Measured
+    |factored - state space| <= 0.5 (b + 1e-9 |G|) on every row and frequency, hence the
+    tolerance 2 b + 1e-8 |G| (1e-8: the rounding of B, C and the solves, measured <= 1.4e-9
+    where b is negligible; a wrong term in the factored form is an O(1) error)."""
     loop = three_link_loop(three_link, 0.1)
     w = np.geomspace(0.05, 2e3, 23)
+    eps = np.finfo(float).eps
     for i in range(3):
         ours = loop_function(loop, observer, joint=i, outer=outer)(1j * w)
         ic = loop_at_input_system(loop, observer, broken=[i], outer=outer)
         theirs = ic(1j * w).ravel()
-        assert np.max(np.abs(ours - theirs) / np.abs(theirs)) < 1e-8
+        A, B, C = (np.asarray(x) for x in (ic.A, ic.B, ic.C))
+        bound = np.empty(w.size)
+        for k, wk in enumerate(w):
+            R = np.linalg.inv(1j * wk * np.eye(A.shape[0]) - A)
+            bound[k] = eps * (np.abs(C @ R) @ np.abs(A) @ np.abs(R @ B))[0, 0]
+        assert np.all(np.abs(ours - theirs) <= 2 * bound + 1e-8 * np.abs(theirs)), i
 
 
 @pytest.mark.parametrize("observer", OBSERVERS.names)
