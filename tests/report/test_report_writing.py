@@ -127,6 +127,9 @@ def test_a_signal_mid_report_leaves_no_partial_folder(tmp_path: Path, signum: in
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        # a shell's background job (CI's, for one) ignores SIGINT and a child inherits that;
+        # a user's terminal delivers it: restore the default, as a terminal has it
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     deadline = time.monotonic() + 60
     while not any(p.name.startswith(".rep.") for p in parent.iterdir()):
