@@ -21,6 +21,7 @@ from matplotlib.figure import Figure
 from matplotlib.text import Text
 
 from imdob.report.build import ReportResult, build_report
+from imdob.report.summary import report_summary
 from imdob.scenario.model import load_scenario, robot_scenario
 
 
@@ -145,7 +146,12 @@ def test_summary_text_agrees_with_the_sections_text(report) -> None:
         row = next(r for r in robust.splitlines() if r.startswith(f"| {name} |")).split(" | ")
         hurwitz, common = row[2], row[4]
         outcome = lines[f"condition_15.{name}"]["values"]["outcome"]
-        assert (common == "**yes**") == (outcome == "found")
+        # the table's column: a P_psi on the searched samples; "found": verified on the dense
+        # set too (under a time limit a robot's search can stop between the two)
+        assert (common == "**yes**") == results["robustness"][name]["feasible"]
+        assert (outcome == "found") == results["robustness"][name]["verified"]
+        if outcome == "inconclusive" and common == "**yes**":
+            assert "searched samples" in lines[f"condition_15.{name}"]["verdict"]
         if hurwitz == "**no**":
             assert outcome == "proved impossible"
     digital = _section(md, 6)
@@ -194,6 +200,25 @@ def test_paper_summary_says_what_the_issue_found(paper) -> None:
     assert lines["digital"]["verdict"].startswith("**no**; it needs 1.51e+05 Hz")
     assert lines["condition_15.box"]["values"]["outcome"] == "proved impossible"
     assert lines["condition_15.configuration"]["values"]["outcome"] == "found"
+
+
+def test_a_set_found_on_its_samples_but_not_verified_is_inconclusive_and_says_so(paper) -> None:
+    """A robot's search can stop at its time limit between the searched samples and the
+    verification set: the summary must not call that found, and must say which samples hold
+    (the configuration set's data with its verification failed, as such a stop leaves it)."""
+    scenario, results = load_scenario(None), paper[1]
+    r = json.loads(json.dumps(results["robustness"]["configuration"]))
+    assert r["feasible"] and r["verified"]
+    r["verified"], r["verification"]["holds"] = False, False
+    r["refinement"] = {"summary": "0 more searches ...; stopped at the time limit (9.9 s)"}
+    _, lines = report_summary(scenario, {"robustness": {"configuration": r}})
+    (line,) = lines
+    assert line.values["outcome"] == "inconclusive"
+    assert line.verdict == (
+        f"**inconclusive**: a P_psi holds on the {r['n_samples']} searched samples, not on the "
+        f"{r['dense_samples']} verification samples; refinement: 0 more searches ...; stopped "
+        "at the time limit (9.9 s)"
+    )
 
 
 def _cut_texts(fig: Figure) -> list[str]:

@@ -166,7 +166,10 @@ def connect(
                 threads_per_worker=1,
                 processes=True,
                 dashboard_address=_LOCAL_DASHBOARD,
-                silence_logs=logging.ERROR,
+                # a case's failure is the campaign's row (status error, its message); the
+                # workers' own ERROR logs are a shutdown race (a heartbeat to a scheduler
+                # that has closed, with a traceback) seen on Ctrl-C under load
+                silence_logs=logging.CRITICAL,
             )
         client = distributed.Client(local, set_as_default=False)
         description = f"local cluster, {n} worker process{'es' if n > 1 else ''}"

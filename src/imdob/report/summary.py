@@ -171,7 +171,7 @@ def _condition_15(data: dict[str, Any] | None) -> list[SummaryLine]:
             verdict = f"**proved impossible**: {why}"
         else:
             outcome = "inconclusive"
-            verdict = f"**inconclusive**: {r['message']}"
+            verdict = f"**inconclusive**: {_unverified(r)}"
         lines.append(
             SummaryLine(
                 f"condition_15.{name}",
@@ -182,6 +182,23 @@ def _condition_15(data: dict[str, Any] | None) -> list[SummaryLine]:
             )
         )
     return lines
+
+
+def _unverified(r: dict[str, Any]) -> str:
+    """Why a set's condition (15) is neither found nor proved impossible."""
+    if not r["feasible"]:
+        return str(r["message"])
+    if r["verification"] is not None and r["verification"]["holds"]:
+        return (
+            f"a P_psi holds on the {r['dense_samples']} verification samples, but the local "
+            "search between them found a violation"
+        )
+    refinement = r["refinement"]
+    why = "" if refinement is None else f"; refinement: {refinement['summary']}"
+    return (
+        f"a P_psi holds on the {r['n_samples']} searched samples, not on the "
+        f"{r['dense_samples']} verification samples{why}"
+    )
 
 
 def _digital(data: dict[str, Any] | None) -> list[SummaryLine]:
