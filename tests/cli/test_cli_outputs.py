@@ -6,8 +6,12 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from figures_not_drawn import figures_not_drawn  # noqa: F401 (a fixture)
 
 from imdob.cli import main
+
+# which files are written and kept, not what the figures show
+pytestmark = pytest.mark.usefixtures("figures_not_drawn")
 
 
 def run(capsys, *args):

@@ -18,6 +18,7 @@ import signal
 from pathlib import Path
 
 import pytest
+from figures_not_drawn import figures_not_drawn  # noqa: F401 (a fixture)
 
 import imdob._io as io_module
 import imdob.cli.common as common
@@ -29,6 +30,9 @@ from imdob.report.document import Paragraph
 from imdob.report.sections import SectionOutput
 
 MINE = "my own data\n"
+
+# which files are written and kept, not what the figures show
+pytestmark = pytest.mark.usefixtures("figures_not_drawn")
 
 
 def run(capsys, *args):

@@ -9,14 +9,15 @@ from pathlib import Path
 
 import pytest
 import sympy as sp
+from conftest import REPORT_BUILDS
 
 from imdob.cli import main
 from imdob.errors import ReportError
 from imdob.exact.typeset import pole_text
-from imdob.report.build import build_report
+from imdob.report.build import ReportResult, build_report
 from imdob.scenario.model import load_scenario
 
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group(REPORT_BUILDS)]
 
 SECOND = """
 name = "second"
@@ -82,10 +83,10 @@ class _Links(HTMLParser):
 
 
 @pytest.fixture(scope="module")
-def paper_report(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("paper") / "report"
-    assert main(["report", "--out", str(out), "--quiet"]) == 0
-    return out
+def paper_report(paper_report_build: ReportResult) -> Path:
+    """The paper's report, built once for this module and the summary's (tests/conftest.py);
+    the two other reports go through the command line."""
+    return paper_report_build.out_dir
 
 
 def _scenario_report(factory: pytest.TempPathFactory, name: str, text: str) -> Path:

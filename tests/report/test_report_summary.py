@@ -1,7 +1,8 @@
 """The report's summary says what its sections say, and every figure of the report reads.
 
-One report build per scenario (module fixtures): the paper's (about 35 s) and
-``imdob report --robot ur5``'s (about 45 s, marked slow). The summary is compared with the
+One report build per scenario, shared with the report's other test modules
+(tests/conftest.py): the paper's (about 30 s) and a 1 s Panda scenario's with a payload (about
+40 s, marked slow). The summary is compared with the
 sections twice: its values in ``results.json`` with the sections' data there, and its text in
 the Markdown and the HTML with the sections' own text (tables and paragraphs written by the
 section builders, not by the summary). Every figure the report saves goes through
@@ -12,21 +13,23 @@ from __future__ import annotations
 
 import json
 import re
-from pathlib import Path
 from typing import Any
 
 import pytest
+from conftest import REPORT_BUILDS
 from figure_checks import figure_problems
 from matplotlib.figure import Figure
 from matplotlib.text import Text
 
-from imdob.report.build import ReportResult, build_report
+from imdob.report.build import ReportResult
 from imdob.report.summary import report_summary
-from imdob.scenario.model import load_scenario, robot_scenario
+from imdob.scenario.model import load_scenario
+
+# the reports are built once for the modules of these groups (tests/conftest.py)
+pytestmark = pytest.mark.xdist_group(REPORT_BUILDS)
 
 
-def _build(folder: Path, scenario: Any) -> tuple[ReportResult, dict[str, Any], str, str]:
-    result = build_report(scenario, folder / "out")
+def _read(result: ReportResult) -> tuple[ReportResult, dict[str, Any], str, str]:
     out = result.out_dir
     return (
         result,
@@ -37,17 +40,16 @@ def _build(folder: Path, scenario: Any) -> tuple[ReportResult, dict[str, Any], s
 
 
 @pytest.fixture(scope="module")
-def paper(tmp_path_factory):
-    return _build(tmp_path_factory.mktemp("paper"), load_scenario(None))
+def paper(paper_report_build):
+    return _read(paper_report_build)
 
 
 @pytest.fixture(scope="module")
-def ur5(tmp_path_factory):
-    pytest.importorskip("pinocchio")
-    return _build(tmp_path_factory.mktemp("ur5"), robot_scenario("ur5", "--robot"))
+def panda(robot_report_build):
+    return _read(robot_report_build)
 
 
-REPORTS = ["paper", pytest.param("ur5", marks=pytest.mark.slow)]
+REPORTS = ["paper", pytest.param("panda", marks=pytest.mark.slow)]
 
 
 @pytest.fixture(params=REPORTS)

@@ -7,33 +7,22 @@ import json
 from pathlib import Path
 
 import pytest
-from robot_scenarios import robot_scenario_file
+from conftest import REPORT_BUILDS
 
-from imdob.cli import main
+from imdob.report.build import ReportResult
 from imdob.report.sections.robustness import ROBOT_TIME_LIMIT
 
 pytest.importorskip("pinocchio")
 
-pytestmark = pytest.mark.slow  # one Panda report: about 40 s (section 4's search takes 15)
-
-PAYLOAD = "[[plant.actual.payload]]\nmass = 1.0\ncom = [0.0, 0.0, 0.05]\n"
+# the report is built once for the modules of this group (tests/conftest.py)
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group(REPORT_BUILDS)]
 
 
 @pytest.fixture(scope="module")
-def report(tmp_path_factory) -> Path:
-    """The report of a 1 s Panda scenario whose actual arm carries 1 kg on the flange."""
-    folder = tmp_path_factory.mktemp("report")
-    scenario = robot_scenario_file(
-        folder,
-        "panda",
-        edit=lambda text: text.replace(
-            "\n# Reference per joint", PAYLOAD + "\n# Reference per joint", 1
-        ),
-    )
-    assert (
-        main(["report", "--scenario", str(scenario), "--out", str(folder / "out"), "--quiet"]) == 0
-    )
-    return folder / "out"  # its time is the benchmark's (section robot), not a test
+def report(robot_report_build: ReportResult) -> Path:
+    """The report of a 1 s Panda scenario whose actual arm carries 1 kg on the flange (its
+    time is the benchmark's, section robot, not a test's)."""
+    return robot_report_build.out_dir
 
 
 def test_report_sections_for_a_robot(report, capsys) -> None:

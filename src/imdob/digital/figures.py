@@ -13,7 +13,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import NullFormatter
 
-from imdob._style import LEGEND, positive
+from imdob._style import LEGEND, positive, wrap_title
 from imdob.errors import InputError
 from imdob.observer import OBSERVERS
 
@@ -86,7 +86,7 @@ def plot_limit_curves(curves: LimitCurves, ax: Axes | None = None) -> Figure:
         ax.axhline(1 / value, color=cls.style.get("color"), ls=":", lw=1.2, label=cls.label)
     ax.set_xlabel("σ")
     ax.set_ylabel("sample rate needed for stability [Hz]")
-    ax.set_title(f"Largest stable sample period, {curves.label}", fontsize=10)
+    ax.set_title(wrap_title(f"Largest stable sample period, {curves.label}", 60), fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
     # beside the axes: inside, it hid the other observers' lines near the bottom
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), **LEGEND)

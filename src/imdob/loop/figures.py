@@ -7,8 +7,6 @@ it) and computes nothing that the result does not hold. Those that draw on one a
 
 from __future__ import annotations
 
-import re
-import textwrap
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING
 
@@ -17,7 +15,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import FuncFormatter, Locator, MultipleLocator, NullLocator
 
-from imdob._style import LEGEND, OKABE_ITO, positive
+from imdob._style import LEGEND, OKABE_ITO, positive, wrap_title
 from imdob.observer import OBSERVERS
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -167,7 +165,7 @@ def bode_q(r: FrequencyResponses) -> Figure:
         ax_q.loglog(r.omega, positive(q), label=_label(obs), **_style(obs))
         ax_one.loglog(r.omega, positive(one), **_style(obs))
         ax_p.semilogx(r.omega, np.degrees(np.unwrap(np.angle(q))), **_style(obs))
-    ax_q.set_title(f"Q and 1 − Q, joint 1 (structured evaluation)\n{r.label}")
+    ax_q.set_title(f"Q and 1 − Q, joint 1 (structured evaluation)\n{wrap_title(r.label, 60)}")
     ax_q.set_ylabel("|Q(jω)|")
     ax_one.set_ylabel("|1 − Q(jω)|")
     for ax in (ax_q, ax_one):
@@ -248,7 +246,7 @@ def singular_values(r: FrequencyResponses) -> Figure:
                 )
         ax.set_ylabel(f"singular values\nof {label}")
         _tidy_log(ax)
-    axes[0].set_title(_wrap(f"MIMO singular values, {r.label}", 60))  # a long q* wraps
+    axes[0].set_title(wrap_title(f"MIMO singular values, {r.label}", 60))  # a long q* wraps
     axes[-1].set_xlabel("frequency ω [rad/s]")
     handles, labels = axes[0].get_legend_handles_labels()
     fig.legend(handles, labels, loc="outside lower center", ncols=2, frameon=False, fontsize=8.5)
@@ -262,12 +260,6 @@ def _compress(z: np.ndarray, radius: float = 2.0, rate: float = 0.25) -> np.ndar
     out = z.copy()
     out[big] = z[big] / mag[big] * (radius + rate * np.log10(mag[big] / radius))
     return out
-
-
-def _wrap(label: str, width: int = 44) -> str:
-    """Wrap a panel title on spaces, but not inside parentheses (``(0, 0.26)`` stays whole)."""
-    kept = re.sub(r"\([^)]*\)", lambda m: m.group().replace(" ", "\N{NO-BREAK SPACE}"), label)
-    return textwrap.fill(kept, width)
 
 
 def _verdict(m: Margins) -> str:
@@ -319,7 +311,7 @@ def nyquist(
     ax.set_ylim(-reach, reach)
     ax.set_aspect("equal")
     numbers = f"GM {m.gain_margin:.3g} ({m.gain_margin_db:.1f} dB), PM {m.phase_margin:.1f}°"
-    name = _wrap(m.label if label is None else label, width)
+    name = wrap_title(m.label if label is None else label, width)
     ax.set_title(f"{name}\n{numbers}\n{_verdict(m)}", fontsize=8.5)
     ax.set_xlabel("Re L")
     ax.set_ylabel("Im L")
