@@ -112,8 +112,9 @@ def plain_rhs(s: Scenario) -> tuple[Callable, np.ndarray]:
     (zeta - q') + N-bar - C eta``, ``zeta' = -(mu/sigma) M-bar^-1 (zeta - q')``, ``eta^i' =
     A eta^i + B tau^i``. Returns ``f`` and ``x(0)`` (``zeta(0) = q'(0)``, ``eta(0) = 0``)."""
     plant, model, n = s.arm("actual"), s.arm("nominal"), s.n
-    F, G, C = s.internal_model.scaled_matrices()
-    A, B, g = F / s.sigma, G[:, 0] / s.sigma, s.mu / s.sigma
+    observer = s.internal_model_observer()
+    F, G, C = observer.internal_model.scaled_matrices()
+    A, B, g = F / observer.sigma, G[:, 0] / observer.sigma, observer.mu / observer.sigma
 
     def rhs(t: float, x: np.ndarray) -> np.ndarray:
         q, dq, zeta, eta = x[:n], x[n : 2 * n], x[2 * n : 3 * n], x[3 * n :].reshape(n, -1)
@@ -136,7 +137,7 @@ def plain_problem(scenario: Scenario, sigma: float) -> tuple[Callable, np.ndarra
     Returns the plain NumPy right-hand side, ``x(0)`` and the same absolute-tolerance vector
     imdob uses (``atol`` on angles and rates, ``atol * 10 / sigma`` on ``eta``).
     """
-    s = scenario.replace(sigma=sigma)
+    s = scenario.replace_observer("proposed", sigma=sigma)
     rhs, x0 = plain_rhs(s)
     atol = np.full(x0.size, ATOL)
     atol[6:] = ATOL * TORQUE_SCALE / sigma
@@ -426,7 +427,8 @@ LMI_JOINT_PAIRS, LMI_JOINT_CHECK = 512, 2048
 def _lmi_frequencies(top: int) -> Scenario:
     """The paper arm with frequencies 0, 1, ..., top (nu = 2 top + 1), every alpha root at -1."""
     nu = 2 * top + 1
-    return load_scenario().replace(
+    return load_scenario().replace_observer(
+        "proposed",
         frequencies=tuple(float(w) for w in range(top + 1)), alpha_poles=(-1.0 + 0j,) * nu
     )
 
@@ -517,7 +519,8 @@ def _lmi_joints() -> dict[str, Any]:
     from imdob.robust.sets import random_arm_set
 
     scenario = load_scenario()
-    alpha, mu = scenario.internal_model.alpha, scenario.mu
+    observer = scenario.internal_model_observer()
+    alpha, mu = observer.internal_model.alpha, observer.mu
     u = random_arm_set(LMI_JOINT_PAIRS, seed=0, mismatch=0.2)
     A = A_psi(u.M, u.M_bar, alpha, mu)
     start = time.perf_counter()
@@ -564,8 +567,9 @@ def section_lmi(options: Options) -> list[Row]:
             )
         )
         u = configuration_set(scenario, 72)
+        observer = scenario.internal_model_observer()
         rows += _lmi_peer_rows(
-            f"nu = {nu}", A_psi(u.M, u.M_bar, scenario.internal_model.alpha, scenario.mu)
+            f"nu = {nu}", A_psi(u.M, u.M_bar, observer.internal_model.alpha, observer.mu)
         )
     runs = [_lmi_isolated(_lmi_joints, (), 600.0) for _ in range(options.repeat)]
     done = [r for r in runs if "seconds" in r]
@@ -593,8 +597,9 @@ def section_lmi(options: Options) -> list[Row]:
 
     u = random_arm_set(LMI_JOINT_PAIRS, seed=0, mismatch=0.2)
     scenario = load_scenario()
+    observer = scenario.internal_model_observer()
     rows += _lmi_peer_rows(
-        "7 joints", A_psi(u.M, u.M_bar, scenario.internal_model.alpha, scenario.mu)
+        "7 joints", A_psi(u.M, u.M_bar, observer.internal_model.alpha, observer.mu)
     )
     sec, res = median_time(lambda: robust_analysis(scenario, "box", scale=False), options.repeat)
     rows.append(
@@ -808,9 +813,10 @@ def section_digital(options: Options) -> list[Row]:
     for rate, sigma, target, check in ((1e3, 0.3, 0.5, 16), (2e4, 0.01, 5.0, 8)):
         settings = DigitalSettings(sample_period=1 / rate)
         for controller in ("proposed", "chen", "ct"):
-            kwargs = {"proposed": {"sigma": sigma}, "chen": {"chen_c": scenario.mu / sigma}}.get(
-                controller, {}
-            )
+            kwargs = {
+                "proposed": {"sigma": sigma},
+                "chen": {"chen_c": scenario.observer("proposed").mu / sigma},
+            }.get(controller, {})
             sec, run = median_time(
                 lambda c=controller, k=kwargs, s=settings: simulate_digital(scenario, s, c, **k),
                 options.repeat if controller == "proposed" else 1,
@@ -957,7 +963,7 @@ def robot_plain_problem(scenario: Scenario, sigma: float) -> tuple[Any, np.ndarr
     (:func:`plain_rhs` on the UrdfArm), ``x(0)`` and imdob's
     absolute tolerances (``atol`` on angles, rates and ``zeta``; ``atol * 10 / sigma`` on
     ``eta``)."""
-    s = scenario.replace(sigma=sigma)
+    s = scenario.replace_observer("proposed", sigma=sigma)
     rhs, x0 = plain_rhs(s)
     atol = np.full(x0.size, s.atol)
     atol[3 * s.n :] = s.atol * TORQUE_SCALE / sigma

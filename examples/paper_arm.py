@@ -25,7 +25,9 @@ from imdob.scenario.digital import DigitalSettings
 def main(out: Path | None = None) -> None:
     out = Path(tempfile.mkdtemp(prefix="imdob-paper-")) if out is None else out
     scenario = imdob.load_scenario()  # the paper's Section V scenario
-    certificate = imdob.certify_poles(scenario.frequencies)
+    certificate = imdob.certify_poles(
+        scenario.observer("proposed").internal_model.disturbance.frequencies
+    )
     loop = imdob.loop_analysis(scenario)
     run = imdob.simulate(scenario, "proposed")
     rate = DigitalSettings(sample_period=1e-3)  # 1 kHz, zero-order hold

@@ -132,8 +132,8 @@ def scenario_law(scenario, kind: str, realization: str = "scaled") -> PaperLaw:
         scenario.arm("nominal"),
         scenario.kp,
         scenario.kd,
-        mu=scenario.mu,
-        internal_model=scenario.internal_model,
+        mu=scenario.observer("proposed").mu,
+        internal_model=scenario.observer("proposed").internal_model,
         realization=realization,
-        X=scenario.chen_c * np.tril(np.ones((n, n))),
+        X=scenario.observer("chen").c * np.tril(np.ones((n, n))),
     )

@@ -118,7 +118,7 @@ def run_cli(capsys, *args) -> tuple[int, str, str]:
 def test_loop_lmi_and_simulate_never_contradict_each_other(tmp_path, capsys, p):
     path = scenario_file(tmp_path, p)
     scenario = load_scenario(path)
-    alpha = np.asarray(scenario.internal_model.alpha)
+    alpha = np.asarray(scenario.observer("proposed").internal_model.alpha)
     loop = LinearLoop.from_scenario(scenario)
     q_star = np.asarray(loop.configuration)
 
@@ -133,7 +133,7 @@ def test_loop_lmi_and_simulate_never_contradict_each_other(tmp_path, capsys, p):
 
     # 2. singular perturbation: A_psi at q* decides the proposed loop for small sigma
     M, M_bar = scenario.arm("actual").inertia(q_star), scenario.arm("nominal").inertia(q_star)
-    fast = max_real(a_psi(M, M_bar, alpha, scenario.mu))
+    fast = max_real(a_psi(M, M_bar, alpha, scenario.observer("proposed").mu))
     kind = "unstable" if fast > DELTA else "Hurwitz" if fast < -DELTA else "boundary"
     event(f"A_psi at q*: {kind}")
     event(f"proposed loop: {'stable' if analysis.stable['proposed'] else 'unstable'}")
@@ -155,7 +155,7 @@ def test_loop_lmi_and_simulate_never_contradict_each_other(tmp_path, capsys, p):
                 scenario.arm("actual").inertia(np.array([0.0, x])),
                 scenario.arm("nominal").inertia(np.array([0.0, x])),
                 alpha,
-                scenario.mu,
+                scenario.observer("proposed").mu,
             )
         )
         for x in q2

@@ -47,7 +47,11 @@ def test_simulate_refuses_a_sigma_it_cannot_step_at(sigma: float) -> None:
 
 def test_a_genuine_divergence_is_still_found_from_the_samples() -> None:
     """mu = 0.1 at sigma = 0.1 is unstable: the verdict stands, at a grid sample outside."""
-    r = simulate(PAPER.replace(mu=0.1, t_final=3.0, samples=3001), "proposed", sigma=0.1)
+    r = simulate(
+        PAPER.replace(t_final=3.0, samples=3001).replace_observer("proposed", mu=0.1),
+        "proposed",
+        sigma=0.1,
+    )
     assert r.outcome == "diverged" and 0.1 < r.t_failure < 2.0
 
 
@@ -86,7 +90,7 @@ def test_loop_verdicts_agree_and_the_margins_do_not_depend_on_sigma(sigma: float
     1.1e-44 for nu = 7), and the margins of the fast loop are sigma-free (GM 0.4725, PM 98.85
     deg on joint 1). Once "inf" below sigma = 1e-39: ``1 - Q_chi`` overflowed (inf / inf) on
     the top of the band, ``|s|^7 > 1e308``."""
-    loop = LinearLoop.from_scenario(PAPER.replace(sigma=sigma)).joint(0)
+    loop = LinearLoop.from_scenario(PAPER.replace_observer("proposed", sigma=sigma)).joint(0)
     m = loop_margins(loop, "proposed")[0]
     assert m.stable and not m.notes
     assert m.gain_margin == pytest.approx(0.47247, rel=1e-4)

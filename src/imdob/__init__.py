@@ -13,7 +13,8 @@ Examples
 --------
 >>> import imdob
 >>> scenario = imdob.load_scenario()
->>> imdob.certify_poles(scenario.frequencies).verified
+>>> frequencies = scenario.observer("proposed").internal_model.disturbance.frequencies
+>>> imdob.certify_poles(frequencies).verified
 True
 """
 

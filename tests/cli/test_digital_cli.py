@@ -74,7 +74,9 @@ def test_alpha_poles_reach_the_analysis(capsys):
     roots = (-2.0,) * 7
     code, out, _ = run(capsys, "digital", "--alpha-poles=" + ",".join(map(str, roots)), "--json")
     data = json.loads(out)
-    scenario = load_scenario().replace(alpha_poles=tuple(complex(r) for r in roots))
+    scenario = load_scenario().replace_observer(
+        "proposed", alpha_poles=tuple(complex(r) for r in roots)
+    )
     expected = DigitalLoop(LinearLoop.from_scenario(scenario), 1e-3).spectral_radius
     default = DigitalLoop(LinearLoop.from_scenario(load_scenario()), 1e-3).spectral_radius
     assert code == 0 and data["spectral_radius"]["proposed"] == pytest.approx(expected, rel=1e-12)

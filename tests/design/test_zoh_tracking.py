@@ -37,9 +37,7 @@ def _error(method: str, rate: float) -> float:
 def test_the_zoh_equivalent_tracks_with_an_error_of_order_ts() -> None:
     scenario, observer = _setting()
     continuous = max(
-        simulate(scenario.replace(mu=observer.mu, sigma=observer.sigma,
-                                  alpha_poles=observer.alpha_poles), "proposed")
-        .metrics().ss_max_error
+        simulate(scenario.with_observer(observer), "proposed").metrics().ss_max_error
     )  # fmt: skip
     ct = max(
         simulate_digital(scenario, digital_from_mapping({}), "ct")

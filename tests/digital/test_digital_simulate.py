@@ -297,20 +297,21 @@ def test_urdf_arm_approaches_the_continuous_simulation(three_link):
 
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    ("controller", "kwargs", "periods", "bound"),
+    ("controller", "changes", "periods", "bound"),
     [
         ("proposed", {"sigma": 0.5}, (4e-5, 2e-5), 0.02),
-        ("chen", {"chen_c": 100.0}, (1e-4, 5e-5), 3e-3),
+        ("chen", {"c": 100.0}, (1e-4, 5e-5), 3e-3),
     ],
 )
 def test_urdf_arm_observers_approach_the_continuous_simulation(
-    three_link, controller, kwargs, periods, bound
+    three_link, controller, changes, periods, bound
 ):
     """Measured: proposed 0.0202 -> 0.0103 rad (ratio 1.96), Chen 3.57e-3 -> 1.73e-3 (2.06)."""
-    reference = simulate(three_link.replace(**kwargs), controller, rtol=1e-10, atol=1e-12)
+    scenario = three_link.replace_observer(controller, **changes)
+    reference = simulate(scenario, controller, rtol=1e-10, atol=1e-12)
     errors = []
     for T in periods:
-        run = simulate_digital(three_link, DigitalSettings(sample_period=T), controller, **kwargs)
+        run = simulate_digital(scenario, DigitalSettings(sample_period=T), controller)
         errors.append(float(np.max(np.abs(run.q[:, :: round(1e-3 / T)] - reference.q))))
     assert errors[0] / errors[1] == pytest.approx(2.0, rel=0.05)
     assert errors[1] < bound

@@ -41,10 +41,13 @@ def test_the_step_read_back_reproduces_the_simulation_exactly(arm, reader):
     M-bar, gives the run's torque to the last bit at every sample: the simulation ran this
     very law, and the JSON/YAML hold its doubles exactly (repr round trip)."""
     if arm == "paper":
-        scenario, settings = load_scenario().replace(sigma=0.3), DigitalSettings(delay=1)
+        scenario, settings = (
+            load_scenario().replace_observer("proposed", sigma=0.3),
+            DigitalSettings(delay=1),
+        )
     else:
         pytest.importorskip("pinocchio")
-        scenario = robot_scenario(str(THREE_LINK)).replace(sigma=0.5, mu=2.0)
+        scenario = robot_scenario(str(THREE_LINK)).replace_observer("proposed", sigma=0.5, mu=2.0)
         settings = DigitalSettings(torque_limits=(30.0, 12.0, 2.5))
     export = export_controller(scenario, "proposed", settings)
     rec = replay(scenario, settings, reader(export))

@@ -103,14 +103,17 @@ def run_driver(program: Path, rows: np.ndarray) -> np.ndarray:
 
 CASES = {
     "paper, zoh, delay 1, saturated": (
-        lambda: load_scenario().replace(sigma=0.3),
+        lambda: load_scenario().replace_observer("proposed", sigma=0.3),
         DigitalSettings(delay=1, torque_limits=(30.0, 9.0)),
     ),
-    "paper, tustin": (lambda: load_scenario().replace(sigma=0.3), DigitalSettings(method="tustin")),
+    "paper, tustin": (
+        lambda: load_scenario().replace_observer("proposed", sigma=0.3),
+        DigitalSettings(method="tustin"),
+    ),
     "3-link URDF, zoh": (
         lambda: robot_scenario(
             str(Path(__file__).parents[1] / "data" / "three_link_planar.urdf")
-        ).replace(sigma=0.5, mu=2.0),
+        ).replace_observer("proposed", sigma=0.5, mu=2.0),
         DigitalSettings(),
     ),
 }

@@ -32,7 +32,7 @@ from imdob.scenario.model import load_scenario
 
 PAPER = load_scenario()
 SIGMA = 0.1
-ARM = LinearLoop.from_scenario(PAPER.replace(sigma=SIGMA))
+ARM = LinearLoop.from_scenario(PAPER.replace_observer("proposed", sigma=SIGMA))
 
 
 def matched(a: np.ndarray, b: np.ndarray) -> float:

@@ -50,7 +50,7 @@ def a_psi(M, M_bar, mu, alpha):
 
 
 def arm(sigma: float = 1e-3) -> LinearLoop:
-    return LinearLoop.from_scenario(PAPER.replace(sigma=sigma))
+    return LinearLoop.from_scenario(PAPER.replace_observer("proposed", sigma=sigma))
 
 
 def proposed(loop: LinearLoop) -> InternalModelObserver:
@@ -381,7 +381,9 @@ def test_linear_time_response_agrees_with_the_frequency_prediction():
 def test_linear_time_response_residual_is_first_order_in_sigma():
     """Proposed: q - q-bar comes from the zeta filter's lag, O(sigma) (cf. Fig. 6)."""
     rms = [
-        linear_time_response(PAPER.replace(sigma=s), "proposed").rms_diff_nominal
+        linear_time_response(
+            PAPER.replace_observer("proposed", sigma=s), "proposed"
+        ).rms_diff_nominal
         for s in (1e-2, 1e-3)
     ]
     ratio = rms[0] / rms[1]

@@ -178,7 +178,7 @@ def test_poles_equal_the_eigenvalues_of_realization_11_in_high_precision(sigma):
     """The slow poles are ``-5 sigma`` in ``p``: plain double-precision eigenvalues of the
     stretched matrix lose them (2e-4 relative at 1e-10, the wrong sign at 1e-20); the
     decoupled route keeps 1e-13 (measured <= 1.2e-13 against 130-180 digits), hence 1e-11."""
-    loop = LinearLoop.from_scenario(PAPER.replace(sigma=sigma))
+    loop = LinearLoop.from_scenario(PAPER.replace_observer("proposed", sigma=sigma))
     ours = closed_loop_poles(loop)
     assert ours.method == DECOUPLED and ours.stable
     assert matched(ours.poles, mp_poles(loop)) < 1e-11
@@ -187,7 +187,7 @@ def test_poles_equal_the_eigenvalues_of_realization_11_in_high_precision(sigma):
 def test_poles_where_sigma_is_too_large_to_decouple():
     """At sigma = 0.1 the fast-manifold iteration does not contract; plain eigenvalues (here
     accurate: measured 2e-12 against the eta matrix) are used."""
-    loop = LinearLoop.from_scenario(PAPER.replace(sigma=0.1))
+    loop = LinearLoop.from_scenario(PAPER.replace_observer("proposed", sigma=0.1))
     ours = closed_loop_poles(loop)
     assert ours.method == EIGENVALUES
     assert matched(ours.poles, np.linalg.eigvals(eta_matrix(loop))) < 1e-9
@@ -217,7 +217,7 @@ SWEEP = (1e-3, 1e-4, 1e-5, 1e-6, 1e-7, 1.5e-8, 9e-9, 1e-9, 1e-10)
 def sweep():
     out = {}
     for sigma in SWEEP:
-        loop = LinearLoop.from_scenario(PAPER.replace(sigma=sigma))
+        loop = LinearLoop.from_scenario(PAPER.replace_observer("proposed", sigma=sigma))
         loops = (loop.joint(0), loop.joint(1), loop)
         out[sigma] = {
             (obs, outer): sum((loop_margins(lp, obs, outer=outer) for lp in loops), ())
@@ -261,7 +261,7 @@ def test_extreme_sigma_keeps_the_nyquist_check_and_the_verdict():
     """sigma = 1e-40 (allowed: sigma^nu = 1e-280 is normal): |s|^nu overflows on the contour,
     but 1 - Q_chi is a product of ratios that tend to 1 (issue 23), so margins and counts are
     those of any sigma (the fast loop's, scaled by 1 / sigma); the poles decide (-5 1/s)."""
-    loop = LinearLoop.from_scenario(PAPER.replace(sigma=1e-40))
+    loop = LinearLoop.from_scenario(PAPER.replace_observer("proposed", sigma=1e-40))
     (m,) = loop_margins(loop.joint(0), outer=True)
     assert m.stable and m.nyquist_agrees and m.nyquist_count == 0 and not m.notes
     assert m.gain_margin == pytest.approx(0.47247, rel=1e-4)
@@ -323,7 +323,9 @@ def test_admissible_scale_tends_to_the_hurwitz_limit_of_a_psi():
         mid = 0.5 * (lo + hi)
         lo, hi = (mid, hi) if hurwitz(mid) else (lo, mid)
     for sigma in (1e-3, 1e-6):
-        found = inertia_scale(LinearLoop.from_scenario(PAPER.replace(sigma=sigma)))
+        found = inertia_scale(
+            LinearLoop.from_scenario(PAPER.replace_observer("proposed", sigma=sigma))
+        )
         assert found.observer == "proposed"
         assert found.admissible == pytest.approx(lo, rel=4 * sigma)
 
@@ -356,7 +358,9 @@ def test_fifteen_frequencies_is_a_result():
     """nu = 29: main crashed in python-control's Nyquist (NaN encirclements). Now: unstable, as
     the eta-coordinate matrix says (max Re 972 1/s, eig error < 1e-3 there); joint 1 alone is
     unstable too, so loop 2 at a time has P = 2 open-loop poles in the right half-plane."""
-    scenario = PAPER.replace(frequencies=tuple(float(k) for k in range(15)), alpha_poles=(-1,) * 29)
+    scenario = PAPER.replace_observer(
+        "proposed", frequencies=tuple(float(k) for k in range(15)), alpha_poles=(-1,) * 29
+    )
     loop = LinearLoop.from_scenario(scenario)
     ref = np.linalg.eigvals(eta_matrix(loop)).real.max()
     poles = closed_loop_poles(loop)
@@ -380,7 +384,7 @@ def test_a_slow_alpha_pair_is_a_result():
     below = np.linalg.eigvals(A_psi([[r * (1 - 1e-6)]], [[1.0]], alpha, 0.25)).real.max()
     above = np.linalg.eigvals(A_psi([[r * (1 + 1e-6)]], [[1.0]], alpha, 0.25)).real.max()
     assert below < 0 < above
-    loop = LinearLoop.from_scenario(PAPER.replace(alpha_poles=tuple(roots)))
+    loop = LinearLoop.from_scenario(PAPER.replace_observer("proposed", alpha_poles=tuple(roots)))
     assert closed_loop_poles(loop).max_real == pytest.approx(
         np.linalg.eigvals(eta_matrix(loop)).real.max(), rel=1e-8
     )
@@ -441,7 +445,7 @@ def test_error_map_without_observer_is_computed_once():
     assert np.array_equal(
         a.responses.computed_torque, loop.computed_torque_error(1j * a.responses.omega)
     )
-    w = np.array(PAPER.frequencies)
+    w = np.array(PAPER.observer("proposed").internal_model.disturbance.frequencies)
     ct = np.linalg.svd(loop.computed_torque_error(1j * w), compute_uv=False)[:, 0]
     assert [n.computed_torque for n in a.notches[: w.size]] == list(ct)
 
@@ -460,7 +464,8 @@ def random_scenario(rng: np.random.Generator, sigma_range: tuple[float, float]):
             roots += [pair, pair.conjugate()]
         else:
             roots.append(complex(-rng.uniform(0.3, 3)))
-    return load_scenario().replace(
+    return load_scenario().replace_observer(
+        "proposed",
         frequencies=tuple(sorted(freqs)),
         alpha_poles=tuple(roots),
         sigma=float(10 ** rng.uniform(*np.log10(sigma_range))),
@@ -479,11 +484,11 @@ def test_margins_equal_python_controls_where_its_polynomials_are_exact():
     from imdob.loop.transfer import loop_transfer_function
 
     rng = np.random.default_rng(7)
-    scenarios = [PAPER, PAPER.replace(sigma=0.05)]
+    scenarios = [PAPER, PAPER.replace_observer("proposed", sigma=0.05)]
     scenarios += [random_scenario(rng, (1e-4, 3e-2)) for _ in range(4)]
     for scenario in scenarios:
         loop = LinearLoop.from_scenario(scenario)
-        poles_at = {0.0, *scenario.frequencies}
+        poles_at = {0.0, *scenario.observer("proposed").internal_model.disturbance.frequencies}
         sigma = loop.observer("proposed").sigma
         for obs in PAPER_OBSERVERS:
             for outer in (False, True):
@@ -519,7 +524,13 @@ def test_random_loops_nyquist_agrees_with_the_poles():
             for obs in PAPER_OBSERVERS:
                 for outer in (False, True):
                     for m in loop_margins(lp, obs, outer=outer):
-                        assert m.nyquist_agrees, (scenario.sigma, obs, outer, m.label, m.notes)
-        if scenario.sigma >= 1e-3:
+                        assert m.nyquist_agrees, (
+                            scenario.observer("proposed").sigma,
+                            obs,
+                            outer,
+                            m.label,
+                            m.notes,
+                        )
+        if scenario.observer("proposed").sigma >= 1e-3:
             poles = closed_loop_poles(loop).poles
             assert matched(poles, np.linalg.eigvals(eta_matrix(loop))) < 1e-7

@@ -66,7 +66,7 @@ def test_loop_three_link_scenario_and_figures(capsys, three_link: Path, tmp_path
 
 def three_link_loop(path: Path, sigma: float, scale: float = 1.0) -> LinearLoop:
     """The 3-link rig linearised at its q*, the actual inertia ``scale`` times the model's."""
-    loop = LinearLoop.from_scenario(load_scenario(path).replace(sigma=sigma))
+    loop = LinearLoop.from_scenario(load_scenario(path).replace_observer("proposed", sigma=sigma))
     return loop.with_inertia(scale * loop.M_bar, f"3-link, M = {scale:g} M-bar")
 
 

@@ -100,7 +100,7 @@ def test_equal_gains_give_the_scalar_numbers_bit_for_bit() -> None:
 
 
 def test_sampled_data_fast_path_agrees_with_the_generic_path_for_per_joint_gains() -> None:
-    scenario = load_scenario().replace(mu=GAINS, sigma=0.2)
+    scenario = load_scenario().replace_observer("proposed", mu=GAINS, sigma=0.2)
     settings = DigitalSettings(sample_period=1e-3, delay=1)
     fast = simulate_digital(scenario, settings, "proposed", t_final=2.0)
     generic = simulate_digital(scenario, settings, "proposed", t_final=2.0, generic=True)
@@ -136,7 +136,7 @@ def test_the_robust_sets_of_per_joint_gains_are_the_scaled_pairs() -> None:
     from imdob.robust.sets import alpha_and_mu, build_set
 
     scalar = load_scenario()
-    scenario = scalar.replace(mu=GAINS)
+    scenario = scalar.replace_observer("proposed", mu=GAINS)
     plain = build_set("configuration", scalar, 16)
     scaled = build_set("configuration", scenario, 16)
     alpha, mu0 = alpha_and_mu(scenario, None, None)

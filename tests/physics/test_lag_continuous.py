@@ -89,7 +89,7 @@ def test_a_vanishing_lag_gives_the_loop_without_it():
     """``T_a = 1e-7 s`` on the proposed controller (sigma 0.1): the applied torque trails the
     command by about ``T_a tau'`` (``tau'`` up to ~6e3 N m/s in the first millisecond), which
     moves the angles by far less than 1e-7 rad."""
-    base = PAPER.replace(sigma=0.1)
+    base = PAPER.replace_observer("proposed", sigma=0.1)
     lagged = simulate(base.replace(actuator=ActuatorLag((1e-7, 1e-7))), "proposed")
     plain = simulate(base, "proposed")
     assert lagged.status == plain.status == 0

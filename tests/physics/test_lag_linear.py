@@ -15,7 +15,7 @@ from imdob.loop.poles import closed_loop_poles
 from imdob.plant.friction import ActuatorLag
 from imdob.scenario.model import load_scenario
 
-PAPER = load_scenario().replace(sigma=0.1)
+PAPER = load_scenario().replace_observer("proposed", sigma=0.1)
 LAG = (0.004, 0.002)
 
 

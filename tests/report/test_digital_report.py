@@ -39,7 +39,9 @@ def test_section_for_the_paper_scenario(tmp_path):
 
 @pytest.mark.slow
 def test_section_with_a_stable_design_and_real_sensors():
-    scenario = load_scenario().replace(t_final=1.0, samples=1001, sigma=0.3)
+    scenario = (
+        load_scenario().replace(t_final=1.0, samples=1001).replace_observer("proposed", sigma=0.3)
+    )
     settings = DigitalSettings(
         encoder_resolution=1e-4,
         velocity="difference",

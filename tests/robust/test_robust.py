@@ -40,8 +40,8 @@ from imdob.robust.sets import box_set, build_set, configuration_set, geodesic, r
 from imdob.scenario.model import load_scenario
 
 PAPER = load_scenario()
-ALPHA = PAPER.internal_model.alpha  # roots of p_alpha all at -1
-MU = PAPER.mu
+ALPHA = PAPER.observer("proposed").internal_model.alpha  # roots of p_alpha all at -1
+MU = PAPER.observer("proposed").mu
 
 # --- reference SDP values (Clarabel unless noted; see the module docstring) -------------
 #: configuration set, 72 samples, geodesic scale s: (trace t*, status), (norm t*, status)
@@ -194,7 +194,9 @@ def test_a_psi_is_the_fast_subsystem_of_the_closed_loop(q2, sigma):
         PAPER.arm("actual"),
         PAPER.arm("nominal"),
     )
-    im = InternalModel.design(PAPER.frequencies, sigma)
+    im = InternalModel.design(
+        PAPER.observer("proposed").internal_model.disturbance.frequencies, sigma
+    )
     F, G, C = im.scaled_matrices()
     n, nu, mu = 2, im.nu, MU
     q, dq = np.array([0.3, q2]), np.array([0.4, -0.2])

@@ -25,7 +25,7 @@ from imdob.robust.spectrum import instability_witness, max_real
 from imdob.scenario.model import load_scenario
 
 PAPER = load_scenario()
-ALPHA = tuple(PAPER.internal_model.alpha)
+ALPHA = tuple(PAPER.observer("proposed").internal_model.alpha)
 MUS = (1e1, 1e3, 1e6, 1e10, 1e14, 1e17, 1e20)
 #: (set, set scale): Hurwitz, not Hurwitz in the slow part, not Hurwitz (the box).
 SETS = (("configuration", 1.0), ("configuration", 10.0), ("box", 1.0))

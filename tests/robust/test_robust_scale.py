@@ -46,13 +46,16 @@ PAPER = load_scenario()
 def _frequencies(top: int):
     """The paper arm with frequencies 0, 1, ..., top (nu = 2 top + 1), alpha roots at -1."""
     nu = 2 * top + 1
-    return PAPER.replace(
+    return PAPER.replace_observer(
+        "proposed",
         frequencies=tuple(float(w) for w in range(top + 1)), alpha_poles=(-1.0 + 0j,) * nu
     )
 
 
 #: nu = 3 (frequencies 0 and 1), mu = 5: sets on both sides of the boundary are resolvable.
-SMALL = PAPER.replace(frequencies=(0.0, 1.0), alpha_poles=(-1.0 + 0j,) * 3, mu=5.0)
+SMALL = PAPER.replace_observer(
+    "proposed", frequencies=(0.0, 1.0), alpha_poles=(-1.0 + 0j,) * 3, mu=5.0
+)
 
 
 def _exact_negative_definite(P: np.ndarray, A: np.ndarray) -> bool:
@@ -143,11 +146,11 @@ def test_ratio_verdict_matches_shorten_narendra(band):
     """n = 1, nu = 3 (A_psi Hurwitz for m/m_bar < 6.5): our verdict (certificate or dual
     proof) equals the rank-one theorem's; the boundary lies between 3 and 4 for these bands."""
     u = ratio_set(SMALL, 12, band=band)
-    alpha = SMALL.internal_model.alpha
-    A = A_psi(u.M, u.M_bar, alpha, SMALL.mu)
+    alpha = SMALL.observer("proposed").internal_model.alpha
+    A = A_psi(u.M, u.M_bar, alpha, SMALL.observer("proposed").mu)
     assert np.linalg.eigvals(A).real.max() < 0  # all Hurwitz: the LMI decides alone
     res = common_lyapunov(A)
-    cqlf = not _product_has_negative_real_eigenvalue(*band, alpha, SMALL.mu)
+    cqlf = not _product_has_negative_real_eigenvalue(*band, alpha, SMALL.observer("proposed").mu)
     assert res.status == ("feasible" if cqlf else "infeasible")
     assert res.proof == ("certificate" if cqlf else "dual")
 
@@ -228,7 +231,9 @@ def test_budget_stops_the_bisection_and_says_so():
 # ------------------------------------------------------------------- cheap candidates
 def test_a_known_certificate_is_tried_first_and_ends_the_search():
     u = configuration_set(PAPER, 24)
-    A = A_psi(u.M, u.M_bar, PAPER.internal_model.alpha, PAPER.mu)
+    A = A_psi(
+        u.M, u.M_bar, PAPER.observer("proposed").internal_model.alpha, PAPER.observer("proposed").mu
+    )
     first = common_lyapunov(A)
     again = common_lyapunov(A, candidates=[first.P])
     assert again.found and again.iterations == 0 and again.tried[0]["method"] == "given P"
@@ -263,7 +268,7 @@ def test_seven_joints_certified_and_checked_exactly():
     worst sample; the numpy-only file check agrees. (Random pairs are a sample, not a smooth
     family: a P for some pairs need not hold for new ones; the benchmark reports how many.)"""
     searched = random_arm_set(16, seed=0, mismatch=0.2)
-    alpha, mu = PAPER.internal_model.alpha, PAPER.mu
+    alpha, mu = PAPER.observer("proposed").internal_model.alpha, PAPER.observer("proposed").mu
     A = A_psi(searched.M, searched.M_bar, alpha, mu)
     res = common_lyapunov(A)
     assert res.found and res.margins.min() > 0 and res.proof == "certificate"

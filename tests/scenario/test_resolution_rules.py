@@ -123,7 +123,9 @@ def test_the_functions_apply_the_rule_the_commands_do() -> None:
     ):
         with pytest.raises(InputError, match=r"^simulation\.samples must give 8 samples .* 856"):
             run()
-    spinning = PAPER.replace(frequencies=(0.0, 2.0, 3.0, 5.0, 1e6), alpha_poles=(-1.0 + 0j,) * 9)
+    spinning = PAPER.replace_observer(
+        "proposed", frequencies=(0.0, 2.0, 3.0, 5.0, 1e6), alpha_poles=(-1.0 + 0j,) * 9
+    )
     with pytest.raises(InputError, match=r"^observer\.internal_model\.frequencies must hold"):
         linear_time_response(spinning, "proposed")
     linear_time_response(spinning.replace(t_final=0.05, samples=11), "chen")  # no internal model
@@ -136,8 +138,8 @@ def test_sampled_data_steps_resolve_the_fastest_frequency() -> None:
     """A disturbance at 2000 rad/s needs 3 steps per 1 ms sample (8 per period): the default
     takes them, fewer given are refused; the true (mismatched) frequency counts."""
     fast = Signal(0.0, (Sinusoid(0.5, 2000.0),))
-    scenario = PAPER.replace(
-        disturbance=(fast, Signal(5.0)), frequencies=(0.0, 2000.0), alpha_poles=(-1.0 + 0j,) * 3
+    scenario = PAPER.replace(disturbance=(fast, Signal(5.0))).replace_observer(
+        "proposed", frequencies=(0.0, 2000.0), alpha_poles=(-1.0 + 0j,) * 3
     )
     assert steps_needed(2000.0, 1e-3) == 3
     settings = DigitalSettings()

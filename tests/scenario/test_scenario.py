@@ -20,10 +20,13 @@ def test_paper_scenario_is_table_1_and_section_5() -> None:
     assert (s.actual.m1, s.actual.m2, s.actual.l1, s.actual.l2) == (3.3, 1.85, 0.685, 0.8)
     assert (s.nominal.I1, s.nominal.I2, s.actual.I1, s.actual.I2) == (0.5625, 0.375, 0.516, 0.3947)
     assert s.nominal.lc1 == s.nominal.l1 / 2 and s.actual.lc2 == s.actual.l2 / 2  # ambiguity 3
-    assert (s.kp, s.kd, s.mu, s.sigma, s.chen_c) == (45.0, 10.0, 50.0, 0.001, 1000.0)
+    proposed = s.observer("proposed")
+    assert (s.kp, s.kd, proposed.mu, proposed.sigma) == (45.0, 10.0, 50.0, 0.001)
+    assert s.observer("chen").c == 1000.0
     assert s.q0 == (0.17, 0.61) and s.dq0 == (0.0, 0.0)
-    assert s.frequencies == (0.0, 2.0, 3.0, 5.0)  # from the disturbance
-    assert s.alpha_poles == (-1.0,) * 7  # ambiguity 1: default all at -1
+    # from the disturbance
+    assert proposed.internal_model.disturbance.frequencies == (0.0, 2.0, 3.0, 5.0)
+    assert proposed.alpha_poles == (-1.0,) * 7  # ambiguity 1: default all at -1
     assert s.inertia_model == "consistent"  # ambiguity 2
     assert s.time_grid.size == 10001 and s.time_grid[-1] == 10.0
 
@@ -56,7 +59,8 @@ def test_user_file_overlays_the_paper(tmp_path: Path) -> None:
         "[plant.actual]\nm2 = 2.5\n"
     )
     s = load_scenario(path)
-    assert s.name == "mine" and s.sigma == 0.01 and s.kp == 45.0 and s.actual.m2 == 2.5
+    assert s.name == "mine" and s.kp == 45.0 and s.actual.m2 == 2.5
+    assert s.observer("proposed").sigma == 0.01
     assert s.actual.m1 == PAPER.actual.m1 and s.reference == PAPER.reference
 
 
@@ -68,7 +72,6 @@ def test_legacy_controller_keys_are_read_with_a_note(tmp_path: Path) -> None:
         match="controller.sigma is deprecated; write it as observer.internal_model.sigma",
     ):
         s = load_scenario(path)
-    assert (s.sigma, s.chen_c) == (0.01, 300.0)
     assert s.observer("chen").c == 300.0 and s.observer("proposed").sigma == 0.01
     path.write_text("[controller]\nsigma = 0.01\n[observer.internal_model]\nsigma = 0.02\n")
     with pytest.raises(InputError, match="must not both be given"):
@@ -76,9 +79,10 @@ def test_legacy_controller_keys_are_read_with_a_note(tmp_path: Path) -> None:
 
 
 def test_replace_revalidates() -> None:
-    assert PAPER.replace(sigma=0.1).internal_model.sigma == 0.1
+    changed = PAPER.replace_observer("proposed", sigma=0.1)
+    assert changed.observer("proposed").internal_model.sigma == 0.1
     with pytest.raises(InputError, match="sigma must be in"):
-        PAPER.replace(sigma=1.0)
+        PAPER.replace_observer("proposed", sigma=1.0)
 
 
 BAD = [

@@ -24,7 +24,7 @@ CASES = [
 
 
 def _loop(kind: str, realization: str, sigma: float, plant: str):
-    scenario = PAPER.replace(sigma=sigma)
+    scenario = PAPER.replace_observer("proposed", sigma=sigma)
     law = scenario_law(scenario, kind, realization)
     observer = None if kind == "ct" else scenario.observer(kind)
     if kind == "proposed":

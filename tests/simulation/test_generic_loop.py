@@ -40,16 +40,24 @@ def observer(kind: str, sigma: float = 0.01, realization: str = "scaled") -> Obs
     if kind == "ct":
         return None
     if kind == "chen":
-        return ChenObserver(PAPER.chen_c)
-    im = InternalModel.design(PAPER.frequencies, sigma, alpha_poles=PAPER.alpha_poles)
-    return InternalModelObserver(PAPER.mu, im, realization)  # type: ignore[arg-type]
+        return ChenObserver(PAPER.observer("chen").c)
+    im = InternalModel.design(
+        PAPER.observer("proposed").internal_model.disturbance.frequencies,
+        sigma,
+        alpha_poles=PAPER.observer("proposed").alpha_poles,
+    )
+    return InternalModelObserver(PAPER.observer("proposed").mu, im, realization)  # type: ignore[arg-type]
 
 
 def paper_law(model: Manipulator, kind: str, sigma: float = 0.01) -> PaperLaw:
     """The same controller from the paper's equations (paper_laws.py), on any model."""
-    im = InternalModel.design(PAPER.frequencies, sigma, alpha_poles=PAPER.alpha_poles)
-    X = PAPER.chen_c * np.tril(np.ones((model.n, model.n)))
-    return PaperLaw(kind, model, *GAINS, mu=PAPER.mu, internal_model=im, X=X)
+    im = InternalModel.design(
+        PAPER.observer("proposed").internal_model.disturbance.frequencies,
+        sigma,
+        alpha_poles=PAPER.observer("proposed").alpha_poles,
+    )
+    X = PAPER.observer("chen").c * np.tril(np.ones((model.n, model.n)))
+    return PaperLaw(kind, model, *GAINS, mu=PAPER.observer("proposed").mu, internal_model=im, X=X)
 
 
 def generic(plant, model, kind, reference, disturbance=None, sigma=0.01) -> GenericClosedLoop:
@@ -159,7 +167,7 @@ def test_an_observer_without_a_fast_path_runs_on_the_generic_loop() -> None:
 
     with OBSERVERS.registered(Renamed):
         assert (TwoLinkArm, "chen_renamed") not in FAST_PATHS
-        renamed = Renamed(PAPER.chen_c)
+        renamed = Renamed(PAPER.observer("chen").c)
         with pytest.raises(InputError, match="observer must have a fused 2-link path"):
             FusedClosedLoop(PAPER.arm("actual"), renamed, PAPER.arm("nominal"), *GAINS, [])
         run = simulate(PAPER, renamed)
@@ -373,7 +381,7 @@ def test_paper_arm_through_urdf_reproduces_the_rms() -> None:
     q_bar = integrate(generic(nominal, nominal, "ct", PAPER.reference), q0, dq0, TORQUE_SCALE, t)
     exact_nominal = simulate(PAPER, "nominal")
     for sigma in (0.1, 0.01, 0.001):
-        s = PAPER.replace(sigma=sigma)
+        s = PAPER.replace_observer("proposed", sigma=sigma)
         loop = generic(actual, nominal, "proposed", s.reference, s.disturbance, sigma=sigma)
         run = integrate(loop, q0, dq0, TORQUE_SCALE / sigma, t)
         exact = simulate(s, PROPOSED)

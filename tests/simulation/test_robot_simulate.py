@@ -66,7 +66,7 @@ def test_panda_run_against_an_independent_integration(short_panda, controller, s
     scenario = load_scenario(short_panda)
     run = simulate(scenario, controller, sigma=sigma)
     if sigma is not None:
-        scenario = scenario.replace(sigma=sigma)
+        scenario = scenario.replace_observer("proposed", sigma=sigma)
     law = scenario_law(scenario, controller)
     f = paper_rhs(scenario.arm("actual"), law, scenario.reference, scenario.disturbance)
     q0, dq0 = np.array(scenario.q0), np.array(scenario.dq0)

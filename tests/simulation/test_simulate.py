@@ -164,13 +164,15 @@ def test_paper_claims(runs) -> None:
 
 #: The issue-14 case: an internal model at 1e4 rad/s with sigma = 0.1 spins the arm (the old
 #: simulator reported rms 5.85 and 48.8 rad as a finished run).
-SPINNING = PAPER.replace(frequencies=(0.0, 2.0, 3.0, 5.0, 1e4), alpha_poles=(-1.0 + 0j,) * 9)
+SPINNING = PAPER.replace_observer(
+    "proposed", frequencies=(0.0, 2.0, 3.0, 5.0, 1e4), alpha_poles=(-1.0 + 0j,) * 9
+)
 
 
 @pytest.fixture(scope="module")
 def weak() -> SimulationResult:
     """mu = 0.1 with sigma = 0.1: the fast loop is unstable."""
-    return simulate(PAPER.replace(mu=0.1), "proposed", sigma=0.1)
+    return simulate(PAPER.replace_observer("proposed", mu=0.1), "proposed", sigma=0.1)
 
 
 def test_a_diverging_run_is_a_result_with_its_status_and_time(weak: SimulationResult) -> None:
@@ -197,7 +199,9 @@ def test_samples_of_a_diverged_run_are_those_of_the_run_on_the_shorter_horizon(w
     its samples are the diverged run's (same steps, LSODA does not step to the outputs)."""
     k = weak.t.size
     short = simulate(
-        PAPER.replace(mu=0.1, t_final=float(weak.t[-1]), samples=k), "proposed", sigma=0.1
+        PAPER.replace(t_final=float(weak.t[-1]), samples=k).replace_observer("proposed", mu=0.1),
+        "proposed",
+        sigma=0.1,
     )
     assert short.success
     np.testing.assert_allclose(short.t, weak.t, rtol=1e-14)
@@ -259,7 +263,9 @@ def test_solver_failure_is_a_status() -> None:
 
 
 def test_radau_stops_at_the_same_divergence(weak: SimulationResult) -> None:
-    radau = simulate(PAPER.replace(mu=0.1), "proposed", sigma=0.1, method="Radau")
+    radau = simulate(
+        PAPER.replace_observer("proposed", mu=0.1), "proposed", sigma=0.1, method="Radau"
+    )
     assert radau.outcome == "diverged" and abs(radau.t_failure - weak.t_failure) < 5e-3
     assert np.all(np.isfinite(radau.q))
 
@@ -270,7 +276,9 @@ def test_resolution_rules_refuse_before_any_work() -> None:
     check_resolution(PAPER.replace(samples=87))
     with pytest.raises(InputError, match=r"simulation.samples must give 8 samples .* >= 87 .*86"):
         simulate(PAPER.replace(samples=86), "ct")
-    fast = PAPER.replace(frequencies=(0.0, 2.0, 3.0, 5.0, 1e6), alpha_poles=(-1.0 + 0j,) * 9)
+    fast = PAPER.replace_observer(
+        "proposed", frequencies=(0.0, 2.0, 3.0, 5.0, 1e6), alpha_poles=(-1.0 + 0j,) * 9
+    )
     periods = 1e6 * 10 / (2 * math.pi)
     count = re.escape(f"{periods:.3g}")
     with pytest.raises(

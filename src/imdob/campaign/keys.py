@@ -39,7 +39,7 @@ from collections.abc import Mapping
 from typing import Any
 
 from imdob.errors import InputError
-from imdob.scenario.model import Scenario, Signal, scenario_from_mapping
+from imdob.scenario.model import LEGACY_OBSERVER_KEYS, Scenario, Signal, scenario_from_mapping
 
 #: Derived keys, with what they do.
 DERIVED: dict[str, str] = {
@@ -71,6 +71,11 @@ def scenario_mapping(scenario: Scenario) -> dict[str, Any]:
     >>> m["controller"]["frequencies"], scenario_from_mapping(m) == s
     ([0.0, 2.0, 3.0, 5.0], True)
     """
+    others = {
+        o.table: o.to_table()
+        for o in scenario.configured_observers
+        if o.table not in {table for table, _ in LEGACY_OBSERVER_KEYS.values()}
+    }
     return {
         "name": scenario.name,
         "description": scenario.description,
@@ -82,20 +87,8 @@ def scenario_mapping(scenario: Scenario) -> dict[str, Any]:
         },
         "reference": [_signal(s) for s in scenario.reference],
         "disturbance": [_signal(s) for s in scenario.disturbance],
-        "controller": {
-            "kp": scenario.kp,
-            "kd": scenario.kd,
-            "mu": scenario.mu,
-            "sigma": scenario.sigma,
-            "alpha_poles": [_root(p) for p in scenario.alpha_poles],
-            "frequencies": list(scenario.frequencies),
-            "chen_c": scenario.chen_c,
-        },
-        **(
-            {"observer": {o.table: o.to_table() for o in scenario.observer_settings}}
-            if scenario.observer_settings
-            else {}
-        ),
+        "controller": {"kp": scenario.kp, "kd": scenario.kd, **_legacy_keys(scenario)},
+        **({"observer": others} if others else {}),
         "initial": {"q": list(scenario.q0), "dq": list(scenario.dq0)},
         "simulation": {
             "t_final": scenario.t_final,
@@ -104,6 +97,13 @@ def scenario_mapping(scenario: Scenario) -> dict[str, Any]:
             "atol": scenario.atol,
         },
     }
+
+
+def _legacy_keys(scenario: Scenario) -> dict[str, Any]:
+    """The internal-model observer's and Chen's parameters as the ``controller.*`` keys of
+    :data:`~imdob.scenario.model.LEGACY_OBSERVER_KEYS` (the names campaign axes use)."""
+    tables = {o.table: o.to_table() for o in scenario.observers}
+    return {old: tables[table][key] for old, (table, key) in LEGACY_OBSERVER_KEYS.items()}
 
 
 def _physics(scenario: Scenario) -> dict[str, Any]:

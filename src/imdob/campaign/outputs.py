@@ -165,7 +165,8 @@ def a_psi_outcome(scenario: Scenario, controller: str) -> Outcome:
     if not _has_fast_matrix(scenario, controller):
         return Outcome()
     pairs = configuration_set(scenario, A_PSI_SAMPLES)
-    A = A_psi(pairs.M, pairs.M_bar, scenario.internal_model.alpha, scenario.mu)
+    observer = scenario.internal_model_observer(controller)
+    A = A_psi(pairs.M, pairs.M_bar, observer.internal_model.alpha, observer.mu)
     max_real = np.linalg.eigvals(A).real.max(axis=1)
     worst = int(np.argmax(max_real))
     return Outcome(

@@ -93,7 +93,7 @@ def apply_design_options(scenario: Scenario, args: argparse.Namespace) -> Scenar
     (:func:`~imdob.observer.filter.validate_sigma`).
     """
     changes: dict[str, Any] = {}
-    frequencies = scenario.frequencies
+    frequencies = scenario.internal_model_observer().internal_model.disturbance.frequencies
     if getattr(args, "frequencies", None) is not None:
         frequencies = tuple(parse_list("--frequencies", args.frequencies))
         changes["frequencies"] = frequencies
@@ -110,7 +110,7 @@ def apply_design_options(scenario: Scenario, args: argparse.Namespace) -> Scenar
     if getattr(args, "sigma", None) is not None:
         value = parse_expression("--sigma", args.sigma)
         changes["sigma"] = validate_sigma(value, DisturbanceModel(frequencies).nu, "--sigma")
-    return scenario.replace(**changes) if changes else scenario
+    return scenario.replace_observer("proposed", **changes) if changes else scenario
 
 
 def output_folder(name: str, text: str | None, contents: Sequence[str] = ()) -> Path | None:

@@ -115,9 +115,7 @@ def _requirements(scenario: Scenario, args: argparse.Namespace) -> DesignRequire
             table[key] = value
     with _options_named(args):
         requirements = design_from_mapping(table, tuple(OBSERVERS))
-        requirements.digital.validate_for(
-            scenario.n, scenario.t_final, len(scenario.frequencies), "design"
-        )
+        scenario.check_digital(requirements.digital, key_path="design")
     return requirements
 
 

@@ -98,17 +98,17 @@ def run(args: argparse.Namespace) -> CommandOutput:
     scenario = apply_design_options(load_scenario_from_args(args), args)
     if args.chen_c is not None:
         chen_c = require_positive("--chen-c", parse_expression("--chen-c", args.chen_c))
-        scenario = scenario.replace(chen_c=chen_c)
+        scenario = scenario.replace_observer("chen", c=chen_c)
     base, notes = scenario_settings(scenario)
     settings = digital_from_mapping(_merged(base, args), "--")
-    settings.validate_for(scenario.n, scenario.t_final, len(scenario.frequencies), "--")
+    scenario.check_digital(settings, key_path="--")
     controller = None if args.simulate is None else check_controller(args.simulate, "--simulate")
     t_final = None
     if args.t_final is not None:
         t_final = require_positive("--t-final", parse_expression("--t-final", args.t_final))
         if controller is None:
             raise InputError.rule("--t-final", "be given only together with --simulate", t_final)
-        settings.validate_for(scenario.n, t_final, len(scenario.frequencies), "--")
+        scenario.check_digital(settings, t_final, "--")
     if controller is not None:  # before any work
         check_sampled_data(scenario, settings, scenario.t_final if t_final is None else t_final)
     loop = None

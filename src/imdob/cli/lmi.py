@@ -135,7 +135,7 @@ def run(args: argparse.Namespace) -> CommandOutput:
     set_name = SETS.check(
         args.set_name if args.set_name is not None else _stored(stored, "set", "configuration")
     )
-    alpha = _alpha(args, scenario.internal_model.nu)
+    alpha = _alpha(args, scenario.internal_model_observer().internal_model.nu)
     largest_dense = _largest_grid(set_name)
     dense = _integer("--dense", args.dense, largest_dense)
     # without --dense, the verification grid has 4 (samples - 1) + 1 samples

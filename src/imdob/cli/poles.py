@@ -60,9 +60,10 @@ def run(args: argparse.Namespace) -> CommandOutput:
     from imdob.exact.certificate import certify_poles
 
     scenario = load_scenario_from_args(args)
-    frequencies: list[Any] = list(scenario.frequencies)
-    sigma: Any = scenario.sigma
-    alpha_poles: list[Any] | None = list(scenario.alpha_poles) or None
+    observer = scenario.internal_model_observer()
+    frequencies: list[Any] = list(observer.internal_model.disturbance.frequencies)
+    sigma: Any = observer.sigma
+    alpha_poles: list[Any] | None = list(observer.alpha_poles or ()) or None
     if args.frequencies is not None:
         frequencies = _items("frequencies", args.frequencies)
         alpha_poles = None  # the scenario's roots are for its own nu

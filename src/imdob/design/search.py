@@ -251,7 +251,7 @@ def _certificate(scenario: Scenario, designs: list[ObserverDesign], deadline: fl
     )
     if not isinstance(chosen, InternalModelObserver):
         return {"status": "not checked", "meaning": "no internal-model design was chosen"}
-    designed = scenario.replace(mu=chosen.mu, sigma=chosen.sigma, alpha_poles=chosen.alpha_poles)
+    designed = scenario.with_observer(chosen)
     set_name = "configuration"
     limit = max(1.0, min(CERTIFICATE_SECONDS, deadline - time.perf_counter()))
     res = robust_analysis(designed, set_name, scale=False, time_limit=limit)

@@ -384,7 +384,7 @@ def digital_analysis(
     >>> a.stable(), f"{a.limits['proposed'].value:.3g}", f"{a.sigma_min.value:.3g}"
     (False, '6.62e-06', '0.152')
     """
-    settings.validate_for(scenario.n, scenario.t_final, len(scenario.frequencies))
+    scenario.check_digital(settings)
     loop = LinearLoop.from_scenario(scenario) if loop is None else loop
     proposed = internal_model_observer(loop)
     names = [o.name for o in loop.observers]

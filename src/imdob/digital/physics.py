@@ -168,7 +168,8 @@ def friction_study(
     --------
     >>> from imdob.plant.friction import JointFriction
     >>> from imdob.scenario.model import load_scenario
-    >>> rough = load_scenario().replace(friction=JointFriction([0.3, 0.1], [0.5, 0.2]), sigma=0.3)
+    >>> rough = load_scenario().replace(friction=JointFriction([0.3, 0.1], [0.5, 0.2]))
+    >>> rough = rough.replace_observer("proposed", sigma=0.3)
     >>> study = friction_study(rough, DigitalSettings(), ("ct", "proposed"), t_final=1.0)
     >>> [round(float(x), 2) for x in study.share("proposed").removed(study.share("ct"))]
     [0.86, 0.84]

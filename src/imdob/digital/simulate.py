@@ -249,9 +249,8 @@ def true_disturbance(scenario: Scenario, settings: DigitalSettings) -> tuple[Sig
     -------
     tuple of Signal
     """
-    factors = dict(
-        zip(scenario.frequencies, settings.mismatch_factors(len(scenario.frequencies)), strict=True)
-    )
+    frequencies = scenario.internal_model_observer().internal_model.disturbance.frequencies
+    factors = dict(zip(frequencies, settings.mismatch_factors(len(frequencies)), strict=True))
     return tuple(
         Signal(
             d.offset,
@@ -315,7 +314,7 @@ def check_sampled_data(
     ...
     imdob.errors.InputError: disturbance[0].sinusoids[0].frequency must hold at most 100000 ...
     """
-    settings.validate_for(scenario.n, horizon, len(scenario.frequencies))
+    scenario.check_digital(settings, horizon)
     T = settings.sample_period
     if _sample_count(horizon, T) + 1 > MAX_SAMPLES:
         raise InputError.rule(
@@ -404,12 +403,10 @@ def simulate_digital(
     """
     settings = DigitalSettings() if settings is None else settings
     controller = check_controller(controller)
-    changes: dict[str, Any] = {}
     if sigma is not None:
-        changes["sigma"] = sigma
+        scenario = scenario.replace_observer("proposed", sigma=sigma)
     if chen_c is not None:
-        changes["chen_c"] = chen_c
-    scenario = scenario.replace(**changes) if changes else scenario
+        scenario = scenario.replace_observer("chen", c=chen_c)
     horizon = scenario.t_final if t_final is None else float(t_final)
     lag = scenario.actuator
     if substeps is None and lag is not None:  # steps of at most the shortest T_a

@@ -248,9 +248,9 @@ def certify_poles(
     sigma**2*(4*s**2 + 9)/(4*(alpha_1 + alpha_2*s*sigma + s**2*sigma**2))
     """
     start = time.perf_counter()
-    paper = load_scenario()
+    paper = load_scenario().internal_model_observer()
     if frequencies is None:
-        frequencies = paper.frequencies
+        frequencies = paper.internal_model.disturbance.frequencies
     freqs = _exact_frequencies(frequencies, symbolic_frequencies)
     D = disturbance_polynomial(freqs)
     nu = D.degree()

@@ -375,7 +375,7 @@ def export_controller(
     notes: tuple[str, ...] = ()
     if settings is None:
         settings, notes = scenario_settings(scenario)
-    settings.validate_for(scenario.n, scenario.t_final, len(scenario.frequencies))
+    scenario.check_digital(settings)
     context = digital_context(scenario, settings, np.zeros((3, scenario.n, 1)))
     step = instance.digital_step(context)
     if step is None:

@@ -265,7 +265,7 @@ def closed_loop_poles(
     Examples
     --------
     >>> from imdob.scenario.model import load_scenario
-    >>> loop = LinearLoop.from_scenario(load_scenario().replace(sigma=1e-20))
+    >>> loop = LinearLoop.from_scenario(load_scenario().replace_observer("proposed", sigma=1e-20))
     >>> p = closed_loop_poles(loop)
     >>> p.method, round(p.max_real, 6)        # the slow computed-torque poles, -5 +- 4.47j
     ('two-time-scale decoupling', -5.0)

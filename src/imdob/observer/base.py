@@ -469,6 +469,11 @@ class Observer(ABC):
         """A copy with some parameters changed (validated again)."""
         return dataclasses.replace(self, **changes)  # type: ignore[type-var]
 
+    def check_joints(self, n: int) -> None:
+        """Check the parameters against an arm of ``n`` joints, e.g. that a per-joint parameter
+        has ``n`` entries (one line naming the scenario key; default: nothing to check)."""
+        return None
+
     def for_joint(self, i: int) -> Observer:
         """The observer of joint ``i``'s decoupled SISO loop (0-based; default: itself, for an
         observer whose parameters are the same for every joint)."""

@@ -116,8 +116,19 @@ class InternalModelObserver(Observer):
     export_missing: ClassVar[str] = ""
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "mu", validate_gains("observer.internal_model.mu", self.mu))
+        object.__setattr__(self, "mu", validate_gains(f"observer.{self.table}.mu", self.mu))
         REALIZATIONS.check(self.realization)
+        im = self.internal_model
+        validate_sigma(im.sigma, im.nu, f"observer.{self.table}.sigma")
+
+    def check_joints(self, n: int) -> None:
+        """A per-joint ``mu`` has one entry per joint."""
+        if isinstance(self.mu, tuple) and len(self.mu) != n:
+            raise InputError.rule(
+                f"observer.{self.table}.mu",
+                f"be one number or have one entry per joint ({n})",
+                list(self.mu),
+            )
 
     @classmethod
     def from_table(
@@ -167,9 +178,7 @@ class InternalModelObserver(Observer):
         im = self.internal_model
         poles = [
             float(p.real) if p.imag == 0 else {"re": float(p.real), "im": float(p.imag)}
-            for p in np.asarray(
-                im.alpha_poles if self.alpha_poles is None else self.alpha_poles, dtype=complex
-            )
+            for p in self.poles
         ]
         return {
             "mu": list(self.mu) if isinstance(self.mu, tuple) else self.mu,
@@ -177,6 +186,14 @@ class InternalModelObserver(Observer):
             "alpha_poles": poles,
             "frequencies": [float(w) for w in im.disturbance.frequencies],
         }
+
+    @property
+    def poles(self) -> tuple[complex, ...]:
+        """The roots of ``p_alpha``: :attr:`alpha_poles` as given, else computed from
+        ``internal_model.alpha``."""
+        if self.alpha_poles is not None:
+            return self.alpha_poles
+        return tuple(complex(p) for p in self.internal_model.alpha_poles)
 
     def replace(self, **changes: Any) -> InternalModelObserver:
         """A copy with ``mu``, ``sigma``, ``alpha_poles``, ``frequencies`` or ``realization``
@@ -194,7 +211,7 @@ class InternalModelObserver(Observer):
             )
             changes["alpha_poles"] = None if design is None else tuple(complex(p) for p in design)
         elif sigma != im.sigma:  # the same alpha coefficients, exactly
-            validate_sigma(sigma, im.nu, "sigma")
+            validate_sigma(sigma, im.nu, f"observer.{self.table}.sigma")
             changes["internal_model"] = dataclasses.replace(im, sigma=sigma)
         return super().replace(**changes)  # type: ignore[return-value]
 

@@ -450,7 +450,8 @@ def build_set(
     """
     kind = SETS.choose(name, "set")
     built = kind.build(scenario, kind.samples if samples is None else samples, **options)
-    if not isinstance(scenario.mu, tuple):
+    mu = scenario.internal_model_observer().mu
+    if not isinstance(mu, tuple):
         return built
     if built.n != scenario.n:  # the ratio set: one joint, one mu
         raise InputError.rule(
@@ -461,8 +462,8 @@ def build_set(
         )
     M, M_bar = gain_scaled(scenario, built.M, built.M_bar)
     description = (
-        f"{built.description}; scaled for the per-joint gains mu = {list(scenario.mu)} "
-        f"(D^-1 M D^-1 and D^-1 M-bar D^-1, D = (diag(mu) / {max(scenario.mu):g})^(1/2): "
+        f"{built.description}; scaled for the per-joint gains mu = {list(mu)} "
+        f"(D^-1 M D^-1 and D^-1 M-bar D^-1, D = (diag(mu) / {max(mu):g})^(1/2): "
         "the same A_psi up to similarity)"
     )
     return replace(built, M=M, M_bar=M_bar, description=description)
@@ -471,9 +472,10 @@ def build_set(
 def gain_scaled(scenario: Scenario, M: np.ndarray, M_bar: np.ndarray) -> tuple[np.ndarray, ...]:
     """The pairs of the scalar-gain problem equivalent to the scenario's per-joint ``mu``
     (:func:`~imdob.observer.fast_matrix.scaled_pairs`); the pairs themselves for one ``mu``."""
-    if not isinstance(scenario.mu, tuple):
+    mu = scenario.internal_model_observer().mu
+    if not isinstance(mu, tuple):
         return M, M_bar
-    return scaled_pairs(M, M_bar, scenario.mu)[:2]
+    return scaled_pairs(M, M_bar, mu)[:2]
 
 
 def validate_samples(samples: object, name: str = "samples") -> int:
@@ -523,10 +525,11 @@ def alpha_and_mu(
 ) -> tuple[tuple[float, ...], float]:
     """``alpha`` and ``mu`` validated, defaulting to the scenario's (for per-joint gains, the
     ``mu_0 = max(mu)`` of the scaled problem that :func:`build_set` builds)."""
-    a = scenario.internal_model.alpha if alpha is None else validate_alpha(alpha)
+    observer = scenario.internal_model_observer()
+    a = observer.internal_model.alpha if alpha is None else validate_alpha(alpha)
     if mu is None:
-        m = max(scenario.mu) if isinstance(scenario.mu, tuple) else scenario.mu
-    elif isinstance(scenario.mu, tuple):  # the scaled sets are built for the scenario's gains
+        m = max(observer.mu) if isinstance(observer.mu, tuple) else observer.mu
+    elif isinstance(observer.mu, tuple):  # the scaled sets are built for the scenario's gains
         raise InputError.rule("mu", "be left out when observer.internal_model.mu is per joint", mu)
     else:
         m = require_positive("mu", mu)

@@ -16,7 +16,6 @@ import tomllib
 import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from functools import cached_property
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -30,13 +29,8 @@ from imdob.errors import (
     require_positive,
     unknown_key,
 )
-from imdob.observer import OBSERVERS, ChenObserver, InternalModelObserver, Observer
+from imdob.observer import OBSERVERS, InternalModelObserver, Observer
 from imdob.observer.base import TableContext
-from imdob.observer.filter import (
-    InternalModel,
-    validate_sigma,
-)
-from imdob.observer.internal_model import validate_gains
 from imdob.plant.base import Manipulator
 from imdob.plant.friction import ActuatorLag, FrictionArm, JointFriction
 from imdob.plant.mujoco_arm import MujocoArm, mujoco_module
@@ -132,11 +126,6 @@ class Scenario:
     disturbance: tuple[Signal, ...]
     kp: float
     kd: float
-    mu: float | tuple[float, ...]
-    sigma: float
-    alpha_poles: tuple[complex, ...]
-    frequencies: tuple[float, ...]
-    chen_c: float
     q0: tuple[float, ...]
     dq0: tuple[float, ...]
     t_final: float
@@ -145,9 +134,12 @@ class Scenario:
     atol: float
     robot: RobotPlant | None = None
     digital: DigitalSettings | None = None
-    #: Observers configured by ``[observer.<table>]`` (other than the internal-model observer
-    #: and Chen's, whose parameters are the fields above); the others take their defaults.
-    observer_settings: tuple[Observer, ...] = ()
+    #: The observers the scenario configures, one instance each, in registry order: the
+    #: internal-model observer and Chen's (:func:`load_scenario` always builds them, from
+    #: ``[observer.internal_model]`` and ``[observer.chen]``) and those whose
+    #: ``[observer.<table>]`` the file has. Every observer's parameters live in its instance;
+    #: :meth:`observer` gives any registered one (the defaults for those not held).
+    configured_observers: tuple[Observer, ...] = ()
     friction: JointFriction | None = None
     actuator: ActuatorLag | None = None
     engine: str = "imdob"
@@ -193,15 +185,7 @@ class Scenario:
                 "controller.kp, controller.kd must make Ae = [[0, I], [-kp I, -kd I]] Hurwitz "
                 f"(kp > 0 and kd > 0), got kp = {self.kp!r}, kd = {self.kd!r}"
             )
-        mu = validate_gains("observer.internal_model.mu", self.mu)
-        if isinstance(mu, tuple) and len(mu) != n:
-            raise InputError.rule(
-                "observer.internal_model.mu",
-                f"be one number or have one entry per joint ({n})",
-                list(mu),
-            )
-        require_positive("observer.chen.c", self.chen_c)
-        require_open_interval("observer.internal_model.sigma", self.sigma, 0.0, 1.0)
+        self._check_observers()
         require_positive("simulation.t_final", self.t_final)
         if self.samples < 2:
             raise InputError.rule("simulation.samples", "be >= 2", self.samples)
@@ -211,15 +195,51 @@ class Scenario:
             )
         require_open_interval("simulation.rtol", self.rtol, 0.0, 1.0)
         require_positive("simulation.atol", self.atol)
-        # validates frequencies and alpha_poles now, then sigma against their order
-        validate_sigma(self.sigma, self.internal_model.nu, "observer.internal_model.sigma")
         if self.robot is not None:
             self._check_joint_limits()
         if self.digital is not None:
-            self.digital.validate_for(self.n, self.t_final, len(self.frequencies))
+            self.check_digital(self.digital)
         if self.design is not None:
-            self.design.digital.validate_for(self.n, self.t_final, len(self.frequencies), "design")
+            self.check_digital(self.design.digital, key_path="design")
         self._check_actual_physics()
+
+    def check_digital(
+        self, settings: DigitalSettings, horizon: float | None = None, key_path: str = "digital"
+    ) -> DigitalSettings:
+        """``settings`` checked against this scenario: its joints, the horizon (default
+        ``t_final``) and the internal-model observer's frequencies (one line naming the key,
+        :meth:`~imdob.scenario.digital.DigitalSettings.validate_for`).
+
+        Returns
+        -------
+        DigitalSettings
+            ``settings``.
+        """
+        count = len(self.internal_model_observer().internal_model.disturbance.frequencies)
+        return settings.validate_for(
+            self.n, self.t_final if horizon is None else horizon, count, key_path
+        )
+
+    def _check_observers(self) -> None:
+        """Registered observers, one instance each (put in registry order), fit for the arm.
+
+        The observers validated their own parameters when they were built; what needs the arm
+        (:meth:`~imdob.observer.base.Observer.check_joints`) is checked here.
+        """
+        observers = tuple(self.configured_observers)
+        for i, observer in enumerate(observers):
+            OBSERVERS.check_instance(observer, f"configured_observers[{i}]")
+        names = [o.name for o in observers]
+        for name in names:
+            if names.count(name) > 1:
+                raise InputError.rule(
+                    "configured_observers", "hold at most one instance per observer", name
+                )
+        order = list(OBSERVERS)
+        ordered = tuple(sorted(observers, key=lambda o: order.index(o.name)))
+        object.__setattr__(self, "configured_observers", ordered)
+        for observer in ordered:
+            observer.check_joints(self.n)
 
     def _check_actual_physics(self) -> None:
         """Friction and lag have one entry per joint; MuJoCo is installed and can model them."""
@@ -271,37 +291,71 @@ class Scenario:
         """Number of joints."""
         return 2 if self.robot is None else self.arm("nominal").n
 
-    @cached_property
-    def internal_model(self) -> InternalModel:
-        """The filter ``Q_chi`` for this scenario's frequencies, ``alpha`` and ``sigma``."""
-        return InternalModel.design(self.frequencies, self.sigma, alpha_poles=self.alpha_poles)
-
     @property
     def observers(self) -> tuple[Observer, ...]:
-        """One instance of every registered observer, in registry order, with this scenario's
-        parameters (:data:`imdob.observer.OBSERVERS`)."""
-        given = {o.name: o for o in self.observer_settings}
-        context = self.observer_context()
-        out: list[Observer] = []
-        for name, cls in OBSERVERS.items():
-            if name == "proposed":
-                out.append(
-                    InternalModelObserver(
-                        self.mu, self.internal_model, alpha_poles=self.alpha_poles
-                    )
-                )
-            elif name == "chen":
-                out.append(ChenObserver(self.chen_c))
-            elif name in given:
-                out.append(given[name])
-            else:
-                out.append(cls.from_table({}, f"observer.{cls.table}", context))
-        return tuple(out)
+        """One instance of every registered observer (:data:`imdob.observer.OBSERVERS`), in
+        registry order: the scenario's own (:attr:`configured_observers`) or the defaults of
+        its table."""
+        return tuple(self.observer(name) for name in OBSERVERS)
 
     def observer(self, name: str) -> Observer:
-        """The scenario's instance of the observer called ``name`` (one line if unknown)."""
-        OBSERVERS.check(name)
-        return next(o for o in self.observers if o.name == name)
+        """The scenario's instance of the observer called ``name`` (one line if unknown).
+
+        Examples
+        --------
+        >>> s = load_scenario()
+        >>> s.observer("proposed").sigma, s.observer("chen").c
+        (0.001, 1000.0)
+        """
+        cls = OBSERVERS.choose(name)
+        for observer in self.configured_observers:
+            if observer.name == name:
+                return observer
+        return cls.from_table({}, f"observer.{cls.table}", self.observer_context())
+
+    def internal_model_observer(self, name: str = "proposed") -> InternalModelObserver:
+        """:meth:`observer`, which must be an internal-model observer (typed; one line for
+        another observer)."""
+        observer = self.observer(name)
+        if not isinstance(observer, InternalModelObserver):
+            raise InputError.rule("observer", "be an InternalModelObserver", name)
+        return observer
+
+    def with_observer(self, observer: Observer) -> Scenario:
+        """A copy holding ``observer`` in place of the scenario's instance of that name.
+
+        Parameters
+        ----------
+        observer : Observer
+            An instance of a registered observer class (one line otherwise).
+
+        Returns
+        -------
+        Scenario
+            Validated again (e.g. a per-joint ``mu`` against the joints).
+
+        Examples
+        --------
+        >>> from imdob.observer import ChenObserver
+        >>> load_scenario().with_observer(ChenObserver(300.0)).observer("chen").c
+        300.0
+        """
+        new = OBSERVERS.check_instance(observer)
+        kept = tuple(o for o in self.configured_observers if o.name != new.name)
+        return dataclasses.replace(self, configured_observers=(*kept, new))
+
+    def replace_observer(self, name: str, **changes: Any) -> Scenario:
+        """A copy with some parameters of the observer ``name`` changed, by its own
+        :meth:`~imdob.observer.base.Observer.replace` (validated again).
+
+        Examples
+        --------
+        >>> s = load_scenario().replace_observer("proposed", sigma=0.01)
+        >>> s.observer("proposed").internal_model.alpha == load_scenario().observer(
+        ...     "proposed").internal_model.alpha
+        True
+        """
+        return self.with_observer(self.observer(name).replace(**changes))
 
     def observer_context(self) -> TableContext:
         """What an observer's :meth:`~imdob.observer.base.Observer.from_table` may read."""
@@ -377,16 +431,17 @@ class Scenario:
     def replace(self, **changes: Any) -> Scenario:
         """A copy with some fields changed (validated again).
 
-        Changing ``sigma`` keeps ``alpha_poles``; pass ``alpha_poles`` of the right length when
-        changing ``frequencies``.
+        An observer's parameters are its own: change them with :meth:`replace_observer` or
+        :meth:`with_observer`.
         """
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain, JSON-ready dictionary of every parameter (``friction``, ``actuator`` and
-        ``engine`` only when the scenario sets them)."""
+        ``engine`` only when the scenario sets them); ``observers`` holds the table of every
+        registered observer (:attr:`observers`, by name), as the analyses use them."""
         data = dataclasses.asdict(self)
-        data.pop("observer_settings")
+        data.pop("configured_observers")
         data["robot"] = None if self.robot is None else self.robot.to_dict()
         data["digital"] = None if self.digital is None else self.digital.to_dict()
         for key in ("friction", "actuator", "design"):  # left out when absent: as they were
@@ -397,7 +452,7 @@ class Scenario:
                 data[key] = part.to_dict()
         if self.engine == "imdob":
             del data["engine"]
-        data["alpha_poles"] = [{"re": p.real, "im": p.imag} for p in self.alpha_poles]
+        data["observers"] = {o.name: o.to_table() for o in self.observers}
         return data
 
 
@@ -426,8 +481,8 @@ def load_scenario(path: str | Path | None = None) -> Scenario:
     Examples
     --------
     >>> s = load_scenario()
-    >>> s.frequencies, s.internal_model.nu
-    ((0.0, 2.0, 3.0, 5.0), 7)
+    >>> s.observer("proposed").internal_model.disturbance.frequencies
+    (0.0, 2.0, 3.0, 5.0)
     """
     if path is None:
         return scenario_from_mapping(tomllib.loads(paper_toml_text()))
@@ -563,19 +618,19 @@ def scenario_from_mapping(data: Mapping[str, Any], base: Path | None = None) -> 
     reference = tuple(_signal(r, f"reference[{i}]") for i, r in enumerate(data["reference"]))
     disturbance = tuple(_signal(r, f"disturbance[{i}]") for i, r in enumerate(data["disturbance"]))
     context = _observer_context(reference, disturbance)
-    # the internal-model observer and Chen's are read by their plug-ins, from their tables or
-    # from the older [controller] keys
-    legacy: dict[str, dict[str, Any]] = {table: {} for table, _ in LEGACY_OBSERVER_KEYS.values()}
+    # the older [controller] spelling of the internal-model observer's and Chen's keys
+    legacy: dict[str, dict[str, Any]] = {table: {} for table in _ALWAYS_BUILT}
     for old, (table, key) in LEGACY_OBSERVER_KEYS.items():
         if old in ctrl:
             legacy[table][key] = ctrl[old]
-    proposed = InternalModelObserver.from_table(
-        {**legacy["internal_model"], **tables.get("internal_model", {})},
-        "observer.internal_model",
-        context,
-    )
-    chen = ChenObserver.from_table(
-        {**legacy["chen"], **tables.get("chen", {})}, "observer.chen", context
+    observers = tuple(
+        cls.from_table(
+            {**legacy.get(cls.table, {}), **tables.get(cls.table, {})},
+            f"observer.{cls.table}",
+            context,
+        )
+        for cls in OBSERVERS.values()
+        if cls.table in _ALWAYS_BUILT or cls.table in tables
     )
     n = len(reference)
     actual = plant.get("actual", {})
@@ -608,11 +663,6 @@ def scenario_from_mapping(data: Mapping[str, Any], base: Path | None = None) -> 
         disturbance=disturbance,
         kp=parse_value("controller.kp", ctrl["kp"]),
         kd=parse_value("controller.kd", ctrl["kd"]),
-        mu=proposed.mu,
-        sigma=proposed.sigma,
-        alpha_poles=proposed.alpha_poles or (),
-        frequencies=proposed.internal_model.disturbance.frequencies,
-        chen_c=chen.c,
         q0=tuple(_number_list(initial["q"], "initial.q")),
         dq0=tuple(_number_list(initial["dq"], "initial.dq")),
         t_final=parse_value("simulation.t_final", sim["t_final"]),
@@ -621,7 +671,7 @@ def scenario_from_mapping(data: Mapping[str, Any], base: Path | None = None) -> 
         atol=parse_value("simulation.atol", sim["atol"]),
         robot=robot,
         digital=digital_from_mapping(data["digital"]) if "digital" in data else None,
-        observer_settings=_other_observers(tables, context),
+        configured_observers=observers,
         friction=friction,
         actuator=actuator_from_mapping(actual["actuator"], n) if "actuator" in actual else None,
         engine=actual.get("engine", "imdob"),
@@ -638,21 +688,15 @@ LEGACY_OBSERVER_KEYS: dict[str, tuple[str, str]] = {
     "frequencies": ("internal_model", "frequencies"),
     "chen_c": ("chen", "c"),
 }
+#: The tables :func:`scenario_from_mapping` always builds an observer from (with the paper's
+#: defaults for the keys left out): those of the paper's two observers.
+_ALWAYS_BUILT = frozenset(table for table, _ in LEGACY_OBSERVER_KEYS.values())
 
 
 def _observer_context(reference: Sequence[Signal], disturbance: Sequence[Signal]) -> TableContext:
     """What the observers' ``from_table`` read: joints, disturbance frequencies, the parser."""
     found = set().union(*(d.frequencies() for d in disturbance))
     return TableContext(len(reference), tuple(sorted(found)), parse_value)
-
-
-def _other_observers(tables: Mapping[str, Any], context: TableContext) -> tuple[Observer, ...]:
-    """The observers other than the internal-model one and Chen's, from their tables."""
-    return tuple(
-        cls.from_table(tables[cls.table], f"observer.{cls.table}", context)
-        for cls in OBSERVERS.values()
-        if cls.name not in ("proposed", "chen") and cls.table in tables
-    )
 
 
 def move_legacy_keys(user: dict[str, Any], source: str) -> list[str]:

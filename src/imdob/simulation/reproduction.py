@@ -66,7 +66,8 @@ def default_study(scenario: Scenario) -> tuple[tuple[float, ...], tuple[float, .
     """
     if scenario.robot is None:
         return PAPER_SIGMAS, PAPER_ALPHA_ROOTS
-    return tuple(s for s in (scenario.sigma, 10 * scenario.sigma) if s < 1), ()
+    sigma = scenario.internal_model_observer().sigma
+    return tuple(s for s in (sigma, 10 * sigma) if s < 1), ()
 
 
 @dataclass(frozen=True, repr=False)
@@ -107,7 +108,8 @@ class PaperReproduction(Displayed):
     @property
     def main_sigma(self) -> float:
         """``sigma`` of Figs. 5 and 7: the scenario's (Table I) if simulated, else the smallest."""
-        return self.scenario.sigma if self.scenario.sigma in self.proposed else min(self.proposed)
+        sigma = self.scenario.internal_model_observer().sigma
+        return sigma if sigma in self.proposed else min(self.proposed)
 
     def rms_diff(self, result: SimulationResult, joint: int = 0) -> float | None:
         """rms of ``q_joint - q-bar_joint`` over the whole horizon (``None`` for a failed run)."""
@@ -266,7 +268,7 @@ class PaperReproduction(Displayed):
             lines.append(row(f"sigma = {s:g}", self.steady_state(r), chen, self.ratio(r)))
         ratio = self.paper_ratio()
         lines.append(row("paper (sigma not stated)", paper["proposed"], paper["chen"], ratio))
-        lines.append(f"Chen's observer: c = {self.scenario.chen_c:g}")
+        lines.append(f"Chen's observer: c = {self.scenario.observer('chen').to_table()['c']:g}")
         lines.append(
             head(
                 f"alpha sensitivity, sigma = {self.alpha_sigma:g}", "rms(q1-qbar1)", "steady-state"
@@ -386,7 +388,7 @@ def reproduce_paper(
     sigmas = default_sigmas if sigmas is None else sigmas
     alpha_roots = study_roots if alpha_roots is None else alpha_roots
     start = time.perf_counter()
-    nu = scenario.internal_model.nu
+    nu = scenario.internal_model_observer().internal_model.nu
     # q-bar is the reference of every comparison: it must finish
     nominal = simulate(scenario, "nominal", **options).raise_for_status()
     ct = simulate(scenario, "ct", **options)
@@ -394,7 +396,7 @@ def reproduce_paper(
         float(s): simulate(scenario, "proposed", sigma=s, **options) for s in sorted(sigmas)[::-1]
     }
     chen = simulate(scenario, "chen", **options)
-    default_roots = all(p == -1 for p in scenario.alpha_poles)
+    default_roots = all(p == -1 for p in scenario.internal_model_observer().poles)
     alpha = {}
     for root in alpha_roots:
         if root == -1.0 and default_roots and float(alpha_sigma) in proposed:

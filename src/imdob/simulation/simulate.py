@@ -338,7 +338,7 @@ class SimulationResult(RunStatus):
         out["wall_seconds"] = self.solver.wall_seconds
         out["solver"] = self.solver.to_dict()
         if isinstance(self.observer, InternalModelObserver):  # the roots as given, exactly
-            out["alpha_poles"] = [complex(p) for p in self.scenario.alpha_poles]
+            out["alpha_poles"] = [complex(p) for p in self.observer.poles]
         return out
 
     # ------------------------------------------------------------------ output
@@ -493,7 +493,7 @@ def simulate(
     if alpha_poles is not None:
         changes["alpha_poles"] = tuple(complex(p) for p in alpha_poles)
     if changes:
-        scenario = scenario.replace(**changes)
+        scenario = scenario.replace_observer("proposed", **changes)
     name, run_choice, observer = resolve_controller(scenario, controller)
     if realization is not None:
         # every observer is a frozen dataclass of its parameters (Observer's contract)

@@ -28,10 +28,11 @@ def choices_section(scenario: Scenario, context: dict[str, Any]) -> SectionOutpu
     """
     if scenario.robot is not None:
         return robot_choices(scenario)
-    default_alpha = all(p == -1 for p in scenario.alpha_poles)
+    poles = scenario.internal_model_observer().poles
+    default_alpha = all(p == -1 for p in poles)
     items = (
         "**alpha** is not given in the paper. This report uses roots of p_alpha at "
-        + ", ".join(complex_text(p) for p in scenario.alpha_poles)
+        + ", ".join(complex_text(p) for p in poles)
         + (" (the default: binomial coefficients)" if default_alpha else "")
         + ". It changes every time-domain number: the alpha-sensitivity table in section 5 "
         "shows by how much.",
@@ -62,7 +63,7 @@ def robot_choices(scenario: Scenario) -> SectionOutput:
     Parameters
     ----------
     scenario : Scenario
-        Its ``alpha_poles``, ``sigma``, ``chen_c`` and grid name the choices.
+        Its observers' ``alpha_poles`` and ``c`` and its grid name the choices.
 
     Returns
     -------
@@ -72,12 +73,12 @@ def robot_choices(scenario: Scenario) -> SectionOutput:
     n = scenario.n
     items = (
         "**alpha**: roots of p_alpha at "
-        + ", ".join(complex_text(p) for p in scenario.alpha_poles)
-        + " (`controller.alpha_poles`); it changes every time-domain number (no alpha study "
-        "is run for a URDF arm: `imdob simulate --alpha-poles` runs one).",
+        + ", ".join(complex_text(p) for p in scenario.internal_model_observer().poles)
+        + " (`observer.internal_model.alpha_poles`); it changes every time-domain number (no "
+        "alpha study is run for a URDF arm: `imdob simulate --alpha-poles` runs one).",
         f"**Chen's gain** X = c L_{n} with L_{n} the lower-triangular {n}x{n} matrix of ones "
-        f"(c = {fmt(scenario.chen_c)}): the paper's c [[1, 0], [1, 1]] extended to {n} joints, "
-        "a choice of imdob.",
+        f"(c = {fmt(scenario.observer('chen').to_table()['c'])}): the paper's c [[1, 0], "
+        f"[1, 1]] extended to {n} joints, a choice of imdob.",
         "**q*** of the linearised loop (sections 3 and 4): the reference at t = 0, inside the "
         "joint limits (`imdob loop --configuration` takes another).",
         "**Runs of section 5**: the scenario's sigma and ten times it, without the paper's "

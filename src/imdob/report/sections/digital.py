@@ -322,7 +322,7 @@ def _skipped_text(
         f"on a 2-core machine) would take about {cost['seconds']:.0f} s, more than the "
         f"section's budget of {STUDY_BUDGET:g} s. Run any point of them with `{command}` and "
         f"{source} (or `--simulate chen --chen-c C` with C = mu / S, "
-        f"mu = {gains_text(scenario.mu)}), adding "
+        f"mu = {gains_text(scenario.internal_model_observer().mu)}), adding "
         "`--frequency-mismatch M` for a mismatch and `--t-final T` for a shorter horizon; "
         f"the check's sigma is {sigma:g}."
     )

@@ -28,10 +28,10 @@ def internal_model_section(scenario: Scenario, context: dict[str, Any]) -> Secti
         The certificate at the scenario's numbers, the general one (``alpha`` and ``sigma``
         symbolic) under ``general``, and the pole map.
     """
-    cert = certify_poles(
-        scenario.frequencies, sigma=scenario.sigma, alpha_poles=scenario.alpha_poles
-    )
-    general = certify_poles(scenario.frequencies, symbolic=True)
+    observer = scenario.internal_model_observer()
+    frequencies = observer.internal_model.disturbance.frequencies
+    cert = certify_poles(frequencies, sigma=observer.sigma, alpha_poles=observer.poles)
+    general = certify_poles(frequencies, symbolic=True)
     data = cert.to_dict()
     data["general"] = {
         "one_minus_Q": str(general.one_minus_q_factored),

@@ -153,6 +153,7 @@ def _earlier_runs(scenario: Scenario, rep: PaperReproduction | None) -> dict[str
     if rep is None:
         return {}
     runs = {CT: rep.ct, "chen": rep.chen}
-    if scenario.sigma in rep.proposed:
-        runs["proposed"] = rep.proposed[scenario.sigma]
+    sigma = scenario.internal_model_observer().sigma
+    if sigma in rep.proposed:
+        runs["proposed"] = rep.proposed[sigma]
     return runs

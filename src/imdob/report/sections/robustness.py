@@ -69,7 +69,8 @@ def robustness_section(scenario: Scenario, context: dict[str, Any]) -> SectionOu
             Paragraph(
                 "Condition (15) is a statement for sigma small enough: it concerns the fast "
                 "subsystem (sigma -> 0) and does not say below which sigma it carries over to "
-                f"the loop. At this scenario's sigma = {fmt(scenario.sigma)} the linearised "
+                "the loop. At this scenario's sigma = "
+                f"{fmt(scenario.internal_model_observer().sigma)} the linearised "
                 f"closed loop{where} with the proposed observer (section 3) has its largest "
                 f"pole real part at {fmt(worst)} 1/s: {verdict}."
             )

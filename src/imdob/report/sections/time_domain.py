@@ -254,7 +254,7 @@ def _comparison(rep: PaperReproduction) -> list[Row]:
             None,
         ),
         (
-            f"steady-state error, Chen (c = {fmt(rep.scenario.chen_c)})",
+            f"steady-state error, Chen (c = {fmt(rep.scenario.observer('chen').to_table()['c'])})",
             chen,
             PAPER_STEADY_STATE["chen"],
             rep.chen,
