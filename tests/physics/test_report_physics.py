@@ -12,8 +12,10 @@ from imdob.report.sections.physics import FIGURE, engine_blocks, has_physics, wi
 from imdob.scenario.digital import DigitalSettings
 from imdob.scenario.model import load_scenario
 
-ROUGH = load_scenario().replace(
-    friction=JointFriction((0.3, 0.1), (0.5, 0.2), smoothing_velocity=0.01), sigma=0.3
+ROUGH = (
+    load_scenario()
+    .replace(friction=JointFriction((0.3, 0.1), (0.5, 0.2), smoothing_velocity=0.01))
+    .replace_observer("proposed", sigma=0.3)
 )
 
 

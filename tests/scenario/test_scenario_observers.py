@@ -107,7 +107,7 @@ class _Unregistered(ChenObserver):
 
 @pytest.mark.parametrize("thing", ["chen", 3.0, object(), _Unregistered(5.0)])
 def test_what_is_not_a_registered_observer_is_refused(thing: object) -> None:
-    with pytest.raises(InputError, match="^observer must be an instance of a registered observer"):
+    with pytest.raises(InputError, match=r"^observer must be an instance of a registered observer"):
         PAPER.with_observer(thing)  # type: ignore[arg-type]
     with pytest.raises(
         InputError, match=r"^configured_observers\[1\] must be an instance of a registered"
@@ -118,7 +118,7 @@ def test_what_is_not_a_registered_observer_is_refused(thing: object) -> None:
 def test_two_instances_of_one_observer_are_refused() -> None:
     with pytest.raises(
         InputError,
-        match="^configured_observers must hold at most one instance per observer, got 'chen'$",
+        match=r"^configured_observers must hold at most one instance per observer, got 'chen'$",
     ):
         PAPER.replace(configured_observers=(ChenObserver(1.0), ChenObserver(2.0)))
 
@@ -145,5 +145,5 @@ def test_a_changed_scenario_is_written_and_read_back_equal(tmp_path: Path) -> No
     text = scenario_toml(scenario_mapping(scenario))
     assert tomllib.loads(text)["controller"]["mu"] == [40.0, 10.0]
     back = _loaded(tmp_path, text)
-    assert back == dataclasses.replace(scenario, name="case")
+    assert back == scenario
     assert isinstance(back.observer("proposed"), InternalModelObserver)

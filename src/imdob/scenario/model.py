@@ -109,11 +109,14 @@ class Signal:
 
 @dataclass(frozen=True)
 class Scenario:
-    """A complete design study. Build with :func:`load_scenario`; vary with :meth:`replace`.
+    """A complete design study. Build with :func:`load_scenario`; vary with :meth:`replace`,
+    and its observers with :meth:`replace_observer` and :meth:`with_observer`.
 
     Attributes mirror the TOML sections ``plant``, ``reference``, ``disturbance``,
-    ``controller``, ``initial`` and ``simulation`` (see ``imdob scenario``); ``friction``,
-    ``actuator`` and ``engine`` are the actual arm's (:mod:`imdob.scenario.actual`).
+    ``controller`` (the outer loop's ``kp``, ``kd``), ``initial`` and ``simulation`` (see
+    ``imdob scenario``); ``friction``, ``actuator`` and ``engine`` are the actual arm's
+    (:mod:`imdob.scenario.actual`). The ``[observer.<table>]`` tables are the observers'
+    own: :attr:`configured_observers` holds their instances, :meth:`observer` gives one.
     """
 
     name: str
