@@ -39,6 +39,13 @@ def test_the_observer_fields_are_gone() -> None:
     assert not fields & {"internal_model"}
 
 
+def test_replace_of_an_old_field_names_the_call_to_use() -> None:
+    with pytest.raises(TypeError, match=r"use replace_observer\('chen', c=\.\.\.\)$"):
+        PAPER.replace(chen_c=3.0)
+    with pytest.raises(TypeError, match=r"use replace_observer\('proposed', sigma=\.\.\.\)$"):
+        PAPER.replace(sigma=0.1)
+
+
 def test_the_loader_holds_the_paper_observers_and_the_configured_ones(tmp_path: Path) -> None:
     assert [o.name for o in PAPER.configured_observers] == ["proposed", "chen"]
     s = _loaded(tmp_path, "[observer.dob]\nomega_q = 200\n")

@@ -7,8 +7,10 @@ a frozen dataclass of its parameters that subclasses :class:`Observer` and is re
 analysis of imdob reads them from the plug-in and never branches on its name:
 
 1. **Parameters**: its table ``[observer.<table>]`` of the scenario (:meth:`Observer.from_table`,
-   validated with one-line errors, :meth:`Observer.to_table` to write it back), its label,
-   line style and one line of help.
+   validated with one-line errors, :meth:`Observer.to_table` to write it back; what needs the
+   arm, such as a per-joint gain's length, in :meth:`Observer.check_joints`), its label, line
+   style and one line of help. A scenario holds the instances
+   (:attr:`imdob.scenario.model.Scenario.configured_observers`).
 2. **Linear representation** at a configuration ``q*`` (``M = M(q*)``, ``M-bar = M-bar(q*)``,
    gravity and Coriolis terms lumped into ``tau_d``, :class:`LoopData`):
 

@@ -435,8 +435,15 @@ class Scenario:
         """A copy with some fields changed (validated again).
 
         An observer's parameters are its own: change them with :meth:`replace_observer` or
-        :meth:`with_observer`.
+        :meth:`with_observer` (the fields they once had here are refused with the call to use).
         """
+        for old, (table, key) in LEGACY_OBSERVER_KEYS.items():
+            if old in changes:
+                name = next(c.name for c in OBSERVERS.values() if c.table == table)
+                raise TypeError(
+                    f"Scenario.replace() takes no {old!r}: it is a parameter of the observer "
+                    f"{name!r}; use replace_observer({name!r}, {key}=...)"
+                )
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
