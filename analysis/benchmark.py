@@ -429,7 +429,8 @@ def _lmi_frequencies(top: int) -> Scenario:
     nu = 2 * top + 1
     return load_scenario().replace_observer(
         "proposed",
-        frequencies=tuple(float(w) for w in range(top + 1)), alpha_poles=(-1.0 + 0j,) * nu
+        frequencies=tuple(float(w) for w in range(top + 1)),
+        alpha_poles=(-1.0 + 0j,) * nu,
     )
 
 

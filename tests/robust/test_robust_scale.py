@@ -48,7 +48,8 @@ def _frequencies(top: int):
     nu = 2 * top + 1
     return PAPER.replace_observer(
         "proposed",
-        frequencies=tuple(float(w) for w in range(top + 1)), alpha_poles=(-1.0 + 0j,) * nu
+        frequencies=tuple(float(w) for w in range(top + 1)),
+        alpha_poles=(-1.0 + 0j,) * nu,
     )
 
 
