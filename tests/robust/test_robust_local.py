@@ -59,7 +59,8 @@ def test_configurations_are_a_seeded_sobol_prefix_inside_the_limits(three_link):
 
 def test_local_search_reports_a_point_at_least_as_bad_as_the_samples(three_link):
     dense = configuration_set(three_link, 9)
-    alpha, mu = np.asarray(three_link.internal_model.alpha), three_link.mu
+    observer = three_link.observer("proposed")
+    alpha, mu = np.asarray(observer.internal_model.alpha), observer.mu
     scan = hurwitz_scan(dense, alpha, mu)
     found = local_worst_search(three_link, scan, dense, alpha, mu)
     assert found.value >= float(scan.max_real.max()) - 1e-12
@@ -120,7 +121,8 @@ def test_payload_mass_is_an_exact_affine_axis_of_the_scan(ranged):
 
 def test_local_search_covers_the_payload_range(ranged):
     dense = configuration_set(ranged, 17)
-    alpha, mu = np.asarray(ranged.internal_model.alpha), ranged.mu
+    observer = ranged.observer("proposed")
+    alpha, mu = np.asarray(observer.internal_model.alpha), observer.mu
     scan = hurwitz_scan(dense, alpha, mu)
     found = local_worst_search(ranged, scan, dense, alpha, mu)
     assert found.value >= float(scan.max_real.max()) - 1e-12
@@ -152,7 +154,8 @@ def test_refinement_adds_violated_samples_until_p_holds_on_the_dense_set(templat
     added = list(r.added)
     assert res.uncertainty.n_samples == 72 + len(added)
     np.testing.assert_array_equal(res.uncertainty.M[72:], res.dense.M[added])
-    alpha, mu = np.asarray(three_link.internal_model.alpha), three_link.mu
+    observer = three_link.observer("proposed")
+    alpha, mu = np.asarray(observer.internal_model.alpha), observer.mu
     P = res.P
     pairs = zip(res.dense.M, res.dense.M_bar, strict=True)
     worst = max(

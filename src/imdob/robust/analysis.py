@@ -309,7 +309,8 @@ def hurwitz_scan(uncertainty: UncertaintySet, alpha: Sequence[float], mu: float)
     >>> from imdob.scenario.model import load_scenario
     >>> from imdob.robust.sets import configuration_set
     >>> s = load_scenario()
-    >>> scan = hurwitz_scan(configuration_set(s, 5), s.internal_model.alpha, s.mu)
+    >>> im = s.observer("proposed")
+    >>> scan = hurwitz_scan(configuration_set(s, 5), im.internal_model.alpha, im.mu)
     >>> scan.hurwitz, round(scan.value, 4), scan.where["q2"] == np.pi
     (True, -0.4468, True)
     """
