@@ -25,7 +25,9 @@ Examples
 from __future__ import annotations
 
 import html
+import math
 import numbers
+import re
 from collections.abc import Mapping, Sequence
 from typing import TYPE_CHECKING, Any
 
@@ -116,6 +118,50 @@ def text(value: Any, row: int = 1) -> str:
     else:
         out = str(value)
     return shorten(out, VERDICT_WIDTH if row == 0 else WIDTH)
+
+
+def stability(stable: bool, markdown: bool = False) -> str:
+    """The verdict of a closed loop in one word: ``stable`` or ``UNSTABLE`` (``**UNSTABLE**``
+    in Markdown: the word that needs attention stands out).
+
+    Examples
+    --------
+    >>> stability(True), stability(False), stability(False, markdown=True)
+    ('stable', 'UNSTABLE', '**UNSTABLE**')
+    """
+    if stable:
+        return "stable"
+    return "**UNSTABLE**" if markdown else "UNSTABLE"
+
+
+def bound_text(x: float | None, spec: str = ".4g") -> str:
+    """A margin or limit: ``x`` in ``spec``, ``inf`` when it is infinite or ``None`` (JSON's
+    infinite), ``-`` when it is NaN (not determined).
+
+    Examples
+    --------
+    >>> bound_text(0.98765, ".3g"), bound_text(None), bound_text(float("-inf")), bound_text(
+    ...     float("nan"), "<5"
+    ... )
+    ('0.988', 'inf', '-inf', '-    ')
+    """
+    if x is None:
+        x = math.inf
+    if math.isnan(x):
+        width = re.match(r"[<>^]?\d*", spec)
+        return format("-", width.group() if width else "")
+    return format(x, spec)
+
+
+def joints_text(values: Sequence[float] | np.ndarray, spec: str = ".3g") -> str:
+    """One number per joint, ``0.0012, 0.034``.
+
+    Examples
+    --------
+    >>> joints_text(np.array([0.0012345, 0.034]))
+    '0.00123, 0.034'
+    """
+    return ", ".join(format(float(v), spec) for v in values)
 
 
 def per_joint(arrays: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
