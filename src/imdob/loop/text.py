@@ -23,7 +23,7 @@ if TYPE_CHECKING:
     from imdob.loop.margins import Margins
     from imdob.loop.poles import InertiaScale
 
-__all__ = ["loop_text", "nyquist_text", "scale_text"]
+__all__ = ["loop_text", "nyquist_text", "scale_text", "verdict_nyquist_text"]
 
 #: The prefix of a margins note that says why the Nyquist count was not determined.
 _UNDETERMINED = "Nyquist count not determined: "
@@ -60,6 +60,28 @@ def nyquist_text(
     word = "**DISAGREES**" if markdown else "DISAGREES"
     z = list(rhp_poles) if isinstance(rhp_poles, Sequence) else rhp_poles
     return f"Nyquist {word}: Z = {z}"
+
+
+def verdict_nyquist_text(analysis: LoopAnalysis, observer: str, markdown: bool = False) -> str:
+    """The Nyquist cross-check of the whole loop's verdict with one observer, in words
+    (:func:`nyquist_text` of :meth:`~imdob.loop.analysis.LoopAnalysis.nyquist_agrees`, quoting
+    ``Z`` of each loop-at-a-time row).
+
+    Parameters
+    ----------
+    analysis : LoopAnalysis
+    observer : str
+        Which observer (its name).
+    markdown : bool
+        Mark a disagreement in bold (the report).
+
+    Returns
+    -------
+    str
+    """
+    rows = analysis.loop_rows(f"{observer} L_full")
+    agrees = analysis.nyquist_agrees(observer)
+    return nyquist_text(agrees, [m.closed_loop_rhp_poles for m in rows], markdown)
 
 
 def scale_text(scale: InertiaScale, markdown: bool = False) -> str:
@@ -123,8 +145,7 @@ def loop_text(analysis: LoopAnalysis) -> str:
         f"verdict, from the closed-loop poles of {which}:",
     ]
     for obs, poles in analysis.poles.items():
-        rows = analysis.loop_rows(f"{obs} L_full")
-        check = nyquist_text(analysis.nyquist_agrees(obs), [m.closed_loop_rhp_poles for m in rows])
+        check = verdict_nyquist_text(analysis, obs)
         lines.append(
             f"  {labels[obs]:<{width}}{stability(poles.stable)}, max Re pole "
             f"{poles.max_real:.4g} 1/s ({check})"
@@ -211,4 +232,3 @@ def loop_text(analysis: LoopAnalysis) -> str:
 
 def _row_nyquist(m: Margins) -> str:
     return nyquist_text(m.nyquist_agrees, m.closed_loop_rhp_poles)
-

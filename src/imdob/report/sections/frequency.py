@@ -4,14 +4,14 @@ from __future__ import annotations
 
 from typing import Any
 
+from imdob._display import bound_text, stability
 from imdob.loop.analysis import PER_JOINT_SCOPE, loop_analysis
+from imdob.loop.text import nyquist_text, scale_text, verdict_nyquist_text
 from imdob.report.document import Block, Image, Paragraph, Table
 from imdob.report.sections.common import SectionOutput, fmt, opt
 from imdob.scenario.model import Scenario
 
 #: Captions of the loop figures this section does not place at a fixed point of its text.
-_NYQUIST = {True: "agrees", False: "**disagrees**", None: "not determined"}
-
 _MORE_CAPTIONS = {
     "loop_admissible_scale": "Coupled loop: largest real part of the closed-loop poles against "
     "the scale s of the inertia error (s = 1: the actual arm)",
@@ -43,13 +43,12 @@ def frequency_section(scenario: Scenario, context: dict[str, Any]) -> SectionOut
     margin_rows = tuple(
         (
             _short(m.label, where).replace("(diagonal, SISO)", "(diagonal, SISO: the joint alone)"),
-            opt(m.gain_margin),
-            opt(m.gain_margin_db),
-            opt(m.phase_margin),
-            opt(m.gain_crossover),
-            "stable" if m.stable else "**UNSTABLE**",
-            _NYQUIST[m.nyquist_agrees]
-            + ("" if m.nyquist_agrees is not False else f" (Z = {m.closed_loop_rhp_poles})"),
+            bound_text(m.gain_margin),
+            bound_text(m.gain_margin_db),
+            bound_text(m.phase_margin),
+            bound_text(m.gain_crossover),
+            stability(m.stable, markdown=True),
+            nyquist_text(m.nyquist_agrees, m.closed_loop_rhp_poles, markdown=True),
         )
         for key in (f"{proposed.name} L", *(f"{o.name} L_full" for o in observers))
         for m in analysis.margins[key]
@@ -58,20 +57,11 @@ def frequency_section(scenario: Scenario, context: dict[str, Any]) -> SectionOut
     for obs in observers:
         observer, name = obs.name, obs.label
         poles, scale = analysis.poles[observer], analysis.scale[observer]
-        verdict = "stable" if poles.stable else "**UNSTABLE**"
-        if scale.admissible is None:
-            reach = "no scale is admissible, not even the nominal arm (s = 0)"
-        elif scale.inadmissible is None:
-            reach = f"stable for every tested scale up to s = {fmt(scale.s_max)}"
-        else:
-            inside = "inside" if scale.actual_stable else "**OUTSIDE**"
-            reach = (
-                f"admissible for s < {fmt(scale.admissible)}; the actual arm (s = 1) is {inside}"
-            )
+        check = verdict_nyquist_text(analysis, observer, markdown=True)
         verdicts.append(
-            f"With {name}: the coupled linear loop is {verdict} (largest pole real part "
-            f"{fmt(poles.max_real)} 1/s; Nyquist {_NYQUIST[analysis.nyquist_agrees(observer)]}); "
-            f"scaling the inertia error by s: {reach}."
+            f"With {name}: the coupled linear loop is {stability(poles.stable, markdown=True)} "
+            f"(largest pole real part {fmt(poles.max_real)} 1/s; {check}); admissible scale of "
+            f"the inertia error: {scale_text(scale, markdown=True)}."
         )
     notch_rows = tuple(
         (
@@ -127,12 +117,13 @@ def frequency_section(scenario: Scenario, context: dict[str, Any]) -> SectionOut
                 "phase margin [deg]",
                 "crossover [rad/s]",
                 "verdict (poles)",
-                "Nyquist",
+                "cross-check",
             ),
             margin_rows,
             caption="Margins (python-control convention: a gain margin below 1 means the loop "
-            "tolerates that factor of gain reduction, i.e. a larger actual inertia); the verdict "
-            "is from the poles of the loop each row closes",
+            "tolerates that factor of gain reduction, i.e. a larger actual inertia; inf: no "
+            "crossing, -: not determined); the verdict is from the poles of the loop each row "
+            "closes",
         ),
         Image(
             "figures/loop_bode_margins.png",

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from imdob._display import bound_text, stability
 from imdob.digital.analysis import DigitalAnalysis
 from imdob.digital.controller import CT
 from imdob.loop.analysis import LoopAnalysis
@@ -69,10 +70,10 @@ def observers_section(scenario: Scenario, context: dict[str, Any]) -> SectionOut
         rows.append(
             (
                 obs.label,
-                ("stable" if poles.stable else "**UNSTABLE**") + f" ({fmt(poles.max_real)})",
+                f"{stability(poles.stable, markdown=True)} ({fmt(poles.max_real)})",
                 _scale(scale),
-                opt(gm),
-                opt(pm),
+                bound_text(gm),
+                bound_text(pm),
                 ", ".join(depth),
                 run.summary if error is None else fmt(error),
                 opt(limit),

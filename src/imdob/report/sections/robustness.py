@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from imdob._display import stability
 from imdob.report.document import Block, BulletList, Image, Paragraph, Table
 from imdob.report.sections.common import SectionOutput, fmt, opt
 from imdob.robust.analysis import RobustResult, robust_analysis
@@ -63,7 +64,7 @@ def robustness_section(scenario: Scenario, context: dict[str, Any]) -> SectionOu
     loop = context.get("loop")
     if loop is not None:
         worst = loop.closed_loop_max_real["proposed"]
-        verdict = "stable" if worst < 0 else "**UNSTABLE**"
+        verdict = stability(worst < 0, markdown=True)
         where = "" if scenario.robot is None else f" at q* ({loop.loop.label})"
         blocks.append(
             Paragraph(
