@@ -93,6 +93,7 @@ def run(args: argparse.Namespace) -> CommandOutput:
     from imdob.digital.analysis import digital_analysis, scenario_settings
     from imdob.digital.controller import check_controller
     from imdob.digital.simulate import check_sampled_data, simulate_digital
+    from imdob.digital.text import digital_text
     from imdob.scenario.digital import digital_from_mapping
 
     scenario = apply_design_options(load_scenario_from_args(args), args)
@@ -120,11 +121,11 @@ def run(args: argparse.Namespace) -> CommandOutput:
                 raise InputError.rule(option, "be given only together with --m-bar", text)
     analysis = digital_analysis(scenario, settings, loop=loop, curves=args.curves, notes=notes)
     data = analysis.to_dict()
+    run = None
     if controller is not None:
         run = simulate_digital(scenario, settings, controller, t_final=t_final)
         data["simulation"] = run.to_dict()
-    data = to_jsonable(data)
-    return CommandOutput(data=data, text=_text(data))
+    return CommandOutput(data=to_jsonable(data), text=digital_text(analysis, run))
 
 
 def _merged(base: Any, args: argparse.Namespace) -> dict[str, Any]:
@@ -166,67 +167,3 @@ def _single_joint(scenario: Any, args: argparse.Namespace) -> Any:
         m = require_positive("--m", parse_expression("--m", args.m))
     label = f"joint {joint} alone, m = {m:.4g}, m-bar = {m_bar:.4g}"
     return replace(single, M=[[m]], M_bar=[[m_bar]], label=label)
-
-
-def _period(value: float | None) -> str:
-    if value is None:
-        return "none found"
-    if value == 0:
-        return "0 (unstable)"
-    return f"{value:.4g} s ({1 / value:.4g} Hz)"
-
-
-def _text(d: dict[str, Any]) -> str:
-    s = d["settings"]
-    exact = s["encoder_resolution"] == 0 and s["velocity"] == "exact" and not s["angle_noise"]
-    sensors = (
-        "exact sensors"
-        if exact
-        else (f"q quantum {s['encoder_resolution']:g} rad, velocity {s['velocity']}")
-    )
-    lines = [
-        f"{d['label']} (scenario {d['scenario']}): {d['sample_rate']:g} Hz, {d['method']}, "
-        f"delay {d['delay']}, {sensors}",
-        *(f"  {v}" for v in d["verdicts"].values()),
-        "",
-        "largest stable sample period",
-        *(f"  {name:<22} {_period(b['value'])}" for name, b in d["limits"].items()),
-        *(
-            f"  proposed, joint {i + 1} alone {_period(b['value'])}"
-            for i, b in enumerate(d["joint_limits"])
-        ),
-    ]
-    sm = d["sigma_range"]
-    low = "none" if sm["value"] is None else f"{sm['value']:.4g}"
-    lines += [
-        f"sigma_min at {d['sample_rate']:g} Hz: {low} ({sm['reason']}; this scenario: "
-        f"sigma = {d['sigma']:g})",
-        "",
-        "notch depth ||e/tau_d|| [rad/(N m)]   continuous   "
-        + "".join(f"{'digital ' + name:<19}" for name in d["observers"]).rstrip(),
-    ]
-    for n in d["notch_depths"]:
-        digital = ["unstable" if n[name] is None else f"{n[name]:.3e}" for name in d["observers"]]
-        lines.append(
-            f"  w = {n['frequency']:<6g}                     {n['continuous']:<12.3e} "
-            + "".join(f"{v:<19}" for v in digital).rstrip()
-        )
-    if "simulation" in d:
-        r = d["simulation"]
-        lines += [
-            "",
-            f"sampled-data run ({r['controller']}, {r['samples']} samples): {r['message']}",
-        ]
-        if "engine" in r:
-            lines.append(f"  actual arm stepped by {r['engine']} ({r['substeps']} per sample)")
-        if r["metrics"] is not None:
-            m = r["metrics"]
-            lines.append(
-                "  ss max error [rad] "
-                + ", ".join(f"{x:.3g}" for x in m["ss_max_error"])
-                + "; rms torque [N m] "
-                + ", ".join(f"{x:.3g}" for x in m["rms_torque"])
-                + f"; {r['wall_seconds']:.2f} s"
-            )
-    lines += [f"note: {n}" for n in d["notes"]]
-    return "\n".join(lines)

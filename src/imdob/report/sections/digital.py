@@ -23,6 +23,7 @@ from imdob.digital import figures
 from imdob.digital.analysis import DigitalAnalysis, describe, digital_analysis, scenario_settings
 from imdob.digital.linear import sample_period_limit, with_sigma
 from imdob.digital.simulate import MAX_STEP, simulate_digital
+from imdob.digital.text import period_text
 from imdob.digital.tradeoff import (
     DEFAULT_MISMATCHES,
     PAIRINGS,
@@ -177,12 +178,6 @@ def _intro(a: DigitalAnalysis) -> str:
     )
 
 
-def _period(value: float | None) -> str:
-    if value is None:
-        return "none found"
-    return "0 (unstable)" if value == 0 else f"{value:.4g} s ({1 / value:.4g} Hz)"
-
-
 def _stability_blocks(a: DigitalAnalysis) -> list[Any]:
     rate = a.settings.sample_rate
     rows = tuple(
@@ -190,11 +185,13 @@ def _stability_blocks(a: DigitalAnalysis) -> list[Any]:
             a.name(c),
             f"{a.spectral_radius[c]:.6g}",
             "yes" if a.stable(c) else "**no**",
-            _period(a.limits[c].value),
+            period_text(a.limits[c].value),
         )
         for c in a.limits
     )
-    joint_rows = tuple((f"joint {i + 1}", _period(b.value)) for i, b in enumerate(a.joint_limits))
+    joint_rows = tuple(
+        (f"joint {i + 1}", period_text(b.value)) for i, b in enumerate(a.joint_limits)
+    )
     sm = a.sigma_min
     verdict = (
         f"At {rate:g} Hz the proposed loop is stable for sigma >= **{sm.value:.4g}**"
