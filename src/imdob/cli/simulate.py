@@ -80,6 +80,7 @@ def register(subparsers: Any, parents: list[argparse.ArgumentParser]) -> None:
 def run(args: argparse.Namespace) -> CommandOutput:
     """Simulate, compute the metrics, optionally write the trajectory."""
     from imdob.simulation.simulate import simulate
+    from imdob.simulation.text import simulation_text
 
     controller = CONTROLLERS.check(args.controller, "--controller")
     method = INTEGRATORS.check(args.method, "--method")
@@ -120,60 +121,7 @@ def run(args: argparse.Namespace) -> CommandOutput:
         )
         files = (path,)
         data["trajectory"] = path
-    text = _text(data)
-    if scenario.engine != "imdob":
-        text += (
-            f'\nnote: engine = "{scenario.engine}" steps the actual arm in the sampled-data runs '
-            "(imdob digital --simulate, report sections 5 and 6); this continuous run integrates "
-            "imdob's own dynamics"
-        )
+    text = simulation_text(result, nominal)
+    if files:
+        text += f"\n  wrote {files[0]}"
     return CommandOutput(data=data, text=text, files=files)
-
-
-def _text(data: dict[str, Any]) -> str:
-    def joints(values: list[float]) -> str:
-        return ", ".join(f"{v:.4g}" for v in values)
-
-    sigma = f", sigma = {data['sigma']:g}" if data["sigma"] is not None else ""
-    solver = data["solver"]
-    head = f"controller {data['controller']}{sigma}"
-    where = f"(scenario {data['scenario']})"
-    if data["success"]:
-        lines = [
-            f"{head}: {data['samples']} samples on [0, {data['t_final']:g}] s {where}",
-            f"  rms error [rad]            {joints(data['rms_error'])}   "
-            f"({data['windows']['rms']})",
-            f"  max error, 2nd half [rad]  {joints(data['ss_max_error'])}   "
-            f"({data['windows']['ss_max']})",
-        ]
-        if "rms_diff_nominal" in data:
-            lines.append(f"  rms(q - q-bar) [rad]       {joints(data['rms_diff_nominal'])}")
-        if "torque_peak" in data:
-            lines.append(f"  peak |tau| / effort        {_torque_use(data)}   (not enforced)")
-    else:
-        outcome, detail = data["message"].split(" ", 1)
-        lines = [
-            f"{head}: {outcome.upper()} {detail} {where}",
-            f"  no metrics: the run did not finish (samples computed: {data['samples']}, "
-            f"on [0, {data['t_failure']:.4g}] s of [0, {data['t_final']:g}] s)",
-        ]
-    lines.append(
-        f"  {solver['method']} rtol {solver['rtol']:g} atol {solver['atol']:g}: "
-        f"{solver['nsteps']} steps, {solver['nfev']} f, {solver['njev']} J, "
-        f"{data['wall_seconds']:.3f} s"
-    )
-    if "trajectory" in data:
-        lines.append(f"  wrote {data['trajectory']}")
-    return "\n".join(lines)
-
-
-def _torque_use(data: dict[str, Any]) -> str:
-    """``12.3/87 N m (14 %)`` per joint: the peak torque against the URDF's effort limit."""
-    items = []
-    for peak, limit, used in zip(
-        data["torque_peak"], data["effort"], data["effort_used"], strict=True
-    ):
-        items.append(
-            f"{peak:.3g}/-" if limit is None else f"{peak:.3g}/{limit:.3g} ({100 * used:.0f} %)"
-        )
-    return ", ".join(items) + " N m"
