@@ -31,10 +31,10 @@ from imdob.cli.common import (
     to_jsonable,
 )
 from imdob.errors import InputError, require_positive
-from imdob.observer.internal_model import gains_text
 from imdob.robust.certificate import CertificateFormatError, check_arrays, load_arrays
-from imdob.robust.defaults import DEFAULT_TIME_LIMIT, ROBOT_DENSE, STATEMENT
+from imdob.robust.defaults import DEFAULT_TIME_LIMIT, ROBOT_DENSE
 from imdob.robust.sets import SETS
+from imdob.robust.text import CHECK_STATEMENT, check_text, point_text, robust_text
 from imdob.scenario.expressions import parse_expression, parse_integer
 
 if TYPE_CHECKING:
@@ -45,13 +45,6 @@ if TYPE_CHECKING:
 MAX_PAIRS = 100_000
 #: Seconds a search runs before its progress is shown, and between two progress lines.
 PROGRESS_AFTER, PROGRESS_EVERY = 3.0, 2.0
-
-
-#: ``--check``'s note: it re-checks the pairs it names and nothing denser.
-CHECK_STATEMENT = STATEMENT.replace(
-    "It holds here for the sampled pairs, verified on a denser grid,",
-    "--check re-checks the proof on exactly the pairs named above (no denser grid):",
-)
 
 
 class CertificateError(RuntimeError):
@@ -172,6 +165,7 @@ def run(args: argparse.Namespace) -> CommandOutput:
         **options,
     )
     data = to_jsonable(result.to_dict())  # a non-finite number fails before the file
+    text = robust_text(result)
     files: tuple[str, ...] = ()
     if certificate is not None:
         try:  # checked again at the moment of replacing: a file put there meanwhile is kept
@@ -188,7 +182,8 @@ def run(args: argparse.Namespace) -> CommandOutput:
             ) from None
         data["certificate"] = str(path)
         files = (str(path),)
-    return CommandOutput(data, format_result(data), files)
+        text += f"\n  certificate written to {path}"
+    return CommandOutput(data, text, files)
 
 
 class _Progress:
@@ -374,9 +369,9 @@ def _check(
     data = to_jsonable(data)
     if not data["holds"]:
         where = "" if same else f" for the requested {set_name} set (not the file's pairs)"
-        at = "" if worst is None else f"; worst sample {worst} ({_coordinates(data['worst_at'])})"
+        at = "" if worst is None else f"; worst sample {worst} ({point_text(data['worst_at'])})"
         raise CertificateError(f"certificate {path} does not hold{where}: {result['detail']}{at}")
-    return CommandOutput(data, format_check(data))
+    return CommandOutput(data, check_text(str(path), result, requested.description))
 
 
 def _added(added: np.ndarray, dense: int) -> np.ndarray:
@@ -392,98 +387,3 @@ def _added(added: np.ndarray, dense: int) -> np.ndarray:
     if np.unique(added).size != added.size:
         raise InputError.rule("--check: the file's 'added'", "hold distinct indices", added.size)
     return added
-
-
-def _coordinates(point: dict[str, Any]) -> str:
-    return (
-        ", ".join(f"{k} = {v:.4g}" for k, v in point.items() if k != "index" and v is not None)
-        or f"index {point['index']}"
-    )
-
-
-def format_check(d: dict[str, Any]) -> str:
-    """Human-readable verdict of ``--check``."""
-    return "\n".join(
-        [
-            f"Certificate {d['check']}: holds ({d['proof']})",
-            f"  claim        {d['claim']}",
-            f"  pairs        {d['description']}",
-            f"  checked      {d['detail']}",
-            f"  note         {d['statement']}",
-        ]
-    )
-
-
-def format_result(d: dict[str, Any]) -> str:
-    """Human-readable summary of :meth:`RobustResult.to_dict`."""
-    yes = {True: "yes", False: "no"}
-    at = _coordinates(d["max_real_eig_at"])
-    lines = [
-        f"Condition (15) over the {d['set']} set (alpha = {_short(d['alpha'])}, "
-        f"mu = {gains_text(d['mu'])})",
-        f"  pairs        {d['description']}",
-        f"  A_psi Hurwitz on {d['hurwitz_samples']} pairs: {yes[d['hurwitz']]}  "
-        f"(max Re eig = {d['max_real_eig']:.6g} at {at})",
-    ]
-    local = d.get("local_search")
-    if local is not None:
-        lines.append(
-            f"  local search from the {local['starts']} worst samples ({local['evaluations']} "
-            f"evaluations): worst max Re eig = {local['value']:.6g} at {_where(local)}; a "
-            "search, not a proof"
-        )
-    verdict = {"feasible": "yes", "infeasible": "no (proved)", "inconclusive": "inconclusive"}
-    lines.append(
-        f"  common P_psi on {d['n_samples']} pairs: {verdict[d['status']]} ({d['message']})"
-    )
-    if d["feasible"]:
-        v = d["verification"]
-        lines += [
-            f"  rho = min lambda_min(-(P A + A^T P)) / lambda_max(P) = {d['rho']:.6g}"
-            + (f" (best possible <= {d['rho_upper']:.6g})" if d["rho_upper"] is not None else "")
-            + f"; V = x^T P x decays like exp(-{d['decay_rate']:.4g} t)",
-            f"  certificate  P A + A^T P + I <= {d['worst_lmi_eig']:.6g} on the searched pairs;"
-            f" P_cond = {d['P_cond']:.4g}",
-            f"  verified on {v['n_samples']} denser pairs: margin max lambda_max(P A + A^T P + I)"
-            f" = {v['margin']:.6g} -> "
-            + ("(15) holds there" if v["holds"] else "this P violates (15) there: NOT certified"),
-        ]
-    refinement = d.get("refinement")
-    if refinement is not None:
-        lines.append(f"  refinement   {refinement['summary']}")
-    between = d.get("lmi_local_search")
-    if between is not None:
-        lines.append(
-            f"  between the samples: local search from the {between['starts']} least-margin "
-            f"samples ({between['evaluations']} evaluations): worst lambda_max(P A + A^T P + I) "
-            f"= {between['value']:.6g} at {_where(between)}; "
-            + ("no violation found (a search, not a proof)" if between["value"] <= 0
-               else "this P violates (15) there: NOT certified")
-        )  # fmt: skip
-    elif d["status"] == "inconclusive":
-        tried = "; ".join(t["method"] for t in d["search"]["tried"])
-        lines.append(f"  tried        {tried}")
-    if "scale" in d:
-        lines.append(
-            f"  admissible scale (M_s: inertia ratios r -> r^s; s = 1 is the actual arm): "
-            f"{d['scale']['summary']}; A_psi Hurwitz up to s = "
-            f"{'none' if d['hurwitz_scale'] is None else format(d['hurwitz_scale'], '.4g')}"
-        )
-    if "certificate" in d:
-        lines.append(f"  certificate written to {d['certificate']}")
-    lines.append(f"  note         {d['statement']}")
-    lines.append(f"  {d['seconds']:.2f} s (scan, search, verification)")
-    return "\n".join(lines)
-
-
-def _where(local: dict[str, Any]) -> str:
-    """``q = (...)`` and the payload masses of a local search."""
-    text = f"q = ({', '.join(f'{x:.4g}' for x in local['q'])})"
-    masses = local.get("payload_masses") or []
-    if masses:
-        text += f", payload masses ({', '.join(f'{m:.4g}' for m in masses)}) kg"
-    return text
-
-
-def _short(values: list[float]) -> str:
-    return "(" + ", ".join(f"{v:g}" for v in values) + ")"
