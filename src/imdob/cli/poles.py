@@ -10,13 +10,10 @@ digits). See :func:`imdob.exact.numbers.exact_number`.
 from __future__ import annotations
 
 import argparse
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from imdob.cli.common import CommandOutput, load_scenario_from_args, parse_complex_list
 from imdob.errors import InputError
-
-if TYPE_CHECKING:
-    from imdob.exact.certificate import SymbolicCertificate
 
 
 def register(subparsers: Any, parents: list[argparse.ArgumentParser]) -> None:
@@ -58,6 +55,7 @@ def register(subparsers: Any, parents: list[argparse.ArgumentParser]) -> None:
 def run(args: argparse.Namespace) -> CommandOutput:
     """Build the certificate from the options (and ``--scenario`` defaults)."""
     from imdob.exact.certificate import certify_poles
+    from imdob.exact.text import certificate_text
 
     scenario = load_scenario_from_args(args)
     frequencies: list[Any] = list(scenario.frequencies)
@@ -89,7 +87,7 @@ def run(args: argparse.Namespace) -> CommandOutput:
             alpha_poles=None if alpha is not None else alpha_poles,
             symbolic_frequencies=args.symbolic_frequencies,
         )
-    return CommandOutput(certificate.to_dict(), format_certificate(certificate))
+    return CommandOutput(certificate.to_dict(), certificate_text(certificate))
 
 
 def _check_default_order(frequencies: list[str]) -> None:
@@ -117,43 +115,3 @@ def _items(name: str, text: str) -> list[str]:
     if not all(items):
         raise InputError.rule(name, "be a comma-separated list of numbers", text)
     return items
-
-
-def format_certificate(cert: SymbolicCertificate) -> str:
-    """Human-readable certificate: inputs, ``1 - Q`` factored, pole table, checks, verdict."""
-    import sympy as sp
-
-    from imdob.exact.typeset import pole_text
-
-    join = ", ".join
-    lines = [
-        "Pole certificate of 1/(1 - Q_chi(s)), observer filter of eq. (11)",
-        f"  frequencies  {join(str(w) for w in cert.frequencies)} rad/s   (nu = {cert.nu})",
-        f"  alpha        {join(str(a) for a in cert.alpha)}",
-        f"  sigma        {cert.sigma}",
-        f"  1 - Q(s)   = {cert.one_minus_q_factored}",
-        "",
-        f"  {'pole of 1/(1 - Q)':<24}{'multiplicity':<14}expected",
-    ]
-    expected = cert.expected_poles
-    for root, mult in cert.poles:
-        match = any(m == mult and sp.expand(root - r) == 0 for r, m in expected)
-        lines.append(f"  {pole_text(root):<24}{mult:<14}{'yes' if match else 'NO'}")
-    for root, mult in expected:
-        if not any(m == mult and sp.expand(root - r) == 0 for r, m in cert.poles):
-            lines.append(f"  {pole_text(root):<24}{mult:<14}MISSING")
-    lines.append("")
-    names = {True: "yes", False: "NO", None: "undecided (see conditions)"}
-    lines.extend(f"  {name:<40}{names[value]}" for name, value in cert.checks.items())
-    lines.extend(f"  condition: {sp.sstr(c)} != 0" for c in cert.check.conditions)
-    lines.extend(f"  assumption: {a}" for a in cert.assumptions)
-    if cert.max_abs_one_minus_q_at_frequencies is not None:
-        lines.append(
-            "  max |1 - Q(j w_k)| in double precision (scaled realization): "
-            f"{cert.max_abs_one_minus_q_at_frequencies:.3g}"
-        )
-    verdict = "yes" if cert.verified else "NO"
-    if cert.verified and cert.assumptions:
-        verdict += ", under the assumptions above"
-    lines.append(f"verified: {verdict}   ({cert.seconds:.3f} s)")
-    return "\n".join(lines)
