@@ -56,6 +56,7 @@ def register(subparsers: Any, parents: list[argparse.ArgumentParser]) -> None:
 def run(args: argparse.Namespace) -> CommandOutput:
     """Export the controller."""
     from imdob.export.design import export_controller
+    from imdob.export.text import controller_text
     from imdob.export.write import FORMATS, export_texts, write_texts
 
     formats = list(dict.fromkeys(args.format or FORMATS.names))
@@ -69,14 +70,8 @@ def run(args: argparse.Namespace) -> CommandOutput:
     folder = output_folder("--out", args.out, tuple(texts))
     assert folder is not None  # --out was checked above
     paths = [str(p) for p in write_texts(texts, folder)]
+    text = "\n".join([controller_text(export), *(f"  wrote {path}" for path in paths)])
     p = export.parameters
-    lines = [
-        f"exported observer {export.observer!r}: {export.n} joints "
-        f"({', '.join(export.joint_names)}), C(s) of order {export.nu} per joint, "
-        f"{p['method']} at Ts = {export.sample_period:g} s, delay {export.delay}",
-        *(f"  wrote {path}" for path in paths),
-        *(f"note: {note}" for note in export.notes),
-    ]
     data = {
         "observer": export.observer,
         "n": export.n,
@@ -90,4 +85,4 @@ def run(args: argparse.Namespace) -> CommandOutput:
         "files": paths,
         "notes": list(export.notes),
     }
-    return CommandOutput(data, "\n".join(lines), tuple(paths))
+    return CommandOutput(data, text, tuple(paths))
