@@ -112,6 +112,7 @@ def _run(
     from imdob.campaign import execute, store
     from imdob.campaign.report import write_report
     from imdob.campaign.summary import summarize
+    from imdob.campaign.text import campaign_text
 
     printer = _ProgressPrinter(None if args.quiet else sys.stderr)
     printer.done = len(state.done)
@@ -141,15 +142,9 @@ def _run(
         campaign, summary, result, command_line=args.command_line, previous=state.files
     )
     data = {"campaign": campaign.name, **result.to_dict(), "files": [str(out / f) for f in files]}
-    counts = ", ".join(f"{n} {s}" for s, n in summary.status_counts.items())
-    ran = (
-        f"{result.ran} run now on {result.cluster} in {result.seconds:.1f} s"
-        if result.ran
-        else "nothing left to run"
-    )
     text = "\n".join(
         [
-            f"campaign {campaign.name}: {result.done} of {result.total} cases ({counts}); {ran}",
+            campaign_text(campaign, result, summary),
             f"  results {out / store.RESULTS}",
             f"  report  {out / 'report.md'}, {out / 'report.html'}",
         ]

@@ -60,6 +60,7 @@ def register(subparsers: Any, parents: list[argparse.ArgumentParser]) -> None:
 def run(args: argparse.Namespace) -> CommandOutput:
     """Validate, search, write the designed scenario and the design report."""
     from imdob.design.search import design
+    from imdob.design.text import design_markdown, design_text
 
     scenario = load_scenario_from_args(args)
     scenario = scenario.replace(design=_requirements(scenario, args))
@@ -80,7 +81,7 @@ def run(args: argparse.Namespace) -> CommandOutput:
     }
     files = write_outputs("--out", out, outputs)
     data["files"] = files
-    text = "\n".join([*result.summary_lines(), f"  wrote {', '.join(files)}"])
+    text = f"{design_text(result)}\n  wrote {', '.join(files)}"
     return CommandOutput(data=data, text=text, files=tuple(files))
 
 
@@ -171,58 +172,3 @@ def designed_toml(scenario: Scenario, result: Any, args: argparse.Namespace) -> 
         "[digital].\nimdob report --scenario designed.toml shows the design."
     )
     return scenario_toml(mapping, comment)
-
-
-def design_markdown(result: Any) -> str:
-    """The design report in Markdown."""
-    d = result.requirements.digital
-    lines = [
-        f"# Design: {result.scenario} at {d.sample_rate:g} Hz",
-        "",
-        "## Summary",
-        "",
-        *(f"    {line}" for line in result.summary_lines()),
-        "",
-        "## Requirements",
-        "",
-        f"- rate {d.sample_rate:g} Hz, discretization `{d.method}`, delay {d.delay} sample(s), "
-        f"velocity `{d.velocity}`, torque limits "
-        f"{list(d.torque_limits) if d.torque_limits else 'none'}, encoder resolution "
-        f"{d.encoder_resolution:g} rad, angle noise {d.angle_noise:g} rad",
-        f"- hard constraints: 1 - rho >= {result.requirements.radius_margin:g} (1 - rho of "
-        "computed torque) at every sample; the continuous coupled loop stable at every "
-        "sample; the commanded torque within the limits in the sampled-data run",
-        f"- uncertainty: {len(result.samples)} samples (sampled, not every configuration): "
-        + "; ".join(result.samples[:6])
-        + (" ..." if len(result.samples) > 6 else ""),
-        f"- objective: the predicted steady-state error (disturbance with its frequencies "
-        f"within +-{100 * result.requirements.mismatch_band:g} %, plus the model's residual "
-        f"along the reference, fitted with {100 * result.residual_fit_error:.2g} % rms left "
-        "out), confirmed by 10 s sampled-data runs that decide",
-        "",
-        "## Each observer, tuned",
-        "",
-        "| observer | parameters | predicted | measured | without tau_d | headroom | binding "
-        "constraint |",
-        "|---|---|---|---|---|---|---|",
-    ]
-    for o in result.observers:
-        cells = o.cells() or ("-",) * 5 + (o.reason,)
-        lines.append("| " + " | ".join((o.name, *cells)) + " |")
-    ct = result.computed_torque_run
-    lines += [
-        f"| computed torque | kp, kd of the scenario | "
-        f"{result.computed_torque.predicted_error:.3g} rad | {ct.text} | - | 1 | - |",
-        "",
-        "The prediction is the sampled linear loop's response at each sample; it leaves out "
-        "the sampled tracking of the reference (an effect of order Ts, the column 'without "
-        "tau_d' measures it), so the runs rank the finalists.",
-        "",
-        "## Condition (15) for the chosen design",
-        "",
-        f"**{result.certificate['status']}**: {result.certificate['meaning']}.",
-        "",
-        "![trade-off](design_tradeoff.png)",
-        "",
-    ]
-    return "\n".join(lines)

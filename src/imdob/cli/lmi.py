@@ -369,7 +369,11 @@ def _check(
     data = to_jsonable(data)
     if not data["holds"]:
         where = "" if same else f" for the requested {set_name} set (not the file's pairs)"
-        at = "" if worst is None else f"; worst sample {worst} ({point_text(requested.point(worst))})"
+        at = (
+            ""
+            if worst is None
+            else f"; worst sample {worst} ({point_text(requested.point(worst))})"
+        )
         raise CertificateError(f"certificate {path} does not hold{where}: {result['detail']}{at}")
     return CommandOutput(data, check_text(str(path), result, requested.description))
 

@@ -72,8 +72,8 @@ def run(args: argparse.Namespace) -> CommandOutput:
         progress=None if args.quiet else progress,
         max_seconds=max_seconds,
     )
-    data = result.to_dict()
-    text = f"report written to {result.out_dir}/ ({len(result.files)} files, " + (
-        f"{data['total_seconds']:.1f} s)"
+    text = (
+        f"report written to {result.out_dir}/ ({len(result.files)} files, "
+        f"{result.total_seconds:.1f} s)"
     )
-    return CommandOutput(data=data, text=text)
+    return CommandOutput(data=result.to_dict(), text=text)

@@ -203,35 +203,6 @@ class DesignResult:
             return None
         return b.ss_max_error / a.ss_max_error
 
-    def summary_lines(self) -> list[str]:
-        """The result for a person: one line per observer, then the certificate."""
-        d = self.requirements.digital
-        lines = [
-            f"Design for {self.scenario} at {d.sample_rate:g} Hz ({d.method}, delay {d.delay}), "
-            f"{len(self.samples)} uncertainty samples, mismatch band "
-            f"+-{100 * self.requirements.mismatch_band:g} %, {self.seconds:.0f} s"
-            + (" (time budget hit)" if self.budget_hit else ""),
-            f"  computed torque alone: measured {self.computed_torque_run.text}",
-        ]
-        for o in self.observers:
-            cells = o.cells()
-            if cells is None:
-                lines.append(f"  {o.name}: no design ({o.reason})")
-                continue
-            parameters, predicted, measured, without, headroom, binding = cells
-            lines.append(
-                f"  {o.name}: {parameters}; predicted {predicted}, measured {measured} (without "
-                f"tau_d: {without}); headroom {headroom}; binding: {binding}"
-            )
-        ratio = self.ratio("proposed") if any(o.name == "chen" for o in self.observers) else None
-        if ratio is not None:
-            lines.append(f"  proposed vs tuned Chen: {ratio:.3g}x lower steady-state error")
-        lines.append(
-            f"  condition (15) for the chosen proposed design: {self.certificate['status']} "
-            f"({self.certificate['meaning']})"
-        )
-        return lines
-
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready."""
         return {

@@ -90,6 +90,11 @@ class ReportResult(Displayed):
     stage_seconds: dict[str, float] = field(default_factory=dict)
     figures: dict[str, Figure] = field(default_factory=dict, repr=False, compare=False)
 
+    @property
+    def total_seconds(self) -> float:
+        """The stages' seconds summed [s]."""
+        return sum(self.stage_seconds.values())
+
     def _display(self) -> Display:
         return f"report in {self.out_dir}", [
             ("report", self.out_dir / "report.html"),
@@ -103,7 +108,7 @@ class ReportResult(Displayed):
             "out_dir": str(self.out_dir),
             "files": list(self.files),
             "stage_seconds": dict(self.stage_seconds),
-            "total_seconds": sum(self.stage_seconds.values()),
+            "total_seconds": self.total_seconds,
         }
 
 
