@@ -38,8 +38,7 @@ def test_head_and_verdict_lines_are_each_observers_own(analysis):
     text = loop_text(analysis)
     proposed = analysis.loop.observer("proposed")
     assert text.splitlines()[0] == (
-        f"{analysis.loop.label} (scenario paper, sigma = {proposed.sigma:g}, "
-        f"mu = {proposed.mu:g})"
+        f"{analysis.loop.label} (scenario paper, sigma = {proposed.sigma:g}, mu = {proposed.mu:g})"
     )
     for obs, poles in analysis.poles.items():
         label = analysis.loop.observer(obs).label
