@@ -16,7 +16,7 @@ import numpy as np
 
 from imdob._display import bound_text, joints_text, stability
 from imdob.loop.analysis import PER_JOINT_SCOPE, LoopAnalysis
-from imdob.observer import OBSERVERS
+from imdob.observer import OBSERVERS, InternalModelObserver
 from imdob.observer.internal_model import gains_text
 
 if TYPE_CHECKING:
@@ -134,6 +134,7 @@ def loop_text(analysis: LoopAnalysis) -> str:
     """
     loop = analysis.loop
     proposed = loop.observer("proposed")
+    assert isinstance(proposed, InternalModelObserver)  # every loop has the paper's observer
     names = list(analysis.poles)
     labels = {name: OBSERVERS[name].label + ":" for name in names}
     width = max(len(label) for label in labels.values()) + 1
