@@ -4,7 +4,7 @@
 Each stage calls one capability's public function, keeps its result object, and turns it
 into document blocks (:mod:`imdob.report.document`), JSON data and figures; nothing is recomputed
 for presentation. The summary at the top (:mod:`imdob.report.summary`) is made last, from the
-sections' JSON data, and placed before section 1.
+result objects the sections left in their shared ``context``, and placed before section 1.
 
 Writing never loses a user's file. The report replaces only a folder it wrote itself: the
 target must be new, empty, or a folder an earlier report wrote, marked by the file
@@ -196,8 +196,10 @@ def _build(
         with signals_held():  # a signal right after the folder exists still finds ``tmp`` set
             tmp = _temporary_folder(target, parents)
         (tmp / "figures").mkdir()
-        blocks, results, seconds, figures = _run_stages(scenario, tmp, progress, simulate_options)
-        summary_blocks, lines = report_summary(scenario, results)
+        blocks, results, seconds, figures, context = _run_stages(
+            scenario, tmp, progress, simulate_options
+        )
+        summary_blocks, lines = report_summary(scenario, context)
         blocks[2:2] = [Heading(SUMMARY_HEADING, 2), *summary_blocks]
         results = {"summary": [line.to_dict() for line in lines], **results}
         started = time.perf_counter()
@@ -286,7 +288,9 @@ def _run_stages(
     tmp: Path,
     progress: ProgressCallback | None,
     simulate_options: dict[str, Any],
-) -> tuple[list[Block], dict[str, Any], dict[str, float], dict[str, Figure]]:
+) -> tuple[list[Block], dict[str, Any], dict[str, float], dict[str, Figure], dict[str, Any]]:
+    """Every section in order: the document blocks, the ``results.json`` data, the seconds
+    per stage, the figures, and the ``context`` of typed results the sections left."""
     blocks: list[Block] = [
         Heading(f"Design report: {scenario.name}", 1),
         Paragraph(
@@ -322,7 +326,7 @@ def _run_stages(
     missing = [b.path for b in blocks if isinstance(b, Image) and not (tmp / b.path).is_file()]
     if missing:
         raise ReportError("figures", f"referenced but not written: {', '.join(missing)}")
-    return blocks, results, seconds, figures
+    return blocks, results, seconds, figures, context
 
 
 def _reproducibility(command_line: str, seconds: dict[str, float]) -> list[Block]:

@@ -1,11 +1,13 @@
 """The summary at the top of the report: one line per question, its verdict, and the section
 that holds the evidence.
 
-Every verdict is read from the data the sections put in ``results.json`` (the ``results``
-dictionary :func:`imdob.report.build.build_report` assembles), never computed again, so the
-summary cannot say something the sections do not. :func:`report_summary` returns both the document
-blocks and the same verdicts as data (``results.json`` key ``summary``), each line with the
-section key and the values it quotes.
+Every verdict is read from the typed results the sections computed and left in the build's
+``context`` (the certificate, the loop and digital analyses, the condition (15) results, the
+runs), never computed again, and said in the words the sections and the command line use
+(:func:`imdob._display.stability`, :func:`imdob.loop.text.scale_text`), so the summary cannot
+say something the sections do not. :func:`report_summary` returns both the document blocks and
+the same verdicts as data (``results.json`` key ``summary``), each line with the section key and
+the values it quotes.
 """
 
 from __future__ import annotations
@@ -13,11 +15,19 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 from typing import Any
 
+from imdob._display import stability
+from imdob.digital.analysis import DigitalAnalysis
 from imdob.digital.controller import CT
+from imdob.exact.certificate import SymbolicCertificate
+from imdob.loop.analysis import LoopAnalysis
+from imdob.loop.text import scale_text
 from imdob.report.document import Block, Paragraph, Table
 from imdob.report.sections import SECTIONS
 from imdob.report.sections.common import fmt, opt
+from imdob.report.sections.observers import steady_state_error
+from imdob.robust.analysis import RobustResult
 from imdob.scenario.model import Scenario
+from imdob.simulation.simulate import SimulationResult
 
 __all__ = ["SUMMARY_HEADING", "SummaryLine", "report_summary"]
 
@@ -42,7 +52,8 @@ class SummaryLine:
     section : str
         The ``results.json`` key of the section that holds the evidence.
     values : dict
-        The section's values the verdict quotes, as the section stored them.
+        The values the verdict quotes, read from the section's typed result (the same values
+        the section stores in ``results.json``).
     """
 
     key: str
@@ -57,17 +68,22 @@ class SummaryLine:
 
 
 def report_summary(
-    scenario: Scenario, results: dict[str, Any]
+    scenario: Scenario, context: dict[str, Any]
 ) -> tuple[tuple[Block, ...], list[SummaryLine]]:
-    """The summary's blocks and lines from the sections' data.
+    """The summary's blocks and lines from the sections' typed results.
 
     Parameters
     ----------
     scenario : Scenario
         The study (the observers' names and labels).
-    results : dict
-        The sections' data by ``results.json`` key (``internal_model``, ``frequency_domain``,
-        ``robustness``, ``digital``, ``observers``); a missing section leaves its lines out.
+    context : dict
+        What the sections left for the later ones (see
+        :data:`~imdob.report.sections.common.SectionBuilder`): ``poles`` (the
+        :class:`~imdob.exact.certificate.SymbolicCertificate`),
+        ``loop`` (:class:`~imdob.loop.analysis.LoopAnalysis`), ``robustness`` (a
+        :class:`~imdob.robust.analysis.RobustResult` per set), ``digital``
+        (:class:`~imdob.digital.analysis.DigitalAnalysis`) and ``runs`` (the observers'
+        section's runs by controller); a missing one leaves its lines out.
 
     Returns
     -------
@@ -77,11 +93,11 @@ def report_summary(
         The same lines as data.
     """
     lines = [
-        *_poles(results.get("internal_model")),
-        *_loop(scenario, results.get("frequency_domain")),
-        *_condition_15(results.get("robustness")),
-        *_digital(results.get("digital")),
-        *_steady_state(scenario, results.get("observers")),
+        *_poles(context.get("poles")),
+        *_loop(scenario, context.get("loop")),
+        *_condition_15(context.get("robustness")),
+        *_digital(context.get("digital")),
+        *_steady_state(scenario, context.get("runs")),
     ]
     rows = tuple(
         (line.question, line.verdict, f"[{_HEADINGS[line.section]}](#{_HEADINGS[line.section]})")
@@ -99,17 +115,12 @@ def report_summary(
     return blocks, lines
 
 
-def _pick(data: dict[str, Any], *keys: str) -> dict[str, Any]:
-    """The values of ``keys`` in a section's data, as it stored them."""
-    return {key: data[key] for key in keys}
-
-
-def _poles(data: dict[str, Any] | None) -> list[SummaryLine]:
-    if data is None:
+def _poles(cert: SymbolicCertificate | None) -> list[SummaryLine]:
+    if cert is None:
         return []
     verdict = (
-        f"**verified** (exactly): {len(data['poles'])} simple poles, each one expected"
-        if data["verified"]
+        f"**verified** (exactly): {len(cert.poles)} simple poles, each one expected"
+        if cert.verified
         else "**NOT verified**: see the failed exact checks"
     )
     return [
@@ -118,110 +129,116 @@ def _poles(data: dict[str, Any] | None) -> list[SummaryLine]:
             "Poles of 1/(1 - Q_chi) certified at 0 and ±j w_k",
             verdict,
             "internal_model",
-            {"verified": data["verified"]},
+            {"verified": cert.verified},
         )
     ]
 
 
-def _loop(scenario: Scenario, data: dict[str, Any] | None) -> list[SummaryLine]:
-    if data is None:
+def _loop(scenario: Scenario, analysis: LoopAnalysis | None) -> list[SummaryLine]:
+    if analysis is None:
         return []
     lines = []
     for obs in scenario.observers:
-        verdict, scale = data["verdict"][obs.name], data["admissible_scale"][obs.name]
-        if scale["admissible"] is None:
-            reach = "no inertia scale is admissible, not even s = 0"
-        elif scale["inadmissible"] is None:
-            reach = f"stable for every tested inertia scale up to s = {fmt(scale['s_max'])}"
-        else:
-            inside = "inside" if scale["actual_stable"] else "**OUTSIDE**"
-            reach = f"admissible inertia scale s < {fmt(scale['admissible'])} (s = 1 {inside})"
-        state = "stable" if verdict["stable"] else "**UNSTABLE**"
+        poles, scale = analysis.poles[obs.name], analysis.scale[obs.name]
         lines.append(
             SummaryLine(
                 f"loop_stable.{obs.name}",
                 f"Continuous coupled loop, {obs.label}",
-                f"{state} (largest pole real part {fmt(verdict['max_real_pole'])} 1/s); {reach}",
+                f"{stability(poles.stable, markdown=True)} (largest pole real part "
+                f"{fmt(poles.max_real)} 1/s); admissible inertia scale: "
+                f"{scale_text(scale, markdown=True)}",
                 "frequency_domain",
                 {
-                    **_pick(verdict, "stable", "max_real_pole"),
-                    **_pick(scale, "admissible", "inadmissible", "actual_stable"),
+                    "stable": poles.stable,
+                    "max_real_pole": poles.max_real,
+                    "admissible": scale.admissible,
+                    "inadmissible": scale.inadmissible,
+                    "actual_stable": scale.actual_stable,
                 },
             )
         )
     return lines
 
 
-def _condition_15(data: dict[str, Any] | None) -> list[SummaryLine]:
-    if data is None:
+def _condition_15(results: dict[str, RobustResult] | None) -> list[SummaryLine]:
+    if results is None:
         return []
     lines = []
-    for name, r in data.items():
-        if r["verified"]:
+    for name, r in results.items():
+        hurwitz, status = r.hurwitz.hurwitz, r.search.status
+        if r.verified:
             outcome = "found"
-            checked = r["verification"]["n_samples"] if r["verification"] else r["n_samples"]
+            v = r.verification
+            checked = v.lmi.size if v is not None else r.uncertainty.n_samples
             verdict = f"**found**: a common P_psi, checked on {checked} samples of the set"
-        elif not r["hurwitz"] or r["status"] == "infeasible":
+        elif not hurwitz or status == "infeasible":
             outcome = "proved impossible"
             why = (
-                f"A_psi is not Hurwitz (max Re eig {fmt(r['max_real_eig'])})"
-                if not r["hurwitz"]
+                f"A_psi is not Hurwitz (max Re eig {fmt(r.hurwitz.value)})"
+                if not hurwitz
                 else "no common P_psi exists even on the searched samples (dual certificate)"
             )
             verdict = f"**proved impossible**: {why}"
         else:
             outcome = "inconclusive"
-            verdict = f"**inconclusive**: {r['message']}"
+            verdict = f"**inconclusive**: {r.search.message}"
         lines.append(
             SummaryLine(
                 f"condition_15.{name}",
                 f"Condition (15), {name} set",
                 verdict,
                 "robustness",
-                {"outcome": outcome, **_pick(r, "verified", "hurwitz", "status")},
+                {"outcome": outcome, "verified": r.verified, "hurwitz": hurwitz, "status": status},
             )
         )
     return lines
 
 
-def _digital(data: dict[str, Any] | None) -> list[SummaryLine]:
-    if data is None:
+def _digital(a: DigitalAnalysis | None) -> list[SummaryLine]:
+    if a is None:
         return []
-    a = data["analysis"]
-    rate, sigma, limit = a["sample_rate"], a["sigma"], a["sample_period_limit"]
+    s, limit, smallest = a.settings, a.limits["proposed"].value, a.sigma_min.value
+    rate = s.sample_rate
     needs = f"; it needs {fmt(1 / limit, 3)} Hz" if limit else ""
-    state = "yes" if a["stable"] else f"**no**{needs}"
-    smallest = a["sigma_min"]
+    state = "yes" if a.stable() else f"**no**{needs}"
     which = (
         f"the smallest stable sigma at {rate:g} Hz is {fmt(smallest)}"
         if smallest is not None
-        else f"**no sigma is stable at {rate:g} Hz** ({a['sigma_range']['reason']})"
+        else f"**no sigma is stable at {rate:g} Hz** ({a.sigma_min.reason})"
     )
     return [
         SummaryLine(
             "digital",
-            f"Implementable at {rate:g} Hz ({a['method']}, delay {a['delay']}) with sigma = "
-            f"{fmt(sigma)}",
+            f"Implementable at {rate:g} Hz ({s.method}, delay {s.delay}) with sigma = "
+            f"{fmt(a.sigma)}",
             f"{state}; {which}",
             "digital",
-            _pick(a, "sample_rate", "stable", "sample_period_limit", "sigma_min"),
+            {
+                "sample_rate": rate,
+                "stable": a.stable(),
+                "sample_period_limit": limit,
+                "sigma_min": smallest,
+            },
         )
     ]
 
 
-def _steady_state(scenario: Scenario, data: dict[str, Any] | None) -> list[SummaryLine]:
-    if data is None:
+def _steady_state(
+    scenario: Scenario, runs: dict[str, SimulationResult] | None
+) -> list[SummaryLine]:
+    if runs is None:
         return []
     labels = [(o.name, o.label) for o in scenario.observers] + [(CT, "computed torque alone")]
-    return [
-        SummaryLine(
-            f"steady_state.{name}",
-            f"Steady-state error, {label}",
-            f"{opt(data[name]['ss_max_error'])} rad"
-            if data[name]["ss_max_error"] is not None
-            else f"**{data[name]['run']}**",
-            "observers",
-            _pick(data[name], "ss_max_error", "run"),
+    lines = []
+    for name, label in labels:
+        error, run = steady_state_error(runs[name]), runs[name].summary
+        lines.append(
+            SummaryLine(
+                f"steady_state.{name}",
+                f"Steady-state error, {label}",
+                f"{opt(error)} rad" if error is not None else f"**{run}**",
+                "observers",
+                {"ss_max_error": error, "run": run},
+            )
         )
-        for name, label in labels
-    ]
+    return lines

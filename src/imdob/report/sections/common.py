@@ -23,7 +23,8 @@ class SectionOutput:
 
 
 #: ``builder(scenario, context)``: ``context`` is where a stage leaves result objects that later
-#: stages reuse (the loop analysis for the robustness and time-domain sections).
+#: stages reuse (the loop analysis for the robustness and time-domain sections) and the summary
+#: reads (:func:`imdob.report.summary.report_summary`).
 SectionBuilder = Callable[[Scenario, dict[str, Any]], SectionOutput]
 
 

@@ -20,7 +20,8 @@ def internal_model_section(scenario: Scenario, context: dict[str, Any]) -> Secti
     scenario : Scenario
         Frequencies, ``alpha`` and ``sigma``.
     context : dict
-        Not read: the certificate needs no earlier result.
+        Not read (the certificate needs no earlier result); receives the certificate under
+        ``"poles"``, for the summary.
 
     Returns
     -------
@@ -91,6 +92,7 @@ def internal_model_section(scenario: Scenario, context: dict[str, Any]) -> Secti
             + "."
         ),
     )
+    context["poles"] = cert
     return SectionOutput(blocks, data, {"internal_model_poles": cert.plot()})
 
 

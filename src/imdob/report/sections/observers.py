@@ -34,7 +34,8 @@ def observers_section(scenario: Scenario, context: dict[str, Any]) -> SectionOut
     context : dict
         ``"loop"`` (:class:`~imdob.loop.analysis.LoopAnalysis`), ``"digital"``
         (:class:`~imdob.digital.analysis.DigitalAnalysis`) and ``"reproduction"`` (section 5's
-        runs, reused where they are at the scenario's settings) from the earlier sections.
+        runs, reused where they are at the scenario's settings) from the earlier sections;
+        receives every run of this section under ``"runs"`` (by controller), for the summary.
 
     Returns
     -------
@@ -66,7 +67,7 @@ def observers_section(scenario: Scenario, context: dict[str, Any]) -> SectionOut
         ]
         limit = None if digital is None else digital.limits[name].value
         run = runs[name]
-        error = _steady_state(run)
+        error = steady_state_error(run)
         rows.append(
             (
                 obs.label,
@@ -91,7 +92,7 @@ def observers_section(scenario: Scenario, context: dict[str, Any]) -> SectionOut
             "run": run.summary,
             "sample_period_limit": limit,
         }
-    ct_error = _steady_state(runs[CT])
+    ct_error = steady_state_error(runs[CT])
     rows.append(
         (
             "computed torque alone",
@@ -105,6 +106,7 @@ def observers_section(scenario: Scenario, context: dict[str, Any]) -> SectionOut
         )
     )
     data[CT] = {"ss_max_error": ct_error, "run": runs[CT].summary}
+    context["runs"] = runs
     rate = "" if digital is None else f" at {digital.settings.sample_rate:g} Hz"
     blocks = (
         Paragraph(
@@ -135,7 +137,7 @@ def observers_section(scenario: Scenario, context: dict[str, Any]) -> SectionOut
     return SectionOutput(blocks, data, {})
 
 
-def _steady_state(run: SimulationResult) -> float | None:
+def steady_state_error(run: SimulationResult) -> float | None:
     """The largest steady-state error over the joints of a finished run, else ``None``."""
     return max(run.metrics().ss_max_error) if run.success else None
 

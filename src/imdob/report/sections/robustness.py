@@ -28,7 +28,9 @@ def robustness_section(scenario: Scenario, context: dict[str, Any]) -> SectionOu
     scenario : Scenario
         The study.
     context : dict
-        Reads the :class:`~imdob.loop.analysis.LoopAnalysis` of section 3 under ``"loop"``.
+        Reads the :class:`~imdob.loop.analysis.LoopAnalysis` of section 3 under ``"loop"``;
+        receives the :class:`~imdob.robust.analysis.RobustResult` of each set under
+        ``"robustness"``, for the summary.
 
     Returns
     -------
@@ -83,6 +85,7 @@ def robustness_section(scenario: Scenario, context: dict[str, Any]) -> SectionOu
                 "was found, the margin of condition (15) on the dense grid",
             )
         )
+    context["robustness"] = results
     data = {name: r.to_dict() for name, r in results.items()}
     figures = {f"robust_{name}": r.plot() for name, r in results.items()}
     return SectionOutput(tuple(blocks), data, figures)
