@@ -57,12 +57,12 @@ def design_markdown(result: DesignResult) -> str:
     Parameters
     ----------
     result : DesignResult
-        The result of :func:`imdob.design.search.design`.
+        As for :func:`design_text`.
 
     Returns
     -------
     str
-        Markdown.
+        The Markdown of ``design.md`` (it ends with a newline).
     """
     d = result.requirements.digital
     lines = [

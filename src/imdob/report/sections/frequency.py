@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from imdob._display import bound_text, stability
+from imdob._display import bound_text, joints_text, stability
 from imdob.loop.analysis import PER_JOINT_SCOPE, loop_analysis
 from imdob.loop.text import nyquist_text, scale_text, verdict_nyquist_text
 from imdob.report.document import Block, Image, Paragraph, Table
@@ -84,7 +84,7 @@ def frequency_section(scenario: Scenario, context: dict[str, Any]) -> SectionOut
         for c in analysis.predictions[observer].components
     )
     peaks = "; ".join(
-        f"{name} " + ", ".join(fmt(v) for v in p.peak_with_reference)
+        f"{name} {joints_text(p.peak_with_reference, '.4g')}"
         for name, p in analysis.predictions.items()
     )
     ratio_rows = tuple(
