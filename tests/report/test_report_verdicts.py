@@ -30,7 +30,7 @@ def test_paper_verdict_is_stable_with_nyquist_agreeing():
     assert text.count("is stable") == len(scenario.observers) and "Nyquist agrees" in text
     assert "the actual arm (s = 1) is inside" in text
     table = next(b for b in out.blocks if isinstance(b, Table) and "verdict (poles)" in b.header)
-    assert all(row[-2] == "stable" and row[-1] == "agrees" for row in table.rows)
+    assert all(row[-2] == "stable" and row[-1] == "Nyquist agrees" for row in table.rows)
 
 
 def test_heavy_link_2_is_unstable_although_each_joint_ratio_is_below_its_limit(tmp_path: Path):
