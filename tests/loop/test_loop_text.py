@@ -116,6 +116,22 @@ def test_scale_text_in_each_case(scale, markdown, expected):
     assert scale_text(scale, markdown=markdown) == expected
 
 
+@pytest.mark.parametrize(
+    ("scale", "expected"),
+    [
+        (_scale(None, 0.0), "no inertia scale is admissible, not even s = 0"),
+        (_scale(3.9, None, s_max=64.0), "stable for every tested inertia scale up to s = 64"),
+        (_scale(8.93412, 8.93413), "admissible inertia scale s < 8.934 (s = 1 inside)"),
+        (
+            _scale(0.5, 0.50001, actual_stable=False),
+            "admissible inertia scale s < 0.5 (s = 1 **OUTSIDE**)",
+        ),
+    ],
+)
+def test_brief_scale_text_of_the_summary(scale, expected):
+    assert scale_text(scale, markdown=True, brief=True) == expected
+
+
 def test_nyquist_text_marks_a_disagreement():
     assert nyquist_text(True, 0) == "Nyquist agrees"
     assert nyquist_text(None, None, markdown=True) == "Nyquist: not determined"

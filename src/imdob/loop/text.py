@@ -84,7 +84,7 @@ def verdict_nyquist_text(analysis: LoopAnalysis, observer: str, markdown: bool =
     return nyquist_text(agrees, [m.closed_loop_rhp_poles for m in rows], markdown)
 
 
-def scale_text(scale: InertiaScale, markdown: bool = False) -> str:
+def scale_text(scale: InertiaScale, markdown: bool = False, brief: bool = False) -> str:
     """The admissible scale of the inertia error of one loop, in words.
 
     Parameters
@@ -93,19 +93,37 @@ def scale_text(scale: InertiaScale, markdown: bool = False) -> str:
         The bisection's result (:func:`imdob.loop.poles.admissible_scale`).
     markdown : bool
         Mark an actual arm outside the admissible range in bold (the report).
+    brief : bool
+        The short form of a table cell (the report's summary), without the bracket.
 
     Returns
     -------
     str
         ``s < 8.934 (first pole crossing into Re >= 0, bracketed to 1e-06); the actual arm
-        (s = 1) is inside``, or what holds when no crossing was bracketed.
+        (s = 1) is inside`` (brief: ``admissible inertia scale s < 8.934 (s = 1 inside)``), or
+        what holds when no crossing was bracketed.
+
+    Examples
+    --------
+    >>> from imdob.loop.poles import InertiaScale
+    >>> s = InertiaScale("proposed", 0.5, 0.5000004, 4.0, False, (), 1e-6)
+    >>> scale_text(s, brief=True)
+    'admissible inertia scale s < 0.5 (s = 1 OUTSIDE)'
+    >>> scale_text(s, markdown=True, brief=True)
+    'admissible inertia scale s < 0.5 (s = 1 **OUTSIDE**)'
     """
     if scale.admissible is None:
+        if brief:
+            return "no inertia scale is admissible, not even s = 0"
         return "none: not even the nominal arm (s = 0) is stable"
     if scale.inadmissible is None:
+        if brief:
+            return f"stable for every tested inertia scale up to s = {scale.s_max:.4g}"
         return f"stable for every tested s up to {scale.s_max:.3g}"
     outside = "**OUTSIDE**" if markdown else "OUTSIDE"
     inside = "inside" if scale.actual_stable else outside
+    if brief:
+        return f"admissible inertia scale s < {scale.admissible:.4g} (s = 1 {inside})"
     return (
         f"s < {scale.admissible:.4g} (first pole crossing into Re >= 0, bracketed to "
         f"{scale.rtol:.0e}); the actual arm (s = 1) is {inside}"

@@ -145,8 +145,7 @@ def _loop(scenario: Scenario, analysis: LoopAnalysis | None) -> list[SummaryLine
                 f"loop_stable.{obs.name}",
                 f"Continuous coupled loop, {obs.label}",
                 f"{stability(poles.stable, markdown=True)} (largest pole real part "
-                f"{fmt(poles.max_real)} 1/s); admissible inertia scale: "
-                f"{scale_text(scale, markdown=True)}",
+                f"{fmt(poles.max_real)} 1/s); {scale_text(scale, markdown=True, brief=True)}",
                 "frequency_domain",
                 {
                     "stable": poles.stable,
