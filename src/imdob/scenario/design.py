@@ -140,7 +140,8 @@ def design_from_mapping(data: Mapping[str, Any], registered: tuple[str, ...]) ->
     if unknown:
         raise unknown_key(f"design.{unknown[0]}", unknown[0], {k: None for k in sorted(KEYS)})
     digital = digital_from_mapping(
-        {"delay": 1, "method": "tustin"} | {k: v for k, v in data.items() if k in DIGITAL_DEFAULTS},
+        {"delay": 1, "method": "tustin"}
+        | {k: v for k, v in data.items() if k in DIGITAL_DEFAULTS},
         "design",
     )
     margin = parse_value("design.radius_margin", data.get("radius_margin", _OWN["radius_margin"]))
