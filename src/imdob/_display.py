@@ -11,6 +11,12 @@ is optional: it is imported there, and its absence is a one-line :class:`ImportE
 :func:`per_joint` names the rows of ``(n, K)`` arrays as the trajectory CSV does (``q1``,
 ``q2``, ...).
 
+The words every layer shares sit here too, below every package that writes text: the
+verdict :func:`stability` (``stable``/``UNSTABLE``, bold in Markdown), :func:`bound_text`
+(a margin or limit, ``inf`` when infinite, ``-`` when not determined) and :func:`joints_text`
+(one number per joint). Each package's ``text`` module (:mod:`imdob.loop.text`, ...) writes
+its results with them for the command line, and the report uses the same functions.
+
 Examples
 --------
 >>> class Answer(Displayed):
