@@ -11,10 +11,12 @@ section builders, not by the summary). Every figure the report saves goes throug
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import re
 from typing import Any
 
+import numpy as np
 import pytest
 from conftest import REPORT_BUILDS
 from figure_checks import figure_problems
@@ -23,6 +25,7 @@ from matplotlib.text import Text
 
 from imdob.report.build import ReportResult
 from imdob.report.summary import report_summary
+from imdob.robust.analysis import Refinement, robust_analysis
 from imdob.scenario.model import load_scenario
 
 # the reports are built once for the modules of these groups (tests/conftest.py)
@@ -204,22 +207,22 @@ def test_paper_summary_says_what_the_issue_found(paper) -> None:
     assert lines["condition_15.configuration"]["values"]["outcome"] == "found"
 
 
-def test_a_set_found_on_its_samples_but_not_verified_is_inconclusive_and_says_so(paper) -> None:
+def test_a_set_found_on_its_samples_but_not_verified_is_inconclusive_and_says_so() -> None:
     """A robot's search can stop at its time limit between the searched samples and the
     verification set: the summary must not call that found, and must say which samples hold
-    (the configuration set's data with its verification failed, as such a stop leaves it)."""
-    scenario, results = load_scenario(None), paper[1]
-    r = json.loads(json.dumps(results["robustness"]["configuration"]))
-    assert r["feasible"] and r["verified"]
-    r["verified"], r["verification"]["holds"] = False, False
-    r["refinement"] = {"summary": "0 more searches ...; stopped at the time limit (9.9 s)"}
+    (the paper's configuration set with its verification failed, as such a stop leaves it)."""
+    scenario = load_scenario(None)
+    r = robust_analysis(scenario, "configuration", scale=False)
+    assert r.feasible and r.verified and r.verification is not None
+    failed = dataclasses.replace(r.verification, lmi=np.abs(r.verification.lmi) + 1.0)
+    stop = Refinement(0, (), (3,), 9.9, "time_limit")
+    r = dataclasses.replace(r, verification=failed, refinement=stop)
     _, lines = report_summary(scenario, {"robustness": {"configuration": r}})
     (line,) = lines
     assert line.values["outcome"] == "inconclusive"
     assert line.verdict == (
-        f"**inconclusive**: a P_psi holds on the {r['n_samples']} searched samples, not on the "
-        f"{r['dense_samples']} verification samples; refinement: 0 more searches ...; stopped "
-        "at the time limit (9.9 s)"
+        f"**inconclusive**: a P_psi holds on the {r.uncertainty.n_samples} searched samples, "
+        f"not on the {r.dense.n_samples} verification samples; refinement: {stop.summary}"
     )
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from imdob._display import stability
 from imdob.report.document import Block, BulletList, Image, Paragraph, Table
 from imdob.report.sections.common import SectionOutput, fmt, opt
 from imdob.robust.analysis import RobustResult, robust_analysis
@@ -27,7 +28,9 @@ def robustness_section(scenario: Scenario, context: dict[str, Any]) -> SectionOu
     scenario : Scenario
         The study.
     context : dict
-        Reads the :class:`~imdob.loop.analysis.LoopAnalysis` of section 3 under ``"loop"``.
+        Reads the :class:`~imdob.loop.analysis.LoopAnalysis` of section 3 under ``"loop"``;
+        receives the :class:`~imdob.robust.analysis.RobustResult` of each set under
+        ``"robustness"``, for the summary.
 
     Returns
     -------
@@ -63,7 +66,7 @@ def robustness_section(scenario: Scenario, context: dict[str, Any]) -> SectionOu
     loop = context.get("loop")
     if loop is not None:
         worst = loop.closed_loop_max_real["proposed"]
-        verdict = "stable" if worst < 0 else "**UNSTABLE**"
+        verdict = stability(worst < 0, markdown=True)
         where = "" if scenario.robot is None else f" at q* ({loop.loop.label})"
         blocks.append(
             Paragraph(
@@ -83,6 +86,7 @@ def robustness_section(scenario: Scenario, context: dict[str, Any]) -> SectionOu
                 "was found, the margin of condition (15) on the dense grid",
             )
         )
+    context["robustness"] = results
     data = {name: r.to_dict() for name, r in results.items()}
     figures = {f"robust_{name}": r.plot() for name, r in results.items()}
     return SectionOutput(tuple(blocks), data, figures)
