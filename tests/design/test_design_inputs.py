@@ -70,3 +70,37 @@ def test_options_are_named_as_options(tmp_path, capsys) -> None:
     assert (code, line) == (2, "imdob: error: --delay must be an integer, got '3'") or (
         code == 2 and line.startswith("imdob: error: --delay must be 0 or 1")
     )
+
+
+def test_the_written_scenario_keeps_what_the_design_did_not_choose(tmp_path) -> None:
+    """A user's file with the old ``[controller]`` spelling: the observers the design does not
+    tune keep the file's values in designed.toml (they were dropped: Chen's c reverted to its
+    default), the chosen one gets the design's."""
+    import argparse
+    import warnings
+    from types import SimpleNamespace
+
+    from imdob.cli.design import designed_toml
+    from imdob.observer import ClassicalDOB
+    from imdob.scenario.design import design_from_mapping
+    from imdob.scenario.model import load_scenario
+
+    user = tmp_path / "mine.toml"
+    user.write_text("[controller]\nchen_c = 300.0\nsigma = 0.01\n", encoding="utf-8")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)  # the deprecation notes of the load
+        scenario = load_scenario(user)
+    chosen = ClassicalDOB(omega_q=123.0, order=2)
+    result = SimpleNamespace(
+        requirements=design_from_mapping({"observers": ["dob"]}, ("proposed", "chen", "dob")),
+        chosen_observers=lambda: (chosen,),
+    )
+    args = argparse.Namespace(scenario=str(user), command_line="imdob design")
+    written = tmp_path / "designed.toml"
+    written.write_text(designed_toml(scenario, result, args), encoding="utf-8")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", FutureWarning)  # written in the new spelling
+        designed = load_scenario(written)
+    assert designed.observer("chen").c == 300.0
+    assert designed.observer("proposed").sigma == 0.01
+    assert designed.observer("dob") == chosen

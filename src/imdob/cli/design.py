@@ -37,7 +37,7 @@ from imdob.cli.common import (
 from imdob.errors import InputError
 from imdob.observer import OBSERVERS
 from imdob.scenario.design import DesignRequirements, design_from_mapping
-from imdob.scenario.model import Scenario
+from imdob.scenario.model import Scenario, move_legacy_keys
 from imdob.scenario.toml_text import scenario_toml
 
 FILES = ("designed.toml", "design.md", "design.json", "design_tradeoff.png")
@@ -151,9 +151,9 @@ def designed_toml(scenario: Scenario, result: Any, args: argparse.Namespace) -> 
         plant["robot"] = scenario.robot.source
         if scenario.robot.actual_source is not None:
             plant.setdefault("actual", {})["urdf"] = scenario.robot.actual_source
-    controller = mapping.get("controller", {})
-    for old in ("mu", "sigma", "alpha_poles", "frequencies", "chen_c"):
-        controller.pop(old, None)
+    # the old [controller] spelling of the observers' keys, into their tables (the load gave
+    # the deprecation notes): an observer the design does not choose keeps the user's values
+    move_legacy_keys(mapping, str(args.scenario))
     mapping["name"] = f"{scenario.name}-designed"
     mapping["description"] = (
         f"{scenario.name} with the observers tuned by imdob design at "
