@@ -587,10 +587,12 @@ def scenario_template_text() -> str:
 
 def observer_table_comments(scenario: Scenario) -> list[str]:
     """Commented ``[observer.<table>]`` tables, with the defaults and a line per key, for the
-    registered observers other than the internal-model one and Chen's (scenario templates)."""
+    registered observers the scenario does not configure (scenario templates: those it
+    configures, the internal-model observer's and Chen's, are written out)."""
     lines: list[str] = []
+    configured = {o.name for o in scenario.configured_observers}
     for observer in scenario.observers:
-        if observer.name in ("proposed", "chen"):
+        if observer.name in configured:
             continue
         lines += ["", f"# {observer.help}; uncomment to change its defaults."]
         lines.append(f"# [observer.{observer.table}]")
