@@ -1,6 +1,7 @@
 """Record every CLI command's ``--json`` output on the paper scenario, or compare with a record.
 
-Timings (keys naming seconds, wall time or dates) and the paths of written files are dropped,
+Timings (keys naming seconds, wall time or dates) and the paths of written files are dropped
+(the temporary folder in a quoted command line reads ``{tmp}``),
 and floats are compared to 1e-9 relative (a refactoring may reorder floating-point sums),
 so what remains must be the same before and after a change that should not alter results::
 
@@ -70,11 +71,14 @@ def run_all() -> dict[str, Any]:
                 check=False,
             )
             key = " ".join(command)
-            out = json.loads(proc.stdout) if proc.stdout.strip() else None
+            # the temporary folder as written in the command lines the outputs quote
+            stdout = proc.stdout.replace(tmp, "{tmp}")
+            out = json.loads(stdout) if stdout.strip() else None
             results[key] = {"exit": proc.returncode, "json": _strip(out)}
             written = Path(tmp, "report", "results.json")
             if command[0] == "report" and written.exists():
-                results[key]["results.json"] = _strip(json.loads(written.read_text()))
+                text = written.read_text().replace(tmp, "{tmp}")
+                results[key]["results.json"] = _strip(json.loads(text))
             print(f"{key}: exit {proc.returncode}", file=sys.stderr)
     return results
 
