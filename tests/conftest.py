@@ -9,11 +9,22 @@ once for all of them.
 
 from __future__ import annotations
 
-import pytest
-from robot_scenarios import robot_scenario_file
+import os
+import sys
+from typing import TYPE_CHECKING
 
-from imdob.report.build import ReportResult, build_report
-from imdob.scenario.model import load_scenario
+import pytest
+
+if TYPE_CHECKING:
+    from imdob.report.build import ReportResult
+
+# One BLAS thread per test process, set before numpy is first imported: the suite runs a
+# process per core (pytest -n auto), and OpenBLAS's own threads then fight over the same cores
+# (the batched expm of a nominal-run test took 3.5-10.7 s with three such processes on 2 cores,
+# 0.55 s with one thread each; the matrices here are small, threads gain nothing).
+for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_variable, "1")
+assert "numpy" not in sys.modules, "numpy was imported before tests/conftest.py set its threads"
 
 #: The group of the modules that read :func:`paper_report_build` or :func:`robot_report_build`
 #: (a test's groups are joined into one name: one group for all of them).
@@ -33,6 +44,9 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
 @pytest.fixture(scope="session")
 def paper_report_build(tmp_path_factory: pytest.TempPathFactory) -> ReportResult:
     """The paper scenario's report (about 30 s), with its figures."""
+    from imdob.report.build import build_report
+    from imdob.scenario.model import load_scenario
+
     return build_report(load_scenario(None), tmp_path_factory.mktemp("paper") / "report")
 
 
@@ -40,6 +54,11 @@ def paper_report_build(tmp_path_factory: pytest.TempPathFactory) -> ReportResult
 def robot_report_build(tmp_path_factory: pytest.TempPathFactory) -> ReportResult:
     """The report of a 1 s Panda scenario whose actual arm carries 1 kg on the flange (about
     40 s; section 4's sampled search takes 15)."""
+    from robot_scenarios import robot_scenario_file
+
+    from imdob.report.build import build_report
+    from imdob.scenario.model import load_scenario
+
     pytest.importorskip("pinocchio")
     folder = tmp_path_factory.mktemp("panda")
     scenario = robot_scenario_file(
