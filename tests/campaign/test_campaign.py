@@ -11,6 +11,7 @@ import json
 import subprocess
 import sys
 import tomllib
+import warnings
 from html.parser import HTMLParser
 from pathlib import Path
 from types import SimpleNamespace
@@ -23,7 +24,7 @@ from matplotlib.colors import to_hex
 
 from imdob._style import OKABE_ITO
 from imdob.campaign import outputs, runner
-from imdob.campaign.cases import case_at, draw, draws
+from imdob.campaign.cases import case_at, case_scenario, draw, draws
 from imdob.campaign.execute import ExecutionResult, Progress
 from imdob.campaign.keys import (
     apply_values,
@@ -47,13 +48,15 @@ from imdob.campaign.store import (
 from imdob.campaign.summary import summarize
 from imdob.cli import main
 from imdob.errors import InputError
-from imdob.scenario.model import load_scenario
+from imdob.scenario.model import load_scenario, scenario_from_mapping
 from imdob.scenario.toml_text import scenario_toml
 
 
 # ---------------------------------------------------------------------------- keys
 def test_scenario_mapping_round_trips_through_toml(tmp_path):
-    user = write_campaign(tmp_path, "[controller]\nmu = 30\nsigma = 0.01\n", "user.toml")
+    user = write_campaign(
+        tmp_path, "[observer.internal_model]\nmu = 30\nsigma = 0.01\n", "user.toml"
+    )
     for scenario in (load_scenario(), load_scenario(user)):
         mapping = scenario_mapping(scenario)
         path = tmp_path / "again.toml"
@@ -89,7 +92,71 @@ def test_frequency_scale_moves_the_disturbance_not_the_internal_model():
     changed = apply_values(mapping, {"disturbance.frequency_scale": 1.05})
     frequencies = [s["frequency"] for s in changed["disturbance"][1]["sinusoids"]]
     assert frequencies == pytest.approx([2.1, 3.15, 5.25])
-    assert changed["controller"]["frequencies"] == [0.0, 2.0, 3.0, 5.0]
+    assert changed["observer"]["internal_model"]["frequencies"] == [0.0, 2.0, 3.0, 5.0]
+
+
+def test_a_mapping_with_a_dob_table_and_per_joint_mu_round_trips(tmp_path):
+    text = "[observer.internal_model]\nmu = [30, 60]\n[observer.dob]\nomega_q = 200\n"
+    scenario = load_scenario(write_campaign(tmp_path, text, "user.toml"))
+    mapping = scenario_mapping(scenario)
+    assert mapping["observer"]["internal_model"]["mu"] == [30.0, 60.0]  # the file's values
+    assert mapping["observer"]["dob"]["omega_q"] == 200.0
+    assert "mu" not in mapping["controller"] and "chen_c" not in mapping["controller"]
+    assert scenario_from_mapping(mapping) == scenario
+    keys = parameter_keys(mapping)
+    assert keys["observer.internal_model.mu[1]"] == "number"
+    assert resolve_key("omega_q", keys, "axis") == "observer.dob.omega_q"
+    assert resolve_key("c", keys, "axis") == "observer.chen.c"
+
+
+def test_old_axis_names_give_the_cases_of_the_new_with_one_note(tmp_path):
+    new = '[grid]\n"observer.internal_model.sigma" = [0.1, 0.03]\n"observer.chen.c" = [100, 300]\n'
+    old = '[grid]\n"controller.sigma" = [0.1, 0.03]\n"controller.chen_c" = [100, 300]\n'
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the new names: no note
+        by_new = load_campaign(write_campaign(tmp_path, new, "new.toml"))
+    with pytest.warns(FutureWarning) as notes:
+        by_old = load_campaign(write_campaign(tmp_path, old, "old.toml"))
+    assert [str(n.message) for n in notes] == [
+        f"grid axis: controller.{o} is deprecated; write it as observer.{n} (read as such; the "
+        "old spelling goes in the next release)"
+        for o, n in (("sigma", "internal_model.sigma"), ("chen_c", "chen.c"))
+    ]
+    assert by_old.axis_keys == ("observer.internal_model.sigma", "observer.chen.c")
+    assert by_old.fingerprint == by_new.fingerprint
+    for i in range(by_new.cases):
+        assert case_at(by_old, i) == case_at(by_new, i)
+    last = case_scenario(by_old, case_at(by_old, 3))
+    assert (last.observer("proposed").sigma, last.observer("chen").c) == (0.03, 300.0)
+    names = [c.name for c in runner.columns(by_old)]
+    assert "observer.internal_model.sigma" in names and "observer.chen.c" in names
+    assert not [n for n in names if n.startswith("controller.")]
+
+
+def test_an_old_indexed_or_short_name_is_read_as_the_new_one(tmp_path):
+    keys = parameter_keys(scenario_mapping(load_scenario()))
+    with pytest.warns(FutureWarning, match=r"write it as observer.internal_model.frequencies\[1\]"):
+        assert resolve_key("controller.frequencies[1]", keys, "axis") == (
+            "observer.internal_model.frequencies[1]"
+        )
+    with pytest.warns(FutureWarning, match="chen_c is deprecated; write it as observer.chen.c"):
+        assert resolve_key("chen_c", keys, "axis") == "observer.chen.c"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the same short name in both spellings: no note
+        assert resolve_key("sigma", keys, "axis") == "observer.internal_model.sigma"
+
+
+def test_the_observers_a_campaign_runs_have_their_keys(tmp_path):
+    dob = load_campaign(
+        write_campaign(tmp_path, 'controllers = ["dob"]\n[grid]\nomega_q = [200, 400]\n')
+    )
+    assert dob.axis_keys == ("observer.dob.omega_q",)
+    assert case_scenario(dob, case_at(dob, 1)).observer("dob").omega_q == 400.0
+    with pytest.raises(InputError, match=r"must name a scenario key .*, got 'omega_q'$"):
+        load_campaign(write_campaign(tmp_path, "[grid]\nomega_q = [200, 400]\n"))  # no dob
+    both = 'controllers = ["dob", "eso"]\n[grid]\norder = [1, 2]\n'
+    with pytest.raises(InputError, match=r"one of 'observer.dob.order', 'observer.eso.order'"):
+        load_campaign(write_campaign(tmp_path, both))
 
 
 # ---------------------------------------------------------------------------- file and cases
@@ -103,8 +170,8 @@ def test_cases_grid_first_axis_slowest_then_draws(tmp_path):
     ]
     case = case_at(c, 7)  # grid point 2 = (sigma 0.03, mu 20), draw 1
     assert (case.grid_point, case.sample) == (2, 1)
-    assert case.parameters["controller.sigma"] == 0.03
-    assert case.parameters["controller.mu"] == 20.0
+    assert case.parameters["observer.internal_model.sigma"] == 0.03
+    assert case.parameters["observer.internal_model.mu"] == 20.0
     # the same draw at every grid point: differences over the grid are the design's
     assert case_at(c, 1).parameters["plant.actual.m1"] == case.parameters["plant.actual.m1"]
     assert 0.9 * 3.3 <= case.parameters["plant.actual.m1"] <= 1.1 * 3.3
@@ -121,7 +188,7 @@ def test_draws_depend_on_seed_sample_and_key_only():
     assert draw(other, 3, 0) != draw(axis, 3, 0)
     integers = RandomAxis("simulation.samples", "integer", "integers", 1001, 1003, 0.0)
     assert {draw(integers, 0, k) for k in range(60)} == {1001, 1002, 1003}
-    log = RandomAxis("controller.mu", "number", "loguniform", 10.0, 1000.0, 0.0)
+    log = RandomAxis("observer.internal_model.mu", "number", "loguniform", 10.0, 1000.0, 0.0)
     assert np.median([draw(log, 0, k) for k in range(400)]) == pytest.approx(100, rel=0.3)
 
 
@@ -151,21 +218,27 @@ def test_adding_an_axis_keeps_the_other_draws(tmp_path):
         (
             "[grid]\nsigmma = [0.1]\n",
             "grid axis must name a scenario key as `imdob scenario` "
-            "prints it (closest: 'controller.sigma'), got 'sigmma'",
+            "prints it (closest: 'observer.internal_model.sigma'), got 'sigmma'",
         ),
         ("[grids]\nsigma = [0.1]\n", "campaign key must be one of"),
         ("[grids]\nsigma = [0.1]\n", "(closest: 'grid'), got 'grids'"),
-        ("[grid]\nsigma = []\n", "grid.controller.sigma must have at least one value, got []"),
+        (
+            "[grid]\nsigma = []\n",
+            "grid.observer.internal_model.sigma must have at least one value, got []",
+        ),
         (
             "[grid]\nmu = { low = 100, high = 20, num = 3 }\n",
-            "grid.controller.mu must have low < high (an empty or reversed range), got low = 100.0",
+            "grid.observer.internal_model.mu must have low < high (an empty or reversed range), got low = 100.0",
         ),
         ("[grid]\nmu = { low = 20, high = 20, num = 3 }\n", "an empty or reversed range"),
-        ("[grid]\nmu = { low = 20, high = 30 }\n", "grid.controller.mu.num must be given"),
+        (
+            "[grid]\nmu = { low = 20, high = 30 }\n",
+            "grid.observer.internal_model.mu.num must be given",
+        ),
         ("[grid]\nsigma = [0.1, 0.1]\n", "must not repeat a value"),
         (
             "[grid]\nsigma = [0.1, 1.5]\n",
-            "grid.controller.sigma = 1.5 breaks a scenario rule: "
+            "grid.observer.internal_model.sigma = 1.5 breaks a scenario rule: "
             "observer.internal_model.sigma must be in (0, 1)",
         ),
         (
@@ -259,8 +332,8 @@ scenario = "short.toml"
 outputs = ["simulation", "a_psi"]
 [grid]
 "plant.actual.payload" = [0, 30]
-"controller.frequencies[1]" = [2, 4]
-"controller.frequencies[2]" = [3, 4]
+"observer.internal_model.frequencies[1]" = [2, 4]
+"observer.internal_model.frequencies[2]" = [3, 4]
 """
     c = load_campaign(write_campaign(tmp_path, text))
     rows = runner.run_batch(c, range(c.cases))

@@ -3,8 +3,8 @@
 ``imdob campaign FILE --out DIR`` reads a campaign file, runs every case on a Dask cluster and
 writes one row per case, then a summary report. One module per step:
 
-* :mod:`~imdob.campaign.keys` -- scenario keys (``controller.sigma``), derived keys (payload,
-  frequency scale), the scenario as a TOML mapping and back;
+* :mod:`~imdob.campaign.keys` -- scenario keys (``observer.internal_model.sigma``), derived keys
+  (payload, frequency scale), the scenario as a TOML mapping and back;
 * :mod:`~imdob.campaign.spec` -- the campaign file: grid and random axes, seed, outputs;
 * :mod:`~imdob.campaign.cases` -- case ``i`` and its reproducible random draws;
 * :mod:`~imdob.campaign.outputs` -- what a case computes, the one adapter to the analyses;

@@ -64,7 +64,7 @@ def case_at(campaign: Campaign, index: int) -> Case:
     >>> _ = (folder / "c.toml").write_text('[grid]\\nsigma = [0.1, 0.01]\\nmu = [20, 50]\\n')
     >>> c = load_campaign(folder / "c.toml")
     >>> case_at(c, 3).parameters
-    {'controller.sigma': 0.01, 'controller.mu': 50.0}
+    {'observer.internal_model.sigma': 0.01, 'observer.internal_model.mu': 50.0}
     """
     if not 0 <= index < campaign.cases:
         raise InputError.rule("case", f"be in 0..{campaign.cases - 1}", index)

@@ -1,17 +1,22 @@
 """Scenario keys for campaign axes: the scenario as a TOML mapping, key paths, values, TOML text.
 
 A campaign varies a scenario key by key, with the names ``imdob scenario`` prints:
-``controller.sigma``, ``plant.actual.m2``, ``simulation.t_final``, ``initial.q[1]``,
-``disturbance[0].sinusoids[2].frequency`` (``[i]`` indexes an array, from 0). A name may be
-shortened to its last part when that is unique (``sigma``, ``mu``, ``t_final``; ``m1`` is not:
-there is a nominal and an actual one).
+``observer.internal_model.sigma``, ``observer.chen.c``, ``plant.actual.m2``,
+``simulation.t_final``, ``initial.q[1]``, ``disturbance[0].sinusoids[2].frequency`` (``[i]``
+indexes an array, from 0). A name may be shortened to its last part when that is unique
+(``sigma``, ``mu``, ``c``, ``t_final``; ``m1`` is not: there is a nominal and an actual one;
+nor ``order`` when the scenario has both ``[observer.dob]`` and ``[observer.eso]``). The names
+from before observers had their own tables (``controller.sigma``, ``controller.chen_c``,
+``chen_c``, ... of :data:`~imdob.scenario.model.LEGACY_OBSERVER_KEYS`) are read as the new ones,
+with a deprecation note (a :class:`FutureWarning`), for this release.
 
 :func:`scenario_mapping` writes a :class:`~imdob.scenario.model.Scenario` back as the complete
-TOML mapping :func:`~imdob.scenario.model.scenario_from_mapping` reads, with
-``controller.frequencies`` and ``controller.alpha_poles`` explicit: the internal model of every
-case is the base scenario's unless an axis changes it, so an axis on a disturbance frequency is a
-frequency *mismatch*; the actual arm's ``friction``, ``actuator`` and ``engine`` are written when
-the scenario has them. Derived keys have no field of their own (:data:`DERIVED`):
+TOML mapping :func:`~imdob.scenario.model.scenario_from_mapping` reads: every observer the
+scenario configures in its ``[observer.<table>]``, the internal-model observer's
+``frequencies`` and ``alpha_poles`` explicit: the internal model of every case is the base
+scenario's unless an axis changes it, so an axis on a disturbance frequency is a frequency
+*mismatch*; the actual arm's ``friction``, ``actuator`` and ``engine`` are written when the
+scenario has them. Derived keys have no field of their own (:data:`DERIVED`):
 
 ``plant.actual.payload``
     A point mass [kg] at the tip of link 2 of the actual arm: ``m2``, ``lc2`` and ``I2``
@@ -35,11 +40,18 @@ from __future__ import annotations
 import copy
 import difflib
 import re
+import warnings
 from collections.abc import Mapping
 from typing import Any
 
 from imdob.errors import InputError
-from imdob.scenario.model import LEGACY_OBSERVER_KEYS, Scenario, Signal, scenario_from_mapping
+from imdob.scenario.model import (
+    LEGACY_OBSERVER_KEYS,
+    Scenario,
+    Signal,
+    legacy_note,
+    scenario_from_mapping,
+)
 
 #: Derived keys, with what they do.
 DERIVED: dict[str, str] = {
@@ -57,6 +69,8 @@ _FRICTION = {
 _LAG = "plant.actual.actuator_lag"
 _SEGMENT = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)((?:\[\d+\])*)$")
 _FIXED = ("name", "description")
+#: The roots of the internal-model observer's filter polynomial (kind ``poles``).
+_POLES = "observer.internal_model.alpha_poles"
 
 
 # ---------------------------------------------------------------------------- mapping
@@ -68,14 +82,11 @@ def scenario_mapping(scenario: Scenario) -> dict[str, Any]:
     >>> from imdob.scenario.model import load_scenario
     >>> s = load_scenario()
     >>> m = scenario_mapping(s)
-    >>> m["controller"]["frequencies"], scenario_from_mapping(m) == s
-    ([0.0, 2.0, 3.0, 5.0], True)
+    >>> m["observer"]["internal_model"]["frequencies"], m["observer"]["chen"]
+    ([0.0, 2.0, 3.0, 5.0], {'c': 1000.0})
+    >>> scenario_from_mapping(m) == s
+    True
     """
-    others = {
-        o.table: o.to_table()
-        for o in scenario.configured_observers
-        if o.table not in {table for table, _ in LEGACY_OBSERVER_KEYS.values()}
-    }
     return {
         "name": scenario.name,
         "description": scenario.description,
@@ -87,8 +98,8 @@ def scenario_mapping(scenario: Scenario) -> dict[str, Any]:
         },
         "reference": [_signal(s) for s in scenario.reference],
         "disturbance": [_signal(s) for s in scenario.disturbance],
-        "controller": {"kp": scenario.kp, "kd": scenario.kd, **_legacy_keys(scenario)},
-        **({"observer": others} if others else {}),
+        "controller": {"kp": scenario.kp, "kd": scenario.kd},
+        "observer": {o.table: o.to_table() for o in scenario.configured_observers},
         "initial": {"q": list(scenario.q0), "dq": list(scenario.dq0)},
         "simulation": {
             "t_final": scenario.t_final,
@@ -97,13 +108,6 @@ def scenario_mapping(scenario: Scenario) -> dict[str, Any]:
             "atol": scenario.atol,
         },
     }
-
-
-def _legacy_keys(scenario: Scenario) -> dict[str, Any]:
-    """The internal-model observer's and Chen's parameters as the ``controller.*`` keys of
-    :data:`~imdob.scenario.model.LEGACY_OBSERVER_KEYS` (the names campaign axes use)."""
-    tables = {o.table: o.to_table() for o in scenario.observers}
-    return {old: tables[table][key] for old, (table, key) in LEGACY_OBSERVER_KEYS.items()}
 
 
 def _physics(scenario: Scenario) -> dict[str, Any]:
@@ -139,14 +143,16 @@ def parameter_keys(mapping: Mapping[str, Any]) -> dict[str, str]:
 
     Kinds: ``number``, ``integer`` (``simulation.samples``), ``text``
     (``plant.inertia_model``), ``numbers`` (an array such as ``initial.q``; its elements
-    ``initial.q[0]`` are numbers) and ``poles`` (``controller.alpha_poles``).
+    ``initial.q[0]`` are numbers) and ``poles`` (``observer.internal_model.alpha_poles``).
 
     Examples
     --------
     >>> from imdob.scenario.model import load_scenario
     >>> keys = parameter_keys(scenario_mapping(load_scenario()))
-    >>> keys["controller.sigma"], keys["initial.q[1]"], keys["simulation.samples"]
-    ('number', 'number', 'integer')
+    >>> keys["observer.internal_model.sigma"], keys["observer.chen.c"], keys["initial.q[1]"]
+    ('number', 'number', 'number')
+    >>> keys["simulation.samples"], keys["observer.internal_model.alpha_poles"]
+    ('integer', 'poles')
     """
     keys: dict[str, str] = {}
 
@@ -155,7 +161,7 @@ def parameter_keys(mapping: Mapping[str, Any]) -> dict[str, str]:
             for k, v in value.items():
                 if path or k not in _FIXED:
                     walk(v, f"{path}.{k}" if path else k)
-        elif path == "controller.alpha_poles":
+        elif path == _POLES:
             keys[path] = "poles"
         elif isinstance(value, list) and all(isinstance(v, Mapping) for v in value):
             for i, v in enumerate(value):  # arrays of tables (also an empty array)
@@ -179,6 +185,11 @@ def parameter_keys(mapping: Mapping[str, Any]) -> dict[str, str]:
 def resolve_key(name: object, keys: Mapping[str, str], parameter: str) -> str:
     """The full key that ``name`` means: itself, or the one key ending in ``.name``.
 
+    An old name of an observer key (``controller.sigma``, ``controller.frequencies[1]``,
+    ``chen_c``: :data:`~imdob.scenario.model.LEGACY_OBSERVER_KEYS`) is read as its new one
+    (``observer.internal_model.sigma``, ...) with one deprecation note, a
+    :class:`FutureWarning` naming both.
+
     Raises
     ------
     InputError
@@ -190,15 +201,18 @@ def resolve_key(name: object, keys: Mapping[str, str], parameter: str) -> str:
     >>> from imdob.scenario.model import load_scenario
     >>> keys = parameter_keys(scenario_mapping(load_scenario()))
     >>> resolve_key("sigma", keys, "grid axis")
-    'controller.sigma'
-    >>> resolve_key("controller.sigmma", keys, "grid axis")
+    'observer.internal_model.sigma'
+    >>> resolve_key("observer.internal_model.sigmma", keys, "grid axis")
     Traceback (most recent call last):
     ...
     imdob.errors.InputError: grid axis must name a scenario key as `imdob scenario` prints it \
-(closest: 'controller.sigma'), got 'controller.sigmma'
+(closest: 'observer.internal_model.sigma'), got 'observer.internal_model.sigmma'
     """
     if not isinstance(name, str) or not name:
-        raise InputError.rule(parameter, "be a scenario key such as 'controller.sigma'", name)
+        raise InputError.rule(
+            parameter, "be a scenario key such as 'observer.internal_model.sigma'", name
+        )
+    name = _renamed(name, parameter)
     if name in keys:
         return name
     matches = [k for k in keys if k.endswith("." + name)]
@@ -215,6 +229,20 @@ def resolve_key(name: object, keys: Mapping[str, str], parameter: str) -> str:
     raise InputError.rule(
         parameter, f"name a scenario key as `imdob scenario` prints it{hint}", name
     )
+
+
+def _renamed(name: str, parameter: str) -> str:
+    """``name``, or the new key of an old observer key's name (with its deprecation note)."""
+    head, bracket, index = name.partition("[")
+    old = head.removeprefix("controller.")
+    if old not in LEGACY_OBSERVER_KEYS:
+        return name
+    table, key = LEGACY_OBSERVER_KEYS[old]
+    if old == head == key:  # a short name, the same in both spellings (sigma, mu, ...)
+        return name
+    new = f"observer.{table}.{key}{bracket}{index}"
+    warnings.warn(legacy_note(parameter, name, new), FutureWarning, stacklevel=3)
+    return new
 
 
 def split_path(key: str) -> list[str | int]:
@@ -250,7 +278,8 @@ def base_value(mapping: Mapping[str, Any], key: str) -> Any:
 def apply_values(mapping: Mapping[str, Any], values: Mapping[str, Any]) -> dict[str, Any]:
     """A copy of ``mapping`` with ``values`` (``{key: value}``) set; derived keys last.
 
-    A number for ``controller.alpha_poles`` puts every root there; a sequence gives the roots.
+    A number for ``observer.internal_model.alpha_poles`` puts every root there; a sequence gives
+    the roots.
     """
     out = copy.deepcopy(dict(mapping))
     for key, value in values.items():
@@ -292,7 +321,7 @@ def _set_physics(mapping: dict[str, Any], values: Mapping[str, Any]) -> None:
 
 
 def _stored(key: str, value: Any, current: Any) -> Any:
-    if key != "controller.alpha_poles":
+    if key != _POLES:
         return list(value) if isinstance(value, tuple) else value
     if isinstance(value, int | float):
         return [float(value)] * len(current)

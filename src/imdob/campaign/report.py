@@ -41,7 +41,6 @@ from imdob.report.document import (
     to_html,
     to_markdown,
 )
-from imdob.scenario.model import move_legacy_keys
 from imdob.scenario.toml_text import scenario_toml
 
 _MEANING = {
@@ -93,7 +92,6 @@ def write_report(
         case = case_at(campaign, worst.case)
         mapping = apply_values(campaign.mapping, case.parameters)
         mapping["name"] = case_name(campaign, worst.case)
-        move_legacy_keys(mapping, "")  # the file in today's spelling: [observer.*] tables
         comment = (
             f"Case {worst.case} of campaign {campaign.name} ({worst.status}), as it ran.\n"
             f"Run it with: {worst.command}"

@@ -3,9 +3,11 @@
 :data:`EXAMPLE` shows every key (``imdob campaign --help`` prints it); every one is optional
 (a file with no axis is one case of its scenario).
 
-Axis names are scenario keys (:mod:`imdob.campaign.keys`); a random axis name may be a pattern
-(``*``, ``?``, ``[...]``, as :func:`fnmatch.fnmatchcase`) that stands for every number key it
-matches (derived keys such as the payload only by name), each drawn on its own.
+Axis names are scenario keys (:mod:`imdob.campaign.keys`); every observer the campaign runs has
+its ``[observer.<table>]`` keys (the scenario's values, or the observer's defaults), so
+``observer.dob.omega_q`` is an axis of a campaign that runs ``dob``. A random axis name may be a
+pattern (``*``, ``?``, ``[...]``, as :func:`fnmatch.fnmatchcase`) that stands for every number
+key it matches (derived keys such as the payload only by name), each drawn on its own.
 Distributions: ``uniform``, ``loguniform``, ``normal`` (truncated to ``[low, high]``) and
 ``integers`` (``low`` to ``high`` inclusive); every one needs ``low < high``. With
 ``relative = true`` the draw multiplies the scenario's value.
@@ -57,9 +59,9 @@ controllers = ["proposed"]   # proposed, chen, dob, eso, ct (default: the propos
 outputs = ["simulation", "loop", "a_psi"]   # the default; "sample_period" can be added
 
 [grid]                       # every combination of these values
-sigma = [0.1, 0.03, 0.01]    # short for controller.sigma
-"controller.mu" = { low = 20, high = 100, num = 5, spacing = "log" }
-"controller.alpha_poles" = [-0.5, -1, -2]   # a number puts every root there
+sigma = [0.1, 0.03, 0.01]    # short for observer.internal_model.sigma
+"observer.internal_model.mu" = { low = 20, high = 100, num = 5, spacing = "log" }
+"observer.internal_model.alpha_poles" = [-0.5, -1, -2]   # a number puts every root there
 
 [random]                     # drawn anew for each sample
 "plant.actual.*" = { distribution = "uniform", low = 0.9, high = 1.1, relative = true }
@@ -321,7 +323,13 @@ def load_campaign(
     _count_first(data, max_cases)
     if scenario is None and "scenario" in data:
         scenario = file.parent / _text(data["scenario"], "scenario")
+    controllers = _choices(
+        data.get("controllers", ["proposed"]), "controllers", controllers_known()
+    )
     base = load_scenario(scenario)
+    for observer in controllers:  # its table, so its parameters can be axes (defaults kept)
+        if observer in OBSERVERS:
+            base = base.with_observer(base.observer(observer))
     mapping = scenario_mapping(base)
     keys = parameter_keys(mapping)
     grid = tuple(
@@ -347,9 +355,6 @@ def load_campaign(
     name = _text(data.get("name", file.stem), "name")
     if not name or not name.isprintable() or any(c in name for c in "/\\"):
         raise InputError.rule("name", "be a plain name (no '/', '\\' or control characters)", name)
-    controllers = _choices(
-        data.get("controllers", ["proposed"]), "controllers", controllers_known()
-    )
     outputs = _choices(data.get("outputs", list(DEFAULT_OUTPUTS)), "outputs", OUTPUTS)
     return Campaign(
         name=name,
@@ -405,7 +410,7 @@ def _check_names(what: str, table: Mapping[str, Any], known: tuple[str, ...]) ->
 
 def _axes(table: Any, section: str, leaf_keys: tuple[str, ...]) -> dict[str, Any]:
     """``{axis name: spec}`` of a ``[grid]`` or ``[random]`` table; unquoted dotted names
-    (``controller.mu = ...``) arrive as nested tables and are joined again."""
+    (``observer.chen.c = ...``) arrive as nested tables and are joined again."""
     if not isinstance(table, Mapping):
         raise InputError.rule(section, "be a table of axes", table)
     out: dict[str, Any] = {}

@@ -748,11 +748,23 @@ def move_legacy_keys(user: dict[str, Any], source: str) -> list[str]:
                 f"(they are the same parameter), got both in {source}"
             )
         target[key] = ctrl.pop(old)
-        notes.append(
-            f"{source}: controller.{old} is deprecated; write it as observer.{table}.{key} "
-            "(read as such; the old spelling goes in the next release)"
-        )
+        notes.append(legacy_note(source, f"controller.{old}", f"observer.{table}.{key}"))
     return notes
+
+
+def legacy_note(source: str, old: str, new: str) -> str:
+    """The one-line deprecation note for the old spelling ``old`` of the key ``new``.
+
+    Examples
+    --------
+    >>> legacy_note("mine.toml", "controller.chen_c", "observer.chen.c")
+    'mine.toml: controller.chen_c is deprecated; write it as observer.chen.c (read as such; \
+the old spelling goes in the next release)'
+    """
+    return (
+        f"{source}: {old} is deprecated; write it as {new} "
+        "(read as such; the old spelling goes in the next release)"
+    )
 
 
 _LINK_KEYS = {"m1", "m2", "l1", "l2", "I1", "I2", "lc1", "lc2"}
