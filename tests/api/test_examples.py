@@ -88,7 +88,7 @@ def test_campaign_example(tmp_path):
     out = tmp_path / "campaign"
     stdout = run_example("campaign_dask.py", out)
     assert "done: 6 of 6 cases" in stdout and "status: ok 6" in stdout
-    assert "controller.sigma" in stdout  # the pandas table's columns
+    assert "observer.internal_model.sigma" in stdout  # the pandas table's columns
     results = out / "results"
     assert (results / "report.html").is_file() and (results / "results.csv").is_file()
     rows = (results / "results.csv").read_text().splitlines()

@@ -228,7 +228,8 @@ def test_adding_an_axis_keeps_the_other_draws(tmp_path):
         ),
         (
             "[grid]\nmu = { low = 100, high = 20, num = 3 }\n",
-            "grid.observer.internal_model.mu must have low < high (an empty or reversed range), got low = 100.0",
+            "grid.observer.internal_model.mu must have low < high (an empty or reversed range), "
+            "got low = 100.0",
         ),
         ("[grid]\nmu = { low = 20, high = 20, num = 3 }\n", "an empty or reversed range"),
         (

@@ -46,7 +46,7 @@ def _campaign(tmp_path: Path, body: str) -> Path:
 @pytest.mark.parametrize("yes", [False, True])
 def test_a_huge_range_is_refused_by_counting_first(capsys, tmp_path, num, yes):
     path = _campaign(
-        tmp_path, f'[grid]\n"controller.mu" = {{ low = 1, high = 100, num = {num} }}\n'
+        tmp_path, f'[grid]\n"observer.internal_model.mu" = {{ low = 1, high = 100, num = {num} }}\n'
     )
     started = time.perf_counter()
     code, out, err = run(capsys, "campaign", path, "--out", tmp_path / "out", *(["--yes"] * yes))
@@ -63,10 +63,11 @@ def test_a_huge_range_is_refused_by_counting_first(capsys, tmp_path, num, yes):
     "body",
     [
         # a product of axes, each small
-        '[grid]\n"controller.mu" = { low = 1, high = 100, num = 1001 }\n'
-        '"controller.sigma" = { low = 0.01, high = 0.1, num = 1000 }\n',
+        '[grid]\n"observer.internal_model.mu" = { low = 1, high = 100, num = 1001 }\n'
+        '"observer.internal_model.sigma" = { low = 0.01, high = 0.1, num = 1000 }\n',
         # draws times the grid
-        'samples = 100001\n[grid]\n"controller.mu" = { low = 1, high = 100, num = 10 }\n'
+        "samples = 100001\n[grid]\n"
+        '"observer.internal_model.mu" = { low = 1, high = 100, num = 10 }\n'
         '[random]\n"plant.actual.payload" = { distribution = "uniform", low = 0, high = 0.5 }\n',
         # controllers multiply too
         'controllers = ["proposed", "chen"]\nsamples = 500001\n'
