@@ -150,7 +150,8 @@ def test_a_changed_scenario_is_written_and_read_back_equal(tmp_path: Path) -> No
         "proposed", mu=(40.0, 10.0), alpha_poles=(-2.0 + 0j, -1 + 1j, -1 - 1j, -1, -1, -1, -1)
     ).with_observer(ClassicalDOB(omega_q=300.0, order=3))
     text = scenario_toml(scenario_mapping(scenario))
-    assert tomllib.loads(text)["controller"]["mu"] == [40.0, 10.0]
+    assert tomllib.loads(text)["observer"]["internal_model"]["mu"] == [40.0, 10.0]
+    assert "mu" not in tomllib.loads(text)["controller"]
     back = _loaded(tmp_path, text)
     assert back == scenario
     assert isinstance(back.observer("proposed"), InternalModelObserver)
