@@ -67,11 +67,13 @@ def test_user_file_overlays_the_paper(tmp_path: Path) -> None:
 def test_legacy_controller_keys_are_read_with_a_note(tmp_path: Path) -> None:
     path = tmp_path / "old.toml"
     path.write_text("[controller]\nsigma = 0.01\nchen_c = 300\n")
-    with pytest.warns(
-        FutureWarning,
-        match="controller.sigma is deprecated; write it as observer.internal_model.sigma",
-    ):
+    with pytest.warns(FutureWarning) as notes:
         s = load_scenario(path)
+    assert [str(n.message) for n in notes] == [  # one line per key moved
+        f"old.toml: controller.{old} is deprecated; write it as observer.{new} (read as such; "
+        "the old spelling goes in the next release)"
+        for old, new in (("sigma", "internal_model.sigma"), ("chen_c", "chen.c"))
+    ]
     assert s.observer("chen").c == 300.0 and s.observer("proposed").sigma == 0.01
     path.write_text("[controller]\nsigma = 0.01\n[observer.internal_model]\nsigma = 0.02\n")
     with pytest.raises(InputError, match="must not both be given"):
