@@ -20,6 +20,9 @@ def scenario_toml(mapping: Mapping[str, Any], comment: str = "") -> str:
     >>> m = {"name": "a", "plant": {"gravity": 9.81}, "reference": [{"offset": 0.5}]}
     >>> tomllib.loads(scenario_toml(m)) == m
     True
+    >>> print(scenario_toml({"observer": {"chen": {"c": 300.0}}}), end="")
+    [observer.chen]
+    c = 300.0
     """
     lines = [f"# {line}".rstrip() for line in comment.splitlines()]
     _table(lines, mapping, [])
@@ -34,7 +37,8 @@ def _table(lines: list[str], table: Mapping[str, Any], path: list[str]) -> None:
     for key, value in nested.items():
         header = ".".join(_key(k) for k in [*path, key])
         if isinstance(value, Mapping):
-            lines += ["", f"[{header}]"]
+            if not value or any(not isinstance(v, Mapping) for v in value.values()):
+                lines += ["", f"[{header}]"]  # a table of tables alone needs no header
             _table(lines, value, [*path, key])
         else:
             for item in value:
