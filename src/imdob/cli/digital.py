@@ -65,11 +65,13 @@ def register(
     for key, (metavar, text) in _OPTIONS.items():
         target = rate if key in ("sample_rate", "sample_period") else parser
         target.add_argument(key_name("--", key), metavar=metavar, help=text)
-    parser.add_argument("--sigma", metavar="S", help="override controller.sigma, 0 < S < 1")
+    parser.add_argument(
+        "--sigma", metavar="S", help="override observer.internal_model.sigma, 0 < S < 1"
+    )
     parser.add_argument(
         "--alpha-poles", metavar="LIST", help="roots of p_alpha (write --alpha-poles=-1,-2,...)"
     )
-    parser.add_argument("--chen-c", metavar="C", help="override controller.chen_c, C > 0")
+    parser.add_argument("--chen-c", metavar="C", help="override observer.chen.c, C > 0")
     parser.add_argument("--m-bar", metavar="X", help="analyse one joint with model inertia X")
     parser.add_argument("--m", metavar="Y", help="actual inertia with --m-bar")
     parser.add_argument("--joint", metavar="J", help="joint for --m-bar (default 1)")

@@ -59,7 +59,9 @@ def register(
         metavar="J",
         help="joint for --m-bar (its disturbance and default ratio; default 1)",
     )
-    parser.add_argument("--sigma", metavar="S", help="override controller.sigma, 0 < S < 1")
+    parser.add_argument(
+        "--sigma", metavar="S", help="override observer.internal_model.sigma, 0 < S < 1"
+    )
     parser.add_argument("--frequencies", metavar="LIST", help="override the frequency set")
     parser.add_argument(
         "--alpha-poles", metavar="LIST", help="roots of p_alpha (write --alpha-poles=-1,-2,...)"
