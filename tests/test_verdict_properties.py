@@ -82,7 +82,7 @@ def scenario_file(tmp: Path, p: dict) -> Path:
         # keep the inertias consistent with the lengths and masses (m l^2 / 3 as Table I)
         f"I1 = {actual.m1 * p['scale']['m1'] * (actual.l1 * p['scale']['l1']) ** 2 / 3!r}",
         f"I2 = {actual.m2 * p['scale']['m2'] * (actual.l2 * p['scale']['l2']) ** 2 / 3!r}",
-        "[controller]",
+        "[observer.internal_model]",
         f"sigma = {p['sigma']!r}",
         f"mu = {p['mu']!r}",
         f"frequencies = {p['frequencies']!r}",

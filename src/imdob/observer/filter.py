@@ -32,7 +32,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from fractions import Fraction
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -345,6 +345,13 @@ def validate_alpha(
 
 def _hurwitz_violation(coefficients: np.ndarray) -> complex | None:
     """``None`` if the polynomial (highest power first) is Hurwitz, else its rightmost root."""
+    return _hurwitz_violation_of(tuple(float(c) for c in coefficients))
+
+
+@lru_cache(maxsize=1024)
+def _hurwitz_violation_of(coefficients: tuple[float, ...]) -> complex | None:
+    """:func:`_hurwitz_violation`, remembered: an analysis checks the same ``alpha`` hundreds
+    of times (every ``A_psi`` and changed ``sigma`` of a loop analysis; exact arithmetic)."""
     roots = np.roots(coefficients)
     worst = roots[np.argmax(roots.real)]
     # np.roots rounds: roots on the imaginary axis come out with real parts of either sign,
