@@ -40,6 +40,8 @@ sinusoids = [
 [controller]
 kp = 25.0
 kd = 8.0
+
+[observer.internal_model]
 mu = 30.0
 sigma = 0.01
 alpha_poles = [-1, -1.5, -2, -2.5, -3]
