@@ -4,8 +4,13 @@ from __future__ import annotations
 
 import re
 import textwrap
+from typing import TYPE_CHECKING
 
 import numpy as np
+from matplotlib.figure import Figure
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
 
 #: The Okabe-Ito colours (Okabe and Ito, "Color Universal Design", 2008), told apart with
 #: every common colour-vision deficiency; no pair of them is a red/green contrast.
@@ -34,3 +39,14 @@ def wrap_title(label: str, width: int = 44) -> str:
     and a tuple longer than ``width`` gets a line of its own)."""
     kept = re.sub(r"\([^)]*\)", lambda m: m.group().replace(" ", "\N{NO-BREAK SPACE}"), label)
     return textwrap.fill(kept, width)
+
+
+def figure_axes(ax: Axes | None, size: tuple[float, float]) -> tuple[Figure, Axes]:
+    """``ax`` and the figure it is drawn in, or a new figure of ``size`` [in] with one axes
+    (the ``ax=None`` convention of every figure function)."""
+    if ax is not None:
+        fig = ax.get_figure(root=True)
+        assert isinstance(fig, Figure)  # an Axes is drawn in a figure
+        return fig, ax
+    fig = Figure(figsize=size, layout="constrained")
+    return fig, fig.add_subplot()

@@ -14,7 +14,7 @@ from matplotlib import colormaps
 from matplotlib.colors import LinearSegmentedColormap, LogNorm, Normalize
 from matplotlib.figure import Figure
 
-from imdob._style import LEGEND, OKABE_ITO
+from imdob._style import LEGEND, OKABE_ITO, figure_axes
 
 if TYPE_CHECKING:  # pragma: no cover
     from imdob.campaign.summary import Distribution, GridMap
@@ -35,7 +35,7 @@ def grid_map(m: GridMap, ax: Any = None) -> Figure:
     than a decade.
     """
     ny, nx = m.values.shape
-    fig, ax = _axes(ax, (max(4.8, 1.0 + 0.9 * nx), max(2.6, 1.5 + 0.55 * ny)))
+    fig, ax = figure_axes(ax, (max(4.8, 1.0 + 0.9 * nx), max(2.6, 1.5 + 0.55 * ny)))
     finite = m.values[np.isfinite(m.values)]
     cmap = (SHARE_COLORMAP if m.share else colormaps["viridis"]).with_extremes(bad=_EMPTY)
     if m.share or not finite.size:
@@ -79,7 +79,7 @@ def grid_map(m: GridMap, ax: Any = None) -> Figure:
 
 def distribution(d: Distribution, ax: Any = None) -> Figure:
     """A histogram of ``d`` with its 5 %, 50 % and 95 % quantiles as vertical lines."""
-    fig, ax = _axes(ax, (6.4, 3.6))
+    fig, ax = figure_axes(ax, (6.4, 3.6))
     v = d.values
     bins: Any = int(np.clip(np.sqrt(v.size) * 2, 5, 40))
     if d.log and v.min() > 0 and v.max() > 10 * v.min():
@@ -101,10 +101,3 @@ def distribution(d: Distribution, ax: Any = None) -> Figure:
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", **LEGEND)
     return fig
-
-
-def _axes(ax: Any, size: tuple[float, float]) -> tuple[Figure, Any]:
-    if ax is not None:
-        return ax.figure, ax
-    fig = Figure(figsize=size, layout="constrained")
-    return fig, fig.add_subplot()

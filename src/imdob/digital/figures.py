@@ -13,7 +13,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.ticker import NullFormatter
 
-from imdob._style import LEGEND, positive, wrap_title
+from imdob._style import LEGEND, figure_axes, positive, wrap_title
 from imdob.errors import InputError
 from imdob.observer import OBSERVERS
 
@@ -37,14 +37,6 @@ SWEEP_KINDS = {
 }
 
 
-def _axes(ax: Axes | None, size: tuple[float, float]) -> tuple[Figure, Axes]:
-    """``ax`` and its figure, or a new figure of ``size`` [in] with one axes."""
-    if ax is not None:
-        return ax.get_figure(), ax
-    fig = Figure(figsize=size, layout="constrained")
-    return fig, fig.add_subplot()
-
-
 def plot_limit_curves(curves: LimitCurves, ax: Axes | None = None) -> Figure:
     """The sample rate each ``sigma`` needs, ``1 / sample_period_limit``, per method and delay.
 
@@ -61,7 +53,7 @@ def plot_limit_curves(curves: LimitCurves, ax: Axes | None = None) -> Figure:
     -------
     matplotlib.figure.Figure
     """
-    fig, ax = _axes(ax, (9.5, 4.4))
+    fig, ax = figure_axes(ax, (9.5, 4.4))
     sig = np.array(curves.sigmas)
     others = {name: value for name, value in curves.limits.items() if value}
     levels = [1 / curves.sample_period] + [1 / v for v in others.values()]
@@ -111,7 +103,7 @@ def plot_sweep(sweep: SigmaSweep, ax: Axes | None = None, kind: str = "ss_max_er
     """
     if kind not in SWEEP_KINDS:
         raise InputError.rule("kind", f"be one of {', '.join(SWEEP_KINDS)}", kind)
-    fig, ax = _axes(ax, (6.0, 4.0))
+    fig, ax = figure_axes(ax, (6.0, 4.0))
     for observer in sweep.observers:
         points = sweep.of(observer)
         cls = OBSERVERS[observer]
@@ -206,7 +198,7 @@ def plot_mismatch(study: MismatchStudy, ax: Axes | None = None, kind: str = "not
     -------
     matplotlib.figure.Figure
     """
-    fig, ax = _axes(ax, (6.0, 4.0))
+    fig, ax = figure_axes(ax, (6.0, 4.0))
     pct = 100 * np.array(study.grid)
     for obs in study.observers:
         observer, style = obs.name, dict(obs.style)
@@ -343,7 +335,7 @@ def plot_friction_error(study: FrictionStudy, ax: Axes | None = None) -> Figure:
     -------
     matplotlib.figure.Figure
     """
-    fig, ax = _axes(ax, (7.0, 3.6))
+    fig, ax = figure_axes(ax, (7.0, 3.6))
     missing = []
     for s in study.shares:
         other = s.frictionless

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from matplotlib.figure import Figure
 
-from imdob._style import LEGEND, positive
+from imdob._style import LEGEND, figure_axes, positive
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
@@ -34,11 +34,7 @@ def plot_export(export: ExportedController, ax: Axes | None = None) -> Figure:
     -------
     matplotlib.figure.Figure
     """
-    if ax is None:
-        fig = Figure(figsize=(6.4, 3.6), layout="constrained")
-        ax = fig.add_subplot()
-    else:
-        fig = ax.get_figure()
+    fig, ax = figure_axes(ax, (6.4, 3.6))
     nyquist = np.pi / export.sample_period
     omega = np.geomspace(nyquist * 1e-5, nyquist, 2000)
     response = export.frequency_response(omega)

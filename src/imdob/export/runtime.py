@@ -38,6 +38,7 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import Any, ClassVar
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from imdob.errors import InputError
 from imdob.observer.base import DigitalContext, Law, Vector
@@ -118,13 +119,13 @@ class ExportedStep(ABC):
 
     def step(
         self,
-        q: Sequence[float],
-        dq: Sequence[float],
-        qd: Sequence[float],
-        dqd: Sequence[float],
-        ddqd: Sequence[float],
-        M_bar: Any,
-        N_bar: Sequence[float] | None = None,
+        q: ArrayLike,
+        dq: ArrayLike,
+        qd: ArrayLike,
+        dqd: ArrayLike,
+        ddqd: ArrayLike,
+        M_bar: ArrayLike,
+        N_bar: ArrayLike | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """One sample: ``(tau, u)`` from the measured ``q``, ``q'``, the reference and the
         host's ``M-bar(q)``, ``N-bar(q, q')``.
@@ -145,8 +146,8 @@ class ExportedStep(ABC):
         tau, u : ndarray, shape (n,)
             The computed torque and ``sat(tau)`` [N m]; the state advances with ``u``.
         """
-        q, w = np.asarray(q, dtype=float), np.asarray(dq, dtype=float)
-        v = np.asarray(ddqd) + self.kp * (np.asarray(qd) - q) + self.kd * (np.asarray(dqd) - w)
+        angles, w = np.asarray(q, dtype=float), np.asarray(dq, dtype=float)
+        v = np.asarray(ddqd) + self.kp * (np.asarray(qd) - angles) + self.kd * (np.asarray(dqd) - w)
         N = np.asarray(N_bar, dtype=float) if self.uses_bias else None
         return self.advance(w, v, np.asarray(M_bar, dtype=float), N)
 
@@ -170,7 +171,8 @@ class ExportedStep(ABC):
         missing = [k for k in keys if k not in data]
         if missing:
             raise InputError.rule("controller parameters", "have every key", missing[0])
-        return cls(*(data[k] for k in keys), torque_limits=data.get("torque_limits"))
+        build: Callable[..., ExportedStep] = cls  # each subclass has its own arguments
+        return build(*(data[k] for k in keys), torque_limits=data.get("torque_limits"))
 
 
 class InternalModelStep(ExportedStep):
@@ -302,6 +304,12 @@ class AccelerationStep(ExportedStep):
 
     kind: ClassVar[str] = "acceleration"
     uses_bias: ClassVar[bool] = True
+    A: np.ndarray
+    B_rate: np.ndarray
+    B_acc: np.ndarray
+    D_rate: np.ndarray
+    D_acc: np.ndarray
+    rest: np.ndarray
     PARAMETERS: ClassVar[tuple[str, ...]] = ("A", "B_rate", "B_acc", "C", "D_rate", "D_acc", "rest")
 
     def __init__(

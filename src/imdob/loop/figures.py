@@ -15,7 +15,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.ticker import FuncFormatter, Locator, MultipleLocator, NullLocator
 
-from imdob._style import LEGEND, OKABE_ITO, positive, wrap_title
+from imdob._style import LEGEND, OKABE_ITO, figure_axes, positive, wrap_title
 from imdob.observer import OBSERVERS
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -26,14 +26,6 @@ if TYPE_CHECKING:  # pragma: no cover
     from imdob.loop.margins import Margins
     from imdob.loop.poles import InertiaScale
     from imdob.loop.time_response import LinearTimeResponse
-
-
-def _axes(ax: Axes | None, size: tuple[float, float]) -> tuple[Figure, Axes]:
-    """``ax`` and its figure, or a new figure of ``size`` [in] with one axes."""
-    if ax is not None:
-        return ax.get_figure(), ax
-    fig = Figure(figsize=size, layout="constrained")
-    return fig, fig.add_subplot()
 
 
 def _label(observer: str) -> str:
@@ -298,7 +290,7 @@ def nyquist(
     -------
     matplotlib.figure.Figure
     """
-    fig, ax = _axes(ax, (4.6, 4.6))
+    fig, ax = figure_axes(ax, (4.6, 4.6))
     theta = np.linspace(0, 2 * np.pi, 200)
     z = _compress(np.asarray(m.nyquist.response))
     reach = 1.08 * max(2.0, float(np.nanmax(np.abs(z)))) if reach is None else reach
@@ -540,7 +532,7 @@ def inertia_ratio_curve(curve: InertiaRatioCurve, ax: Axes | None = None) -> Fig
     -------
     matplotlib.figure.Figure
     """
-    fig, ax = _axes(ax, (7.0, 4.2))
+    fig, ax = figure_axes(ax, (7.0, 4.2))
     x = curve.mu_over_m_bar
     ax.semilogx(x, curve.limit, color="C0", lw=1.6, label="limit from Nyquist gain margin")
     ok = np.isfinite(curve.limit) & np.isfinite(curve.limit_eig) & (curve.limit_eig > 0)
@@ -590,7 +582,7 @@ def inertia_scale(scale: InertiaScale, ax: Axes | None = None) -> Figure:
     -------
     matplotlib.figure.Figure
     """
-    fig, ax = _axes(ax, (7.0, 3.8))
+    fig, ax = figure_axes(ax, (7.0, 3.8))
     s, v = (np.array(x) for x in zip(*scale.tested, strict=True))
     ax.plot(s[v < 0], v[v < 0], "o", color="C0", ms=4, label="all poles in Re < 0")
     if np.any(v >= 0):
