@@ -202,6 +202,10 @@ FLOAT_CASES = [
     ("chen", DigitalSettings(velocity_noise=1e-3), {"chen_c": 100.0}),
     ("ct", DigitalSettings(), {}),
     ("proposed", DigitalSettings(), {"sigma": 0.01}),  # diverges at t = 3 ms
+    ("dob", DigitalSettings(), {}),
+    ("dob", DigitalSettings(method="tustin", delay=1, torque_limits=(30.0, 8.0)), {}),
+    ("eso", DigitalSettings(method="euler", velocity="difference", angle_noise=1e-5), {}),
+    ("eso", DigitalSettings(method="tustin", torque_limits=(20.0, 5.0)), {}),
 ]
 
 

@@ -84,9 +84,10 @@ class ChainReplay:
 
 
 def chain_replay(scenario: Scenario, settings: DigitalSettings, observer: str) -> ChainReplay:
-    """A 10 s run of ``observer`` and its exported step, read back from the YAML, driven by the
-    run's inputs."""
-    run = simulate_digital(scenario, settings, observer, t_final=10.0)
+    """A 10 s run of ``observer`` (generic law: the exported step itself; the 2-link float law
+    is the same arithmetic to round-off, tested in tests/digital) and its exported step, read
+    back from the YAML, driven by the run's inputs."""
+    run = simulate_digital(scenario, settings, observer, generic=True, t_final=10.0)
     assert run.success
     export = export_controller(scenario, observer, settings)
     step = from_yaml(to_yaml(export)).step()

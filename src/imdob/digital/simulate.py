@@ -33,12 +33,14 @@ differ in the arithmetic per sample:
   operations on 6-vectors), so 10 s at 1 kHz take 1-2 s.
 * ``two-link floats`` -- an optional fast path registered per (arm class, controller) in
   :data:`FAST_LAWS` (:func:`register_fast_law`); today the paper's
-  :class:`~imdob.plant.two_link.TwoLinkArm` with ``ct``, ``proposed`` and ``chen``: the same
-  equations written on Python floats (``M``, ``M^-1``, ``N`` and the 2 x 2 low-passes in closed
-  form; NumPy only for the ``2 x nu`` internal-model update), about 10-15 us per sample,
-  10 to 25 times less than the generic path on this arm (whose NumPy forward dynamics cost
-  30 us a call). Each agrees with the generic path to round-off (tested: 5e-15 rad); a
-  controller without one runs the generic path on this arm too.
+  :class:`~imdob.plant.two_link.TwoLinkArm` with ``ct``, ``proposed``, ``chen``, ``dob`` and
+  ``eso``: the same equations written on Python floats (``M``, ``M^-1``, ``N`` and the 2 x 2
+  low-passes in closed form; NumPy only for the ``2 x nu`` internal-model update and the
+  acceleration observers' chains), about 10-15 us per sample, 10 to 25 times less than the
+  generic path on this arm (whose NumPy forward dynamics cost 30 us a call); 10 s at 1 kHz
+  of the DOB or the ESO take 0.35-0.47 s (1.0-1.2 s with their NumPy law on the float
+  plant). Each agrees with the generic path to round-off (tested: 5e-15 rad); a controller
+  without one runs the generic path on this arm too.
 
 The actual arm of the scenario (:meth:`~imdob.scenario.model.Scenario.arm`) carries its joint
 friction (``[plant.actual.friction]``, on the generic path). An actuator lag
@@ -89,8 +91,11 @@ from imdob.digital.controller import (
 )
 from imdob.digital.methods import DISCRETIZATIONS
 from imdob.errors import InputError
+from imdob.export.runtime import held_torque
 from imdob.observer import ChenObserver, InternalModelObserver, Observer
 from imdob.observer.base import DigitalContext, Law, Vector
+from imdob.observer.dob import AccelerationObserver, ClassicalDOB
+from imdob.observer.eso import ExtendedStateObserver
 from imdob.observer.internal_model import internal_model_recursion
 from imdob.observer.saturation import solve_saturated
 from imdob.plant.base import Manipulator
@@ -907,6 +912,55 @@ def _two_link_chen(observer: Observer | None, context: DigitalContext) -> Law:
         return (tau1, tau2), (u1, u2)
 
     return chen
+
+
+@register_fast_law(TwoLinkArm, ClassicalDOB.name)
+@register_fast_law(TwoLinkArm, ExtendedStateObserver.name)
+def _two_link_acceleration(observer: Observer | None, context: DigitalContext) -> Law:
+    """:meth:`AccelerationObserver.digital_law` of the 2-link arm on floats: the exported
+    step's equations (:class:`~imdob.export.runtime.AccelerationStep`) with ``M-bar``,
+    ``M-bar^-1`` and ``N-bar`` in closed form, NumPy only for the update of the two joints'
+    chains (one block-diagonal ``2k x 2k`` product)."""
+    assert isinstance(observer, AccelerationObserver)
+    step = observer.digital_step(context)
+    if step is None:  # the generic law says why, in one line
+        return observer.digital_law(context)
+    reference_torque = _two_link_outer(context)[1]
+    d3, sat, limits = context.model.d3, context.saturate, context.torque_limits or ()
+    k = step.C.shape[1]
+    A = np.zeros((2 * k, 2 * k))
+    A[:k, :k], A[k:, k:] = step.A
+    B_rate, B_acc, rest = step.B_rate.ravel(), step.B_acc.ravel(), step.rest.ravel()
+    C = np.zeros((2, 2 * k))
+    C[0, :k], C[1, k:] = step.C
+    (r1, r2), (a1, a2) = step.D_rate.tolist(), step.D_acc.tolist()
+    implicit = bool(limits) and (a1 != 0 or a2 != 0)
+    x = rest  # the chains' state, set at k = 0
+
+    def acceleration(k_: int, q: Vector, w: Vector) -> tuple[Vector, Vector]:
+        nonlocal x
+        (q1, q2), (w1, w2) = q, w
+        m11, m12, n1, n2, tr1, tr2 = reference_torque(k_, q1, q2, w1, w2)
+        if k_ == 0:
+            x = rest * np.repeat((w1, w2), k)  # at rest on the first q' (f-hat(0) = 0)
+        c1, c2 = (C @ x).tolist()
+        f1, f2 = c1 + r1 * w1, c2 + r2 * w2  # f-hat
+        base1 = tr1 - m11 * f1 - m12 * f2 + a1 * n1  # M-bar (v - f-hat) + (1 + D_acc) N-bar
+        base2 = tr2 - m12 * f1 - d3 * f2 + a2 * n2
+        tau1, tau2 = base1 / (1.0 + a1), base2 / (1.0 + a2)
+        u1, u2 = sat((tau1, tau2))
+        if implicit and (u1, u2) != (tau1, tau2):
+            tau1, tau2 = held_torque(
+                np.array((tau1, tau2)), np.array((base1, base2)), step.D_acc, limits
+            ).tolist()
+            u1, u2 = sat((tau1, tau2))
+        det = m11 * d3 - m12 * m12  # b = M-bar^-1 (u - N-bar)
+        e1, e2 = u1 - n1, u2 - n2
+        b1, b2 = (d3 * e1 - m12 * e2) / det, (m11 * e2 - m12 * e1) / det
+        x = A @ x + B_rate * np.repeat((w1, w2), k) + B_acc * np.repeat((b1, b2), k)
+        return (tau1, tau2), (u1, u2)
+
+    return acceleration
 
 
 def plant_integration_error(

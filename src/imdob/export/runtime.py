@@ -22,10 +22,12 @@ as the host of a real arm runs it, one call per sample period ``Ts``:
    ``tau = Cd eta + Dd r``, ``u = sat(tau)``, ``eta+ = Ad eta + Bd (r + (u - tau) / Dd)``;
    ``eta(0) = 0``.
 
-The sampled-data simulation runs exactly these objects (the observers' ``digital_law`` is a thin
-wrapper over their ``digital_step``, :func:`step_law`); the C code of :mod:`imdob.export.c_code`
-is the same arithmetic with a cyclic Jacobi eigen-solver in place of LAPACK's ``eigh`` and a
-Cholesky solve in place of LAPACK's ``solve``.
+The sampled-data simulation runs exactly these objects on its generic path (the observers'
+``digital_law`` is a thin wrapper over their ``digital_step``, :func:`step_law`; the paper arm's
+float laws, :data:`imdob.digital.simulate.FAST_LAWS`, are the same arithmetic to round-off);
+the C code of :mod:`imdob.export.c_code` is the same arithmetic with a cyclic Jacobi
+eigen-solver in place of LAPACK's ``eigh`` and a Cholesky solve in place of LAPACK's
+``solve``.
 
 This module is in the observers' layer (it imports only NumPy and the saturation).
 """
@@ -354,16 +356,25 @@ class AccelerationStep(ExportedStep):
         tau = base / (1.0 + d)
         u = np.asarray(self._sat(tau), dtype=float)
         if self.torque_limits is not None and np.any(d != 0) and np.any(u != tau):
-            limit = np.array(self.torque_limits)
-            upper, lower = base - d * limit, base + d * limit  # held at +limit, -limit
-            held = np.where(upper >= limit, upper, np.where(lower <= -limit, lower, tau))
-            tau = np.where(np.abs(tau) <= limit, tau, held)
+            tau = held_torque(tau, base, d, self.torque_limits)
             u = np.asarray(self._sat(tau), dtype=float)
         b = np.linalg.solve(M, u - N)
         self.x = (
             np.einsum("ijk,ik->ij", self.A, x) + self.B_rate * w[:, None] + self.B_acc * b[:, None]
         )
         return tau, u
+
+
+def held_torque(
+    tau: np.ndarray, base: np.ndarray, d: np.ndarray, limits: Sequence[float]
+) -> np.ndarray:
+    """Each joint's solution of ``tau = base - d sat(tau)`` (Tustin's ``D_acc = d != 0``):
+    ``tau`` where it is inside its limit, else the value held at ``+limit`` or ``-limit``
+    (:class:`AccelerationStep`, step 3)."""
+    limit = np.asarray(limits, dtype=float)
+    upper, lower = base - d * limit, base + d * limit  # held at +limit, -limit
+    held = np.where(upper >= limit, upper, np.where(lower <= -limit, lower, tau))
+    return np.where(np.abs(tau) <= limit, tau, held)
 
 
 #: The exported steps by the ``kind`` of their parameters.
