@@ -813,7 +813,7 @@ def section_digital(options: Options) -> list[Row]:
     rows: list[Row] = []
     for rate, sigma, target, check in ((1e3, 0.3, 0.5, 16), (2e4, 0.01, 5.0, 8)):
         settings = DigitalSettings(sample_period=1 / rate)
-        for controller in ("proposed", "chen", "ct"):
+        for controller in ("proposed", "chen", "dob", "eso", "ct"):
             kwargs = {
                 "proposed": {"sigma": sigma},
                 "chen": {"chen_c": scenario.observer("proposed").mu / sigma},
@@ -841,19 +841,26 @@ def section_digital(options: Options) -> list[Row]:
                     (sec < target and run.success) if controller == "proposed" else None,
                 )
             )
-    fast = simulate_digital(scenario, DigitalSettings(), sigma=0.3)
-    sec, generic = median_time(
-        lambda: simulate_digital(scenario, DigitalSettings(), sigma=0.3, generic=True), 1
-    )
-    rows.append(
-        Row(
-            "digital",
-            "sampled-data proposed 1 kHz 10 s, generic NumPy path on the paper's arm",
-            sec,
-            f"{sec / fast.wall_seconds:.0f} x the float path; |q - q(float path)| <= "
-            f"{np.max(np.abs(generic.q - fast.q)):.1e} rad",
+    for controller, kwargs in (("proposed", {"sigma": 0.3}), ("dob", {}), ("eso", {})):
+        fast_sec, fast = median_time(
+            lambda c=controller, k=kwargs: simulate_digital(scenario, DigitalSettings(), c, **k),
+            options.repeat,
         )
-    )
+        sec, generic = median_time(
+            lambda c=controller, k=kwargs: simulate_digital(
+                scenario, DigitalSettings(), c, generic=True, **k
+            ),
+            1,
+        )
+        rows.append(
+            Row(
+                "digital",
+                f"sampled-data {controller} 1 kHz 10 s, generic NumPy path on the paper's arm",
+                sec,
+                f"{sec / fast_sec:.1f} x the float path ({fast.path}, {fast_sec:.3f} s); "
+                f"|q - q(float path)| <= {np.max(np.abs(generic.q - fast.q)):.1e} rad",
+            )
+        )
     ur5 = robot_scenario("ur5")
     for controller, rate, kwargs in (("ct", 1e3, {}), ("proposed", 1e4, {"sigma": 0.5})):
         settings = DigitalSettings(sample_period=1 / rate)

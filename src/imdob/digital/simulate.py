@@ -38,8 +38,9 @@ differ in the arithmetic per sample:
   low-passes in closed form; NumPy only for the ``2 x nu`` internal-model update and the
   acceleration observers' chains), about 10-15 us per sample, 10 to 25 times less than the
   generic path on this arm (whose NumPy forward dynamics cost 30 us a call); 10 s at 1 kHz
-  of the DOB or the ESO take 0.35-0.47 s (1.0-1.2 s with their NumPy law on the float
-  plant). Each agrees with the generic path to round-off (tested: 5e-15 rad); a controller
+  of the DOB or the ESO take 0.27 s, 8 times less than the generic path
+  (``analysis/benchmark.py``, section ``digital``; their NumPy law on the float plant took
+  1.0-1.2 s). Each agrees with the generic path to round-off (tested: 5e-15 rad); a controller
   without one runs the generic path on this arm too.
 
 The actual arm of the scenario (:meth:`~imdob.scenario.model.Scenario.arm`) carries its joint
