@@ -37,6 +37,7 @@ from __future__ import annotations
 import argparse
 import concurrent.futures
 import cProfile
+import io
 import json
 import pstats
 import statistics
@@ -644,7 +645,66 @@ def section_report(options: Options) -> list[Row]:
 
     sec, result = median_time(run, options.repeat)
     stages = ", ".join(f"{k} {v:.2f}" for k, v in result.stage_seconds.items())
-    return [Row("report", "imdob report (paper scenario)", sec, f"stages [s]: {stages}", sec < 60)]
+    rows = [Row("report", "imdob report (paper scenario)", sec, f"stages [s]: {stages}", sec < 60)]
+    from imdob.loop.analysis import loop_analysis
+
+    scenario = load_scenario()
+    sec, analysis = median_time(lambda: loop_analysis(scenario), options.repeat)
+
+    def save_figures() -> None:
+        for fig in analysis.plot().values():
+            fig.savefig(io.BytesIO(), format="png", dpi=120)  # as imdob loop --out
+
+    saved, _ = median_time(save_figures, options.repeat)
+    rows.append(
+        Row(
+            "report",
+            "imdob loop --out: the analysis, then drawing and saving its figures",
+            sec,
+            f"figures {saved:.2f} s ({saved / sec:.1f} x the analysis)",
+        )
+    )
+    rows.append(_blas_threads_row())
+    return rows
+
+
+#: Three processes at once on this 2-core machine, as the test suite's workers and a helper.
+_EXPM_SCRIPT = """
+import time, numpy as np
+from imdob.controllers import ComputedTorque
+from imdob.scenario.model import load_scenario
+ct = ComputedTorque.from_scenario(load_scenario())
+t = np.linspace(0.0, 10.0, 10001)
+start = time.perf_counter()
+ct.nominal_error(t, np.ones(4))
+print(time.perf_counter() - start)
+"""
+
+
+def _blas_threads_row() -> Row:
+    """The batched ``expm`` of a nominal-run test in three concurrent processes, with
+    OpenBLAS's default threads and with one thread each (what tests/conftest.py sets)."""
+    import os
+    import subprocess
+
+    medians = {}
+    for threads in (None, "1"):
+        env = {k: v for k, v in os.environ.items() if not k.endswith("_NUM_THREADS")}
+        if threads is not None:
+            env["OPENBLAS_NUM_THREADS"] = threads
+        procs = [
+            subprocess.Popen(
+                [sys.executable, "-c", _EXPM_SCRIPT], env=env, stdout=subprocess.PIPE, text=True
+            )
+            for _ in range(3)
+        ]
+        medians[threads] = statistics.median(float(p.communicate()[0]) for p in procs)
+    return Row(
+        "report",
+        "batched expm (10001 4x4) in 3 concurrent processes, one BLAS thread each",
+        medians["1"],
+        f"default BLAS threads {medians[None]:.2f} s ({medians[None] / medians['1']:.1f} x)",
+    )
 
 
 # ------------------------------------------------------------------------- campaign (issue 13)

@@ -20,8 +20,8 @@ if TYPE_CHECKING:
 
 # One BLAS thread per test process, set before numpy is first imported: the suite runs a
 # process per core (pytest -n auto), and OpenBLAS's own threads then fight over the same cores
-# (the batched expm of a nominal-run test took 3.5-10.7 s with three such processes on 2 cores,
-# 0.55 s with one thread each; the matrices here are small, threads gain nothing).
+# (a batched expm in three such processes on 2 cores: 4.9x slower than with one thread each,
+# analysis/benchmark.py section report; the matrices here are small, threads gain nothing).
 for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_variable, "1")
 assert "numpy" not in sys.modules, "numpy was imported before tests/conftest.py set its threads"

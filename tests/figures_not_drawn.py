@@ -1,7 +1,7 @@
 """A fixture for the tests of which files a command writes and keeps, not of what its figures
 show (the figure tests and the reports' figure checks draw them): ``Figure.savefig`` writes
-the PNG signature alone, without drawing. Drawing is most of such a run: the seven figures of
-``imdob loop --out`` take 9 s to save on this machine, the analysis 2 s."""
+the PNG signature alone, without drawing. Drawing is most of such a run (``imdob loop --out``:
+``analysis/benchmark.py``, section ``report``, times its analysis and its figures)."""
 
 from __future__ import annotations
 

@@ -225,6 +225,8 @@ def test_generic_path_equals_the_float_path_on_the_paper_arm(controller, setting
     assert fast.t.size == generic.t.size
     assert np.max(np.abs(fast.q - generic.q)) < 1e-13
     assert np.max(np.abs(fast.u - generic.u)) < 1e-10 * max(1.0, np.max(np.abs(fast.u)))
+    if settings.torque_limits is not None and settings.delay == 0:  # the saturation acts
+        assert np.any(fast.u != fast.tau)
 
 
 def test_a_registered_toy_observer_runs_its_own_law_on_the_generic_path():

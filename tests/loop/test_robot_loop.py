@@ -82,11 +82,11 @@ def test_loop_at_a_time_of_three_joints_equals_the_interconnection(
     The state-space reference is itself ill-conditioned at low frequency with the outer loop
     closed for the DOB and the ESO (their 1 / (1 - Q) has a pole at s = 0): one rounding of
     every entry of A moves G = C (sI - A)^-1 B by up to ``b = eps |C R| |A| |R B|``,
-    R = (sI - A)^-1, which is 1.7e-5 |G| at 0.05 rad/s (first-order componentwise bound; an
-    mpmath evaluation of A rounded at random by one ulp moves G by 6e-6 |G| there). Measured
-    |factored - state space| <= 0.5 (b + 1e-9 |G|) on every row and frequency, hence the
-    tolerance 2 b + 1e-8 |G| (1e-8: the rounding of B, C and the solves, measured <= 1.4e-9
-    where b is negligible; a wrong term in the factored form is an O(1) error)."""
+    R = (sI - A)^-1, which is 5e-6 to 1.7e-5 |G| at 0.05 rad/s on joints 1 and 2 (first-order
+    componentwise bound; the test asserts it exceeds 1e-6 there). The tolerance is
+    b + 1e-9 |G| (1e-9: the rounding of B, C and the solves, where b is negligible); measured
+    at most half of it on every row and frequency. A wrong term in the factored form is an
+    O(1) error."""
     loop = three_link_loop(three_link, 0.1)
     w = np.geomspace(0.05, 2e3, 23)
     eps = np.finfo(float).eps
@@ -99,7 +99,9 @@ def test_loop_at_a_time_of_three_joints_equals_the_interconnection(
         for k, wk in enumerate(w):
             R = np.linalg.inv(1j * wk * np.eye(A.shape[0]) - A)
             bound[k] = eps * (np.abs(C @ R) @ np.abs(A) @ np.abs(R @ B))[0, 0]
-        assert np.all(np.abs(ours - theirs) <= 2 * bound + 1e-8 * np.abs(theirs)), i
+        assert np.all(np.abs(ours - theirs) <= bound + 1e-9 * np.abs(theirs)), i
+        if observer in ("dob", "eso") and outer and i < 2:  # the claim above: ill-conditioned
+            assert np.max(bound / np.abs(theirs)) > 1e-6
 
 
 @pytest.mark.parametrize("observer", OBSERVERS.names)

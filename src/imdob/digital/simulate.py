@@ -39,9 +39,9 @@ differ in the arithmetic per sample:
   acceleration observers' chains), about 10-15 us per sample, 10 to 25 times less than the
   generic path on this arm (whose NumPy forward dynamics cost 30 us a call); 10 s at 1 kHz
   of the DOB or the ESO take 0.27 s, 8 times less than the generic path
-  (``analysis/benchmark.py``, section ``digital``; their NumPy law on the float plant took
-  1.0-1.2 s). Each agrees with the generic path to round-off (tested: 5e-15 rad); a controller
-  without one runs the generic path on this arm too.
+  (``analysis/benchmark.py``, section ``digital``). Each agrees with the generic path to
+  round-off (tested: 5e-15 rad); a controller without one runs the generic path on this arm
+  too.
 
 The actual arm of the scenario (:meth:`~imdob.scenario.model.Scenario.arm`) carries its joint
 friction (``[plant.actual.friction]``, on the generic path). An actuator lag
@@ -942,8 +942,9 @@ def _two_link_acceleration(observer: Observer | None, context: DigitalContext) -
         nonlocal x
         (q1, q2), (w1, w2) = q, w
         m11, m12, n1, n2, tr1, tr2 = reference_torque(k_, q1, q2, w1, w2)
+        rates = np.repeat((w1, w2), k)  # q' of each joint, over its chain's states
         if k_ == 0:
-            x = rest * np.repeat((w1, w2), k)  # at rest on the first q' (f-hat(0) = 0)
+            x = rest * rates  # at rest on the first q' (f-hat(0) = 0)
         c1, c2 = (C @ x).tolist()
         f1, f2 = c1 + r1 * w1, c2 + r2 * w2  # f-hat
         base1 = tr1 - m11 * f1 - m12 * f2 + a1 * n1  # M-bar (v - f-hat) + (1 + D_acc) N-bar
@@ -958,7 +959,7 @@ def _two_link_acceleration(observer: Observer | None, context: DigitalContext) -
         det = m11 * d3 - m12 * m12  # b = M-bar^-1 (u - N-bar)
         e1, e2 = u1 - n1, u2 - n2
         b1, b2 = (d3 * e1 - m12 * e2) / det, (m11 * e2 - m12 * e1) / det
-        x = A @ x + B_rate * np.repeat((w1, w2), k) + B_acc * np.repeat((b1, b2), k)
+        x = A @ x + B_rate * rates + B_acc * np.repeat((b1, b2), k)
         return (tau1, tau2), (u1, u2)
 
     return acceleration
